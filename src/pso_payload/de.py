@@ -1,0 +1,65 @@
+"""Differential-evolution baseline (``PSOConfig(variant="de")``) on the same budget and record as PSO.
+
+``scipy.optimize.differential_evolution`` with ``vectorized=True`` (one fitness call per
+generation; scipy hands the callable shape (D, S), transposed here to our (S, D)),
+``updating="deferred"``, ``polish=False``, an initial population of exactly ``particles`` points
+drawn from ``rng``, ``maxiter = iterations - 1`` and ``tol = atol = 0`` (no early stop unless the
+population energies become exactly equal). Generation 0 (the initial population) plus
+``iterations - 1`` generations of ``particles`` trial vectors give ``particles * iterations``
+evaluations, counted by our own wrapper (scipy's ``nfev`` counts *calls* when vectorised).
+
+Per-iteration ``positions``/``fitness`` are the points the wrapper saw at each call (the trial
+vectors, the analogue of the PSO's evaluated positions), not the selected population; w, c1, c2
+and mean_abs_velocity are NaN.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+from .pso import PSOConfig, PSOResult, _Evaluator, _Trace
+
+
+class _FitnessError(Exception):
+    """Carries an error out of scipy, which turns ValueError from the callable into RuntimeError."""
+
+
+def optimise_de(fitness, bounds: np.ndarray, cfg: PSOConfig, rng: np.random.Generator,
+                callback=None) -> PSOResult:
+    t_start = time.perf_counter()
+    ev = _Evaluator(fitness, cfg)
+    trace = _Trace(cfg.iterations, cfg.particles, bounds, callback)
+    best = {"cost": np.inf, "x": None}
+    init = rng.uniform(bounds[:, 0], bounds[:, 1], size=(cfg.particles, bounds.shape[0]))
+    seed = int(rng.integers(2**63))
+
+    def func(x_t: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(np.atleast_2d(x_t).T)
+        k = ev.calls
+        if k >= cfg.iterations:  # defensive: scipy must not exceed the stated budget
+            raise _FitnessError(f"DE asked for evaluation call {k + 1} > iterations={cfg.iterations}")
+        try:
+            raw, cost = ev(x)
+        except ValueError as exc:
+            raise _FitnessError(str(exc)) from exc
+        i = int(np.argmin(cost))
+        if cost[i] < best["cost"]:
+            best["cost"], best["x"] = float(cost[i]), x[i].copy()
+        trace.record(k, x, raw, cost, best["cost"], ev.evaluations)
+        return cost
+
+    try:
+        differential_evolution(func, bounds, maxiter=cfg.iterations - 1, init=init, rng=seed,
+                               vectorized=True, updating="deferred", polish=False, tol=0.0,
+                               atol=0.0)
+    except _FitnessError as exc:
+        raise (exc.__cause__ or ValueError(str(exc))) from None
+    if best["x"] is None:  # every evaluation was non-finite: no information, report point 0
+        best["x"] = init[0]
+    k = ev.calls  # < iterations only if DE converged early; truncate the record to what happened
+    trace.cols = {name: col[:k] for name, col in trace.cols.items()}
+    trace.positions, trace.fitness = trace.positions[:k], trace.fitness[:k]
+    return trace.result("de", best["x"], best["cost"], ev, time.perf_counter() - t_start)
