@@ -8,6 +8,11 @@ population energies become exactly equal). Generation 0 (the initial population)
 ``iterations - 1`` generations of ``particles`` trial vectors give ``particles * iterations``
 evaluations, counted by our own wrapper (scipy's ``nfev`` counts *calls* when vectorised).
 
+Non-finite fitness is +inf for us (nan_policy) but is handed to scipy as the largest finite
+float: scipy reads an all-inf population as "not evaluated yet" and would re-evaluate it,
+breaking the one-call-per-generation budget. Float overflow warnings that this sentinel causes in
+scipy's convergence test are silenced; the fitness itself runs under the caller's error state.
+
 Per-iteration ``positions``/``fitness`` are the points the wrapper saw at each call (the trial
 vectors, the analogue of the PSO's evaluated positions), not the selected population; w, c1, c2
 and mean_abs_velocity are NaN.
@@ -23,6 +28,9 @@ from scipy.optimize import differential_evolution
 from .pso import PSOConfig, PSOResult, _Evaluator, _Trace
 
 
+_WORST = np.finfo(float).max
+
+
 class _FitnessError(Exception):
     """Carries an error out of scipy, which turns ValueError from the callable into RuntimeError."""
 
@@ -35,26 +43,29 @@ def optimise_de(fitness, bounds: np.ndarray, cfg: PSOConfig, rng: np.random.Gene
     best = {"cost": np.inf, "x": None}
     init = rng.uniform(bounds[:, 0], bounds[:, 1], size=(cfg.particles, bounds.shape[0]))
     seed = int(rng.integers(2**63))
+    caller_errstate = np.geterr()
 
     def func(x_t: np.ndarray) -> np.ndarray:
-        x = np.ascontiguousarray(np.atleast_2d(x_t).T)
+        x = np.clip(np.atleast_2d(x_t).T, bounds[:, 0], bounds[:, 1])  # guards scipy's round-off
         k = ev.calls
         if k >= cfg.iterations:  # defensive: scipy must not exceed the stated budget
             raise _FitnessError(f"DE asked for evaluation call {k + 1} > iterations={cfg.iterations}")
         try:
-            raw, cost = ev(x)
+            with np.errstate(**caller_errstate):
+                raw, cost = ev(x)
         except ValueError as exc:
             raise _FitnessError(str(exc)) from exc
         i = int(np.argmin(cost))
         if cost[i] < best["cost"]:
             best["cost"], best["x"] = float(cost[i]), x[i].copy()
         trace.record(k, x, raw, cost, best["cost"], ev.evaluations)
-        return cost
+        return np.where(np.isinf(cost), _WORST, cost)
 
     try:
-        differential_evolution(func, bounds, maxiter=cfg.iterations - 1, init=init, rng=seed,
-                               vectorized=True, updating="deferred", polish=False, tol=0.0,
-                               atol=0.0)
+        with np.errstate(over="ignore", invalid="ignore"):
+            differential_evolution(func, bounds, maxiter=cfg.iterations - 1, init=init, rng=seed,
+                                   vectorized=True, updating="deferred", polish=False, tol=0.0,
+                                   atol=0.0)
     except _FitnessError as exc:
         raise (exc.__cause__ or ValueError(str(exc))) from None
     if best["x"] is None:  # every evaluation was non-finite: no information, report point 0

@@ -161,7 +161,7 @@ def init_swarm(bounds: np.ndarray, cfg: PSOConfig, rng: np.random.Generator) -> 
     low, high = bounds[:, 0], bounds[:, 1]
     n, d = cfg.particles, bounds.shape[0]
     v_max = velocity_limit(bounds, cfg)
-    position = rng.uniform(low, high, size=(n, d))
+    position = np.clip(rng.uniform(low, high, size=(n, d)), low, high)  # clip: round-off only
     velocity = rng.uniform(-v_max, v_max, size=(n, d))
     return Swarm(position, velocity, position.copy(), np.full(n, np.inf), position[0].copy(), np.inf, bounds)
 
@@ -223,7 +223,7 @@ def update_position(position: np.ndarray, velocity: np.ndarray, bounds: np.ndarr
         x = np.clip(x, low, high)  # guards round-off only
         v[out] = -v[out]
     else:
-        x = np.where(out, rng.uniform(low, high, size=x.shape), x)
+        x = np.clip(np.where(out, rng.uniform(low, high, size=x.shape), x), low, high)
     return x, v
 
 
