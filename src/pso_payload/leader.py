@@ -34,7 +34,7 @@ class LeaderParams:
     rho0: float = 5.0  # obstacle influence distance rho_0 [m]
     n_exp: float = 1.0  # goal-distance exponent n, one of 0, 0.5, 1, 2
     damping: float = 1.0  # leader damping c [1/s]; 0 = eq (19) as printed
-    v_max: float = 3.0  # leader speed limit [m/s]; inf = none
+    v_max: float = 2.0  # leader speed limit [m/s]; inf = none
     a_max: float = 2.0  # leader acceleration limit [m/s^2]; inf = none
     rho_min: float = 0.05  # floor on rho in the 1/rho terms [m] (keeps the force finite inside)
     stuck_speed: float = 0.02  # leader slower than this ... [m/s]

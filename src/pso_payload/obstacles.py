@@ -19,7 +19,7 @@ from numba import njit
 BOX = 0
 CYLINDER = 1
 PACKED_COLUMNS = ("kind", "cx", "cy", "hx", "hy", "r", "z_lo", "z_hi", "vx", "vy")
-SEGMENT_TOL = 1e-7  # [m] bound on segment_distance error (distance is 1-Lipschitz)
+SEGMENT_TOL = 1e-5  # [m]: collisions and clearances need no better (lead: 1e-7 cost ~35 calls per segment)
 _INVPHI = 0.6180339887498949  # 1 / golden ratio
 
 

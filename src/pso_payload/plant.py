@@ -85,9 +85,10 @@ class VehicleParams:
         return sum(self.link_lengths)
 
     def packed(self) -> np.ndarray:
-        """[m_q, Jx, Jy, Jz, g, n, m_1..m_n, l_1..l_n] for the numba kernels."""
+        """[m_q, Jx, Jy, Jz, g, n, m_1..m_n, l_1..l_n, thrust/weight, body r, payload r] (kernels)."""
         return np.array(
-            [self.m_q, *self.inertia, self.g, float(self.n), *self.link_masses, *self.link_lengths],
+            [self.m_q, *self.inertia, self.g, float(self.n), *self.link_masses, *self.link_lengths,
+             self.max_thrust_to_weight, self.body_radius, self.payload_radius],
             dtype=np.float64,
         )
 
