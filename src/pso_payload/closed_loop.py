@@ -135,6 +135,26 @@ def _payload(s, vp, n):
 
 
 @njit(cache=True)
+def control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, cp, ap, vp, integ, dt, MT, L, g, f_max):
+    """Sliding-mode position control then PID attitude control for one sample.
+
+    The quadrotor reference is the leader (a virtual payload point) raised by the cable length:
+    r_p = r_leader - L e3. Returns (f [N], tau_x, tau_y, tau_z [N m], phi_d, theta_d [rad]);
+    updates the attitude integrators ``integ`` in place.
+    """
+    n = int(vp[5])
+    iR = 6 + 6 * n
+    iO = 15 + 6 * n
+    phi, theta, psi = euler_zyx(s, iR)
+    ux, uy, uz = smc_force(lx - s[0], ly - s[1], lz - L - s[2], lvx - s[3], lvy - s[4], lvz - s[5],
+                           lax, lay, laz, cp, MT, g)
+    f, phi_d, theta_d = thrust_and_attitude(ux, uy, uz, psi, cp[9], f_max, s[iR + 2], s[iR + 5], s[iR + 8])
+    dphi, dth, dpsi = euler_rates(phi, theta, s[iO], s[iO + 1], s[iO + 2])
+    tx, ty, tz = pid_torque(phi, theta, psi, phi_d, theta_d, 0.0, dphi, dth, dpsi, integ, ap, vp, dt)
+    return f, tx, ty, tz, phi_d, theta_d
+
+
+@njit(cache=True)
 def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
     """One closed-loop flight; fills ``out`` (see the _J.. columns) and ``rec`` if it has rows."""
     n = int(vp[5])
@@ -254,17 +274,9 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
         F[1] = Fy
         F[2] = Fz
         lax, lay, laz = leader_step(lead, F, lp, dt)
-        # ---- position control: the quadrotor reference is the leader raised by the cable length
-        phi, theta, psi = euler_zyx(s, iR)
-        U = smc_force(lx - s[0], ly - s[1], lz - L - s[2], lvx - s[3], lvy - s[4], lvz - s[5],
-                      lax, lay, laz, cp, MT, g)
-        f, phi_d, theta_d = thrust_and_attitude(U[0], U[1], U[2], psi, cp[9], f_max,
-                                                s[iR + 2], s[iR + 5], s[iR + 8])
-        # ---- attitude control
-        iO = 15 + 6 * n
-        dphi, dth, dpsi = euler_rates(phi, theta, s[iO], s[iO + 1], s[iO + 2])
         di = k if k < ndist else ndist - 1
-        tx, ty, tz = pid_torque(phi, theta, psi, phi_d, theta_d, 0.0, dphi, dth, dpsi, integ, ap, vp, dt)
+        f, tx, ty, tz, phi_d, theta_d = control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, cp, ap, vp,
+                                                     integ, dt, MT, L, g, f_max)
         tx += dist[di, 3]
         ty += dist[di, 4]
         tz += dist[di, 5]
