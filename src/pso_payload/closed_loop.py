@@ -52,8 +52,8 @@ def paper_printed_control() -> ControlParams:
 class SimConfig:
     """Integration, horizon, termination and penalty settings (SI units)."""
 
-    dt: float = 0.005  # step [s]
-    horizon: float = 60.0  # [s]
+    dt: float = 0.01  # step [s]: J within 0.3 % of dt = 1 ms on the paper layout (docs/model.md)
+    horizon: float = 80.0  # [s]
     early_stop: bool = True  # stop a particle once settled (J completed analytically)
     stop_radius: float = 0.05  # settled for early stop: |e| below this [m] ...
     stop_speed: float = 0.05  # ... payload speed below this [m/s] ...
