@@ -18,7 +18,7 @@ from . import plant as _plant
 from .attitude_control import AttitudeControlParams, euler_rates, euler_zyx, pid_torque
 from .layouts import Scenario
 from .leader import LeaderParams, iapf_force, leader_step
-from .obstacles import segment_distance, signed_distance
+from .obstacles import lower_bound, segment_distance, signed_distance
 from .plant import VehicleParams, rk4_step, state_size
 from .position_control import PositionControlParams, smc_force, thrust_and_attitude
 
@@ -238,6 +238,9 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
         tilt_max = tl if tl > tilt_max else tilt_max
         # ---- collisions and clearance
         for j in range(obs.shape[0]):
+            lb = lower_bound(obs, j, t, s[0], s[1])
+            if lb - body_r >= clear and lb >= broad:
+                continue  # cannot lower the clearance nor touch the cable
             dq, _, _, _ = signed_distance(obs, j, t, s[0], s[1], s[2])
             c = dq - body_r
             if c < clear:

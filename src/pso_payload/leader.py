@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .obstacles import distances, signed_distance
+from .obstacles import distances, lower_bound, signed_distance
 
 N_EXPONENTS = (0.0, 0.5, 1.0, 2.0)
 
@@ -81,6 +81,8 @@ def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
     ry = 0.0
     rz = 0.0
     for k in range(obs.shape[0]):
+        if lower_bound(obs, k, t, px, py) > rho0:
+            continue
         d, gx, gy, gz = signed_distance(obs, k, t, px, py, pz)
         if d > rho0:
             continue

@@ -167,6 +167,21 @@ def signed_distance(packed, k, t, px, py, pz):
 
 
 @njit(cache=True, fastmath=False)
+def lower_bound(packed, k, t, px, py):
+    """Cheap lower bound [m] on the distance from any point above (px, py) to obstacle k at t.
+
+    |p_xy - c(t)| minus the footprint's bounding radius; the hot loops skip an obstacle with it.
+    """
+    dx = px - (packed[k, 1] + packed[k, 8] * t)
+    dy = py - (packed[k, 2] + packed[k, 9] * t)
+    if packed[k, 0] < 0.5:
+        rb = np.sqrt(packed[k, 3] * packed[k, 3] + packed[k, 4] * packed[k, 4])
+    else:
+        rb = packed[k, 5]
+    return np.sqrt(dx * dx + dy * dy) - rb
+
+
+@njit(cache=True, fastmath=False)
 def _sd(packed, k, t, ax, ay, az, bx, by, bz, s):
     return signed_distance(packed, k, t, ax + s * (bx - ax), ay + s * (by - ay), az + s * (bz - az))[0]
 
