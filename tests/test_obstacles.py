@@ -163,8 +163,8 @@ def test_segment_distance_vs_dense_sampling(o, a, b, t):
 def test_segment_distance_analytic():
     o = Obstacles.box((10, 0), (2, 2), (-30, 0))
     pk = o.packed()
-    assert segment_distance(pk, 0, 0.0, 0, -10, -5, 0, 10, -5) == pytest.approx(8.0, abs=1e-6)
-    assert segment_distance(pk, 0, 0.0, 0, 0, -5, 20, 0, -5) == pytest.approx(-2.0, abs=1e-6)
+    assert segment_distance(pk, 0, 0.0, 0, -10, -5, 0, 10, -5) == pytest.approx(8.0, abs=SEGMENT_TOL)
+    assert segment_distance(pk, 0, 0.0, 0, 0, -5, 20, 0, -5) == pytest.approx(-2.0, abs=SEGMENT_TOL)
     assert segment_distance(pk, 0, 0.0, 3, 3, -5, 3, 3, -5) == pytest.approx(np.hypot(5, 1))  # degenerate
 
 
