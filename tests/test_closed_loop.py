@@ -30,6 +30,9 @@ def test_default_presets_fly_the_payload_to_the_target_on_the_paper_layout(paper
     assert np.linalg.norm(tr.payload_pos[-1] - paper.target) < 0.1
     # the quadrotor tracks the leader closely (eq 27 error)
     assert np.abs(tr.tracking_error).max() < 0.5
+    xy = tr.obstacle_xy
+    assert xy.shape == (len(tr.t), paper.obstacles.n, 2)
+    np.testing.assert_allclose(xy[-1], paper.obstacles.centers_at(tr.t[-1]))
 
 
 def test_fitness_is_the_integral_of_t_times_the_payload_error(paper):

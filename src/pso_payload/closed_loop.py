@@ -18,7 +18,7 @@ from . import plant as _plant
 from .attitude_control import AttitudeControlParams, euler_rates, euler_zyx, pid_torque
 from .layouts import Scenario
 from .leader import LeaderParams, iapf_force, leader_step
-from .obstacles import lower_bound, segment_distance, signed_distance
+from .obstacles import Obstacles, lower_bound, segment_distance, signed_distance
 from .plant import VehicleParams, rk4_step, state_size
 from .position_control import PositionControlParams, smc_force, thrust_and_attitude
 
@@ -390,6 +390,13 @@ class Trajectory:
     clearance: np.ndarray  # (T,) running minimum clearance [m]
     target: np.ndarray  # (3,) [m]
     cable_length: float  # [m]
+    obstacles: Obstacles | None = None  # the scenario's obstacles (moving ones: centre + v t)
+
+    @property
+    def obstacle_xy(self) -> np.ndarray:
+        """(T, K, 2) obstacle centres at every recorded time [m]."""
+        o = self.obstacles if self.obstacles is not None else Obstacles.empty()
+        return o.center[None, :, :] + self.t[:, None, None] * o.velocity[None, :, :]
 
     @property
     def payload_pos(self) -> np.ndarray:
@@ -511,7 +518,7 @@ def _trajectory(rows: np.ndarray, vehicle: VehicleParams, scenario: Scenario) ->
         link_dir=q.copy(), leader_pos=rows[:, 1 + m : 4 + m].copy(), leader_vel=rows[:, 4 + m : 7 + m].copy(),
         thrust=rows[:, 7 + m].copy(), torque=rows[:, 8 + m : 11 + m].copy(), attitude_des=rows[:, 11 + m : 13 + m].copy(),
         clearance=rows[:, 13 + m].copy(), target=np.asarray(scenario.target, float).copy(),
-        cable_length=vehicle.cable_length,
+        cable_length=vehicle.cable_length, obstacles=scenario.obstacles,
     )
 
 
