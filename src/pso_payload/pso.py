@@ -3,7 +3,7 @@
 The optimiser knows nothing about quadrotors: it minimises ``fitness(X) -> (N,)`` over a box.
 Style follows the PySwarms backend: a plain ``Swarm`` record and one pure function per operator;
 all randomness comes from the ``numpy.random.Generator`` passed in. Choices the paper leaves
-open are recorded in docs/_pso.md.
+open are recorded in docs/model.md (section 7).
 
 Iteration convention: iteration 0 evaluates the initial swarm; every later iteration applies one
 velocity/position step (eqs 20-21) and evaluates the moved swarm. ``iterations=K`` therefore
