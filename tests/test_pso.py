@@ -1,4 +1,4 @@
-"""Tests of the optimisers (src/pso_payload/pso.py, de.py); choices are recorded in docs/_pso.md."""
+"""Tests of the optimisers (src/pso_payload/pso.py, de.py); choices are recorded in docs/model.md (section 7)."""
 
 from __future__ import annotations
 
