@@ -156,3 +156,13 @@ def test_bad_sim_config_fails_with_the_key(kwargs, key):
 def test_record_index_out_of_range(paper):
     with pytest.raises(ValueError, match="record"):
         simulate(paper, GOOD[None], record=[3])
+
+
+def test_collision_margin_makes_near_misses_collisions(paper):
+    """sim.collision_margin inflates every body: a flight that skims obstacles becomes a collision."""
+    skim = np.array([0.001, 0.001, 0.884, 0.4545, 0.8132, 0.6553])  # PSO optimum: 6 mm clearance
+    res = simulate(paper, np.stack([skim, GOOD]))
+    assert res.status[0] == OK and 0 < res.min_clearance[0] < 0.05
+    margin = 0.5 * (res.min_clearance[0] + res.min_clearance[1])
+    strict = simulate(paper, np.stack([skim, GOOD]), sim=SimConfig(collision_margin=margin))
+    assert list(strict.status) == [COLLISION, OK]

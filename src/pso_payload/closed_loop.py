@@ -70,6 +70,7 @@ class SimConfig:
     gust_tau: float = 2.0  # gust correlation time [s]
     disturbance_seed: int = 0  # the same gusts for every particle (common random numbers)
     record_every: int = 4  # recorded trajectories keep every k-th step
+    collision_margin: float = 0.0  # a clearance below this counts as a collision [m] (paper: 0)
 
     def __post_init__(self) -> None:
         if not isinstance(self.dt, (int, float)) or not (0 < self.dt <= DT_MAX):
@@ -83,6 +84,8 @@ class SimConfig:
             v = getattr(self, name)
             if not (v > 0) or not math.isfinite(v):
                 raise ValueError(f"sim.{name} must be a finite number > 0, got {v!r}")
+        if not (0 <= self.collision_margin < self.clearance_cap):
+            raise ValueError(f"sim.collision_margin must be in [0, sim.clearance_cap) m, got {self.collision_margin!r}")
         if not (self.penalty_scale >= 0) or not (self.gust_std >= 0):
             raise ValueError("sim.penalty_scale and sim.gust_std must be >= 0")
         if not isinstance(self.record_every, int) or self.record_every < 1:
@@ -95,7 +98,8 @@ class SimConfig:
     def packed(self) -> np.ndarray:
         return np.array([self.dt, self.horizon, float(self.early_stop), self.stop_radius, self.stop_speed,
                          self.stop_hold, self.settle_radius, self.tilt_limit, self.position_limit,
-                         self.clearance_cap, self.penalty_scale, float(self.record_every)], dtype=np.float64)
+                         self.clearance_cap, self.penalty_scale, float(self.record_every),
+                         self.collision_margin], dtype=np.float64)
 
 
 def disturbance_series(sim: SimConfig) -> np.ndarray:
@@ -198,7 +202,8 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
     work = np.zeros(3 * n)
     e0 = math.sqrt((target[0] - start[0]) ** 2 + (target[1] - start[1]) ** 2 + (target[2] - start[2]) ** 2)
     cap = sp[9]
-    broad = L + body_r + 0.5  # obstacles farther than this from the quadrotor cannot touch the cable
+    margin = sp[12]
+    broad = L + body_r + margin + 0.5  # obstacles farther than this from the quadrotor cannot touch the cable
     J = 0.0
     status = 0
     clear = cap
@@ -242,11 +247,8 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
             if lb - body_r >= clear and lb >= broad:
                 continue  # cannot lower the clearance nor touch the cable
             dq, _, _, _ = signed_distance(obs, j, t, s[0], s[1], s[2])
-            c = dq - body_r
-            if c < clear:
-                clear = c
-            if c < 0.0:
-                status = 1
+            if dq - body_r < clear:
+                clear = dq - body_r
             if dq < broad:
                 # link masses, then segments only where the 1-Lipschitz bound allows a new minimum
                 ax_, ay_, az_, da = s[0], s[1], s[2], dq
@@ -256,18 +258,15 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
                     by_ = ay_ + li * s[7 + 3 * i]
                     bz_ = az_ + li * s[8 + 3 * i]
                     db, _, _, _ = signed_distance(obs, j, t, bx_, by_, bz_)
-                    if i == n - 1:
-                        if db - pay_r < clear:
-                            clear = db - pay_r
-                        if db - pay_r < 0.0:
-                            status = 1
-                    if min(da, db) - 0.5 * li < min(clear, 0.0) + 1e-3 or min(da, db) - 0.5 * li < clear:
+                    if i == n - 1 and db - pay_r < clear:
+                        clear = db - pay_r
+                    if min(da, db) - 0.5 * li < clear:
                         dseg = segment_distance(obs, j, t, ax_, ay_, az_, bx_, by_, bz_)
                         if dseg < clear:
                             clear = dseg
-                        if dseg < 0.0:
-                            status = 1
                     ax_, ay_, az_, da = bx_, by_, bz_, db
+        if clear < margin:
+            status = 1
         if status != 0 or k == steps:
             break
         # ---- leader (eq 19 with the configured damping and limits)
