@@ -1,0 +1,37 @@
+# pso-payload pipeline: `python -m pso_payload.run` = the paper experiment (classic PSO, paper
+# layout, seed 0, 50 particles x 100 iterations). Every group file is merged into the typed
+# schema `pso_payload_schema` (src/pso_payload/config.py): unknown keys and wrong types fail.
+defaults:
+  - pso_payload_schema
+  - variant: classic
+  - layout: paper
+  - vehicle: paper
+  - control: default
+  - planner: default
+  - pso: default
+  - sim: default
+  - _self_
+  - experiment: null  # after _self_: an experiment may override anything, hydra.* included
+
+seed: 0  # optimiser seed; the obstacle field is fixed per layout (layout.seed)
+
+job:
+  resume: true  # skip a job whose complete outputs exist for the same config hash
+  record: true  # write recording.rrd (rerun)
+  threads: null  # numba threads per job; null = NUMBA_NUM_THREADS / OMP_NUM_THREADS / SLURM_CPUS_PER_TASK / all cores
+  progress: true  # tqdm bar over PSO iterations (terminal only)
+
+hydra:
+  job:
+    name: pso_payload  # the job log is pso_payload.log
+    chdir: false
+    config:
+      override_dirname:
+        # runtime switches and the experiment name do not name a job directory
+        exclude_keys: [experiment, job.resume, job.record, job.threads, job.progress]
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    # one directory per override set (stable when a sweep is extended or rerun: resume)
+    subdir: ${hydra.job.override_dirname}

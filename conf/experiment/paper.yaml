@@ -1,0 +1,16 @@
+# @package _global_
+# The paper's experiment (§IV) as a sweep: `python -m pso_payload.run experiment=paper`
+# (multirun by default). Command-line values win over these, e.g. `experiment=paper seed=0`.
+# Rerunning resumes into the same directory.
+pso:
+  particles: 50
+  iterations: 100
+hydra:
+  mode: MULTIRUN
+  sweep:
+    dir: multirun/paper
+  sweeper:
+    params:
+      variant: classic,tviw,sapso,de
+      seed: 0,1,2
+      layout: paper

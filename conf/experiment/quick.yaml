@@ -1,0 +1,10 @@
+# @package _global_
+# Smoke-test budget: 6 particles x 3 iterations at dt 0.01 s (about a second of compute a job).
+# The horizon stays 60 s: the leader is speed-limited to 2 m/s and the target is 76 m away, so
+# a shorter horizon ends flights before the payload can settle.
+pso:
+  particles: 6
+  iterations: 3
+sim:
+  dt: 0.01
+  horizon: 60.0

@@ -1,0 +1,406 @@
+"""Structured, validated configuration of the Hydra pipeline (``conf/``).
+
+Two layers:
+
+1. *Schema* (this module's ``*Conf`` dataclasses, registered in Hydra's ConfigStore as
+   ``pso_payload_schema``; ``conf/config.yaml`` lists it first in its defaults). Every group file
+   is merged into a typed, closed node, so a typo in a key, a wrong type or a choice outside an
+   enum fails at compose time. :func:`check_overrides` repeats the key check on the command line
+   *before* Hydra runs, with the valid keys (and a close match) in the message.
+2. *Physics* (:func:`build`): the composed config becomes the module dataclasses
+   (``PSOConfig``, ``VehicleParams``, ``ControlParams``, ``LeaderParams``, ``SimConfig``,
+   ``LayoutParams``), whose ``__post_init__`` refuses non-physical values; the message is
+   re-raised as :class:`ConfigError` naming the config key. This happens before any simulation.
+
+``config_hash`` identifies a job's results: it hashes everything that changes them (the whole
+task config except ``job.*``, which holds runtime switches such as resume, threads, progress).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import json
+import re
+from pathlib import Path
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, List, Optional
+
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+from .attitude_control import SCALINGS, AttitudeControlParams
+from .closed_loop import DISTURBANCES, ControlParams, SimConfig
+from .layouts import LAYOUTS, LayoutParams
+from .leader import LeaderParams
+from .plant import VehicleParams
+from .position_control import PositionControlParams
+from .pso import BOUNDARIES, NAN_POLICIES, TVIW_SCHEDULES, VARIANTS, PSOConfig
+
+SCHEMA_NAME = "pso_payload_schema"
+# The shipped configs: src/pso_payload/conf is a symlink to the repository's conf/ (package data
+# in a wheel, where it becomes a real directory); an absolute path works from any cwd.
+CONF_DIR = Path(__file__).resolve().parent / "conf"
+GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "experiment")
+
+
+class ConfigError(ValueError):
+    """A config key or value is invalid; the message names the key and what is allowed."""
+
+
+def _enum(name: str, values) -> type[Enum]:
+    return Enum(name, {v: v for v in values}, module=__name__, qualname=name)
+
+
+# Enums make OmegaConf reject values outside the allowed set with the set in the message.
+VariantName = _enum("VariantName", VARIANTS)
+LayoutName = _enum("LayoutName", LAYOUTS)
+TviwSchedule = _enum("TviwSchedule", TVIW_SCHEDULES)
+Boundary = _enum("Boundary", BOUNDARIES)
+NanPolicy = _enum("NanPolicy", NAN_POLICIES)
+Scaling = _enum("Scaling", SCALINGS)
+Disturbance = _enum("Disturbance", DISTURBANCES)
+
+
+# --------------------------------------------------------------------------- schema
+
+
+@dataclass
+class VariantConf:
+    """Optimiser variant and its coefficients (pso.PSOConfig fields; unused ones are ignored)."""
+
+    name: VariantName = MISSING
+    w: float = 0.6  # classic inertia weight
+    w_min: float = 0.5  # tviw / sapso
+    w_max: float = 0.9
+    c1: float = 2.0  # classic / tviw
+    c2: float = 2.0
+    alpha: float = 4.0  # sapso: c1 + c2 = alpha
+    tviw_schedule: TviwSchedule = TviwSchedule.decreasing
+
+
+@dataclass
+class PSOConf:
+    """Budget and swarm mechanics shared by every variant (pso.PSOConfig fields)."""
+
+    particles: int = 50
+    iterations: int = 100
+    v_max_fraction: float = 0.2
+    boundary: Boundary = Boundary.clip
+    nan_policy: NanPolicy = NanPolicy.worst
+
+
+@dataclass
+class LayoutConf:
+    """A named layout (layouts.make_layout); null fields keep the named layout's LayoutParams."""
+
+    name: LayoutName = MISSING
+    seed: Optional[int] = None  # obstacle draw; null = the layout's fixed seed (not the job seed)
+    start: Optional[List[float]] = None  # payload start [m]; null = paper start
+    target: Optional[List[float]] = None  # payload target [m]; null = paper target
+    n_static: Optional[int] = None
+    n_moving: Optional[int] = None
+    n_blockers: Optional[int] = None
+    box_fraction: Optional[float] = None
+    box_half: Optional[List[float]] = None
+    radius: Optional[List[float]] = None
+    z: Optional[List[float]] = None
+    region: Optional[List[List[float]]] = None
+    speed: Optional[List[float]] = None
+    min_separation: Optional[float] = None
+    clearance: Optional[float] = None
+    moving_horizon: Optional[float] = None
+    max_tries: Optional[int] = None
+
+
+@dataclass
+class VehicleConf:
+    """plant.VehicleParams (SI units)."""
+
+    m_q: float = MISSING
+    inertia: List[float] = MISSING
+    link_masses: List[float] = MISSING
+    link_lengths: List[float] = MISSING
+    g: float = 9.81
+    body_radius: float = 0.25
+    payload_radius: float = 0.05
+    max_thrust_to_weight: float = 2.5
+
+
+@dataclass
+class PositionConf:
+    """position_control.PositionControlParams."""
+
+    lam: List[float] = MISSING
+    k_switch: List[float] = MISSING
+    phi: List[float] = MISSING
+    max_tilt: float = 0.6
+
+
+@dataclass
+class AttitudeConf:
+    """attitude_control.AttitudeControlParams."""
+
+    kp: List[float] = MISSING
+    kd: List[float] = MISSING
+    ki: List[float] = MISSING
+    scaling: Scaling = MISSING
+    integral_limit: float = 0.5
+
+
+@dataclass
+class ControlConf:
+    position: PositionConf = field(default_factory=PositionConf)
+    attitude: AttitudeConf = field(default_factory=AttitudeConf)
+
+
+@dataclass
+class PlannerConf:
+    """leader.LeaderParams (IAPF and leader dynamics)."""
+
+    rho0: float = 5.0
+    n_exp: float = 1.0
+    damping: float = 1.0
+    v_max: float = 2.0
+    a_max: float = 2.0
+    rho_min: float = 0.05
+    stuck_speed: float = 0.02
+    stuck_time: float = 5.0
+    stuck_radius: float = 1.0
+
+
+@dataclass
+class SimConf:
+    """closed_loop.SimConfig."""
+
+    dt: float = 0.005
+    horizon: float = 60.0
+    early_stop: bool = True
+    stop_radius: float = 0.05
+    stop_speed: float = 0.05
+    stop_hold: float = 2.0
+    settle_radius: float = 0.25
+    tilt_limit: float = 1.2
+    position_limit: float = 1e4
+    clearance_cap: float = 10.0
+    penalty_scale: float = 1.0
+    disturbance: Disturbance = Disturbance.none
+    force_dis: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    torque_dis: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    gust_std: float = 0.5
+    gust_tau: float = 2.0
+    disturbance_seed: int = 0
+    record_every: int = 4
+
+
+@dataclass
+class JobConf:
+    """Runtime switches; not part of the config hash (they do not change results)."""
+
+    resume: bool = True  # skip when complete outputs exist for the same config hash
+    record: bool = True  # write recording.rrd
+    threads: Optional[int] = None  # numba threads; null = from NUMBA/OMP/SLURM env, else all cores
+    progress: bool = True  # tqdm bar (shown on a terminal only)
+
+
+@dataclass
+class PipelineConf:
+    variant: VariantConf = MISSING
+    layout: LayoutConf = MISSING
+    vehicle: VehicleConf = MISSING
+    control: ControlConf = MISSING
+    planner: PlannerConf = MISSING
+    pso: PSOConf = MISSING
+    sim: SimConf = MISSING
+    seed: int = 0  # optimiser seed (numpy Generator); the obstacle layout has its own (layout.seed)
+    job: JobConf = field(default_factory=JobConf)
+
+
+def register() -> None:
+    """Store the schema in Hydra's ConfigStore (idempotent)."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name=SCHEMA_NAME, node=PipelineConf)
+
+
+register()
+
+
+# --------------------------------------------------------------------------- command-line keys
+
+
+def _fields(cls) -> dict[str, Any]:
+    return {f.name: f for f in dataclasses.fields(cls)}
+
+
+def _schema_child(cls, name: str):
+    f = _fields(cls)[name]
+    t = f.type if not isinstance(f.type, str) else eval(f.type, globals())  # noqa: S307 (own annotations)
+    return t if dataclasses.is_dataclass(t) else None
+
+
+def check_key(key: str) -> None:
+    """Raise ConfigError if the dotted ``key`` is not in the schema (valid keys in the message)."""
+    cls, path = PipelineConf, []
+    for part in key.split("."):
+        names = _fields(cls) if cls is not None else {}
+        if cls is None or part not in names:
+            where = ".".join(path) or "the top level"
+            if cls is None:
+                raise ConfigError(f"unknown config key {key!r}: {'.'.join(path)} is a value, not a group of keys")
+            close = difflib.get_close_matches(part, list(names), n=1)
+            hint = f" (did you mean {'.'.join([*path, close[0]])!r}?)" if close else ""
+            raise ConfigError(f"unknown config key {key!r}{hint}; valid keys under {where}: {', '.join(names)}")
+        path.append(part)
+        cls = _schema_child(cls, part)
+
+
+def check_overrides(argv: list[str]) -> None:
+    """Check the keys of command-line overrides against the schema before Hydra composes.
+
+    Skips hydra options and flags, ``hydra.*`` keys, group choices (``variant=tviw``), appends
+    (``+key``) and deletions (``~key``); Hydra itself reports unknown group options with the list
+    of available ones.
+    """
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    items = [a for a in argv if not a.startswith("-") and "=" in a]
+    try:
+        overrides = OverridesParser.create().parse_overrides(items)
+    except Exception:  # let Hydra report syntax errors itself
+        return
+    for o in overrides:
+        key = o.key_or_group
+        if key.startswith("hydra") or o.package is not None or o.is_delete():
+            continue
+        if key in GROUPS or "/" in key:
+            continue
+        check_key(key)  # also for +key / ++key: the schema is closed, an appended key is a typo too
+
+
+# --------------------------------------------------------------------------- build
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    """The validated module dataclasses of one job."""
+
+    variant: str
+    seed: int
+    layout: str
+    layout_seed: Optional[int]
+    layout_overrides: dict
+    pso: PSOConfig
+    vehicle: VehicleParams
+    control: ControlParams
+    planner: LeaderParams
+    sim: SimConfig
+
+    def scenario(self):
+        """Build the layout (may raise RuntimeError for an infeasible override)."""
+        from .layouts import make_layout
+
+        return make_layout(self.layout, seed=self.layout_seed, **self.layout_overrides)
+
+
+_PSO_GROUP = {f.name for f in dataclasses.fields(PSOConf)}
+_FIRST_WORD = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)")
+
+
+def _plain(node) -> Any:
+    return OmegaConf.to_container(node, resolve=True, enum_to_str=True) if isinstance(node, DictConfig) else node
+
+
+def _tuples(d: dict) -> dict:
+    return {k: (tuple(tuple(x) if isinstance(x, list) else x for x in v) if isinstance(v, list) else v)
+            for k, v in d.items()}
+
+
+def _make(key: str, cls, kwargs: dict):
+    try:
+        return cls(**kwargs)
+    except (ValueError, TypeError) as exc:
+        msg = str(exc)
+        if cls is PSOConfig:  # pso.py names bare fields: map them to the config key
+            m = _FIRST_WORD.match(msg)
+            if m and m.group(1) in {f.name for f in dataclasses.fields(PSOConfig)}:
+                group = "pso" if m.group(1) in _PSO_GROUP else "variant"
+                if m.group(1) == "variant":
+                    msg = "variant.name" + msg[len("variant"):]
+                else:
+                    msg = f"{group}.{msg}"
+        elif cls is LayoutParams:
+            msg = msg.replace("LayoutParams.", "layout.")
+        if not msg.startswith(tuple(f"{g}." for g in GROUPS)):
+            msg = f"{key}: {msg}"
+        raise ConfigError(msg) from exc
+
+
+def _check_unknown(node: dict, cls, path: str = "") -> None:
+    """Every key of the composed config must be in the schema (catches ``+key=value`` typos)."""
+    names = _fields(cls)
+    for k, val in node.items():
+        where = f"{path}.{k}" if path else k
+        if k not in names:
+            close = difflib.get_close_matches(k, list(names), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(f"unknown config key {where!r}{hint}; valid keys under {path or 'the top level'}: "
+                              f"{', '.join(names)}")
+        child = _schema_child(cls, k)
+        if child is not None and isinstance(val, dict):
+            _check_unknown(val, child, where)
+
+
+def build(cfg: DictConfig) -> JobSpec:
+    """Turn a composed config into validated module dataclasses; ConfigError names the key."""
+    c = _plain(cfg)
+    c.pop("hydra", None)
+    _check_unknown(c, PipelineConf)
+    missing = [g for g in ("variant", "layout", "vehicle", "control", "planner", "pso", "sim") if g not in c]
+    if missing:
+        raise ConfigError(f"config lacks group(s) {missing}; compose it from conf/config.yaml")
+    v, p = c["variant"], c["pso"]
+    pso = _make("variant", PSOConfig, dict(
+        variant=v["name"], particles=p["particles"], iterations=p["iterations"], w=v["w"], w_min=v["w_min"],
+        w_max=v["w_max"], c1=v["c1"], c2=v["c2"], alpha=v["alpha"], tviw_schedule=v["tviw_schedule"],
+        v_max_fraction=p["v_max_fraction"], boundary=p["boundary"], nan_policy=p["nan_policy"]))
+    vehicle = _make("vehicle", VehicleParams, _tuples(c["vehicle"]))
+    control = ControlParams(
+        position=_make("control.position", PositionControlParams, _tuples(c["control"]["position"])),
+        attitude=_make("control.attitude", AttitudeControlParams, _tuples(c["control"]["attitude"])))
+    planner = _make("planner", LeaderParams, dict(c["planner"]))
+    sim = _make("sim", SimConfig, _tuples(c["sim"]))
+    lay = dict(c["layout"])
+    name, layout_seed = lay.pop("name"), lay.pop("seed")
+    overrides = {k: val for k, val in _tuples(lay).items() if val is not None}
+    params = {k: val for k, val in overrides.items() if k not in ("start", "target")}
+    if params:  # validate the overridden LayoutParams now, before any simulation
+        from .layouts import layout_params
+
+        _make("layout", LayoutParams, {**dataclasses.asdict(layout_params(name)), **params})
+    seed = c.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
+    return JobSpec(variant=pso.variant, seed=seed, layout=name, layout_seed=layout_seed,
+                   layout_overrides=overrides, pso=pso, vehicle=vehicle, control=control, planner=planner, sim=sim)
+
+
+def config_hash(cfg: DictConfig) -> str:
+    """sha256 (first 16 hex digits) of the resolved task config without ``job`` and ``hydra``."""
+    c = _plain(cfg)
+    c = {k: val for k, val in c.items() if k not in ("job", "hydra")}
+    text = json.dumps(c, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def compose(overrides: list[str] | None = None, config_name: str = "config", return_hydra_config: bool = False):
+    """Compose the shipped config with Hydra's compose API (tests, notebooks, scripts)."""
+    from hydra import compose as _compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return _compose(config_name=config_name, overrides=list(overrides or []),
+                        return_hydra_config=return_hydra_config)
