@@ -1,0 +1,133 @@
+"""Statistics of the report: paired comparisons of the variants over seeds (and layouts).
+
+The paper shows one run per variant. Here every variant is run on the same seeds (the seed drives
+the optimiser only; the obstacle field is fixed per layout), so two variants are compared on
+*pairs* (same layout, same seed) with the Wilcoxon signed-rank test, a matched-pairs
+rank-biserial correlation as the effect size, and Holm's step-down correction over every
+comparison of one family (one layout, or all layouts pooled).
+
+Conventions (also written into the report):
+
+* ``d = a - b`` per pair (for J: negative = ``a`` better).
+* rank-biserial ``r = (R+ - R-) / (R+ + R-)`` over the non-zero ``|d|`` ranks, in [-1, 1];
+  ``r = -1``: ``a`` lower in every pair; 0: no tendency.
+* A two-sided exact Wilcoxon test on ``n`` non-zero pairs cannot give p < 0.05 below
+  ``n = 6`` (its smallest p is ``2 / 2**n``: 0.0625 at n = 5), so below :data:`MIN_PAIRS` no
+  p-value is reported ("n/a (n = k)"), only the effect size and the median difference.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+ALPHA = 0.05
+MIN_PAIRS = 6  # smallest n whose two-sided exact Wilcoxon p can fall below 0.05
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm step-down adjusted p-values (same order as the input); NaN entries stay NaN and are not counted.
+
+    Sorted ascending ``p_(1) <= ... <= p_(m)``: ``adj_(i) = max_{j <= i} min(1, (m - j + 1) p_(j))``.
+    """
+    p = np.asarray(pvalues, dtype=np.float64)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    m = ok.size
+    if m == 0:
+        return out
+    order = ok[np.argsort(p[ok], kind="stable")]
+    running = 0.0
+    for rank, idx in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[idx]))
+        out[idx] = running
+    return out
+
+
+def rank_biserial(d) -> float:
+    """Matched-pairs rank-biserial correlation of differences ``d`` (zeros dropped); NaN if all are zero."""
+    d = np.asarray(d, dtype=np.float64)
+    d = d[d != 0]
+    if d.size == 0:
+        return math.nan
+    ranks = stats.rankdata(np.abs(d))
+    plus, minus = ranks[d > 0].sum(), ranks[d < 0].sum()
+    return float((plus - minus) / (plus + minus))
+
+
+@dataclass(frozen=True)
+class PairedTest:
+    n: int  # pairs
+    n_nonzero: int  # pairs with a != b (the Wilcoxon sample)
+    median_a: float
+    median_b: float
+    median_diff: float  # median of a - b
+    a_lower: int  # pairs with a < b
+    statistic: float  # Wilcoxon W (NaN when not tested)
+    p: float  # two-sided (NaN when not tested)
+    effect: float  # rank-biserial r of a - b
+    tested: bool
+    note: str  # "" or why no p-value
+
+
+def paired_test(a, b, min_pairs: int = MIN_PAIRS) -> PairedTest:
+    """Two-sided Wilcoxon signed-rank test of paired samples ``a``, ``b`` (NaN pairs must be removed first)."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError(f"paired samples need equal 1-D shapes, got {a.shape} and {b.shape}")
+    if not (np.isfinite(a).all() and np.isfinite(b).all()):
+        raise ValueError("paired samples must be finite (drop incomplete pairs first)")
+    d = a - b
+    n, nz = d.size, int(np.count_nonzero(d))
+    common = dict(n=n, n_nonzero=nz, median_a=_median(a), median_b=_median(b), median_diff=_median(d),
+                  a_lower=int((d < 0).sum()), effect=rank_biserial(d) if nz else 0.0)
+    if nz == 0 and n >= min_pairs:
+        return PairedTest(statistic=0.0, p=1.0, tested=True, note="identical in every pair", **common)
+    if nz < min_pairs:
+        return PairedTest(statistic=math.nan, p=math.nan, tested=False, note=f"n/a (n = {nz})", **common)
+    res = stats.wilcoxon(a, b, zero_method="wilcox", alternative="two-sided")
+    return PairedTest(statistic=float(res.statistic), p=float(res.pvalue), tested=True, note="", **common)
+
+
+def _median(x) -> float:
+    x = np.asarray(x, dtype=np.float64)
+    return float(np.median(x)) if x.size else math.nan
+
+
+def compare_variants(df: pd.DataFrame, value: str, variants, pair_on=("layout", "seed"),
+                     family: str = "all", min_pairs: int = MIN_PAIRS, alpha: float = ALPHA) -> pd.DataFrame:
+    """Every pair of ``variants`` on column ``value`` of ``df`` (one row per job), paired on ``pair_on``.
+
+    Rows with a NaN ``value`` are dropped pair-wise. Holm's correction runs over the tested rows of
+    this table (one family). Returns one row per pair with :class:`PairedTest` fields, ``p_holm``,
+    ``significant`` and a plain-words ``verdict``.
+    """
+    key = list(pair_on)
+    wide = df.pivot_table(index=key, columns="variant", values=value, aggfunc="first")
+    rows = []
+    for va, vb in itertools.combinations([v for v in variants if v in wide.columns], 2):
+        both = wide[[va, vb]].dropna()
+        t = paired_test(both[va].to_numpy(), both[vb].to_numpy(), min_pairs=min_pairs)
+        rows.append({"family": family, "value": value, "a": va, "b": vb, **asdict(t)})
+    out = pd.DataFrame(rows, columns=["family", "value", "a", "b", *PairedTest.__dataclass_fields__])
+    out["p_holm"] = holm(out["p"].to_numpy()) if len(out) else []
+    out["significant"] = out["p_holm"] < alpha
+    out["verdict"] = [_verdict(r, alpha) for r in out.itertuples()]
+    return out
+
+
+def _verdict(r, alpha: float) -> str:
+    if not r.tested:
+        return f"not tested: {r.note}"
+    if r.n_nonzero == 0:
+        return "no difference (identical in every pair)"
+    if r.p_holm < alpha:
+        side = "lower" if r.effect < 0 else "higher"  # the direction the ranks (and the test) see
+        return f"{r.a} {side} than {r.b} (significant, Holm p = {r.p_holm:.3g})"
+    return f"not significant (Holm p = {r.p_holm:.3g})"
