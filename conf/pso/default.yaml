@@ -1,4 +1,5 @@
-# Budget (paper §IV: 50 particles, 100 iterations = 5,000 closed-loop flights per job).
+# Budget, paper §IV: 50 particles x 100 iterations = 5,000 closed-loop flights per job
+# (other fields: pso.PSOConfig defaults).
 particles: 50
 iterations: 100
 v_max_fraction: 0.2  # velocity clamp = fraction of each gain's range

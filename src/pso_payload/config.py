@@ -20,9 +20,12 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import hashlib
 import json
 import re
+import types
+import typing
 from pathlib import Path
 from dataclasses import dataclass, field
 from enum import Enum
@@ -64,139 +67,97 @@ Disturbance = _enum("Disturbance", DISTURBANCES)
 
 
 # --------------------------------------------------------------------------- schema
+#
+# The group schemas are generated from the module dataclasses (field names, types and defaults),
+# so a field added to e.g. SimConfig is a config key at once and the defaults cannot drift:
+# ``sim=default`` *is* ``SimConfig()``. Tuples become lists; string fields with a fixed set of
+# choices become enums.
+
+_CHOICES = {"variant": VariantName, "tviw_schedule": TviwSchedule, "boundary": Boundary,
+            "nan_policy": NanPolicy, "scaling": Scaling, "disturbance": Disturbance}
 
 
-@dataclass
-class VariantConf:
-    """Optimiser variant and its coefficients (pso.PSOConfig fields; unused ones are ignored)."""
-
-    name: VariantName = MISSING
-    w: float = 0.6  # classic inertia weight
-    w_min: float = 0.5  # tviw / sapso
-    w_max: float = 0.9
-    c1: float = 2.0  # classic / tviw
-    c2: float = 2.0
-    alpha: float = 4.0  # sapso: c1 + c2 = alpha
-    tviw_schedule: TviwSchedule = TviwSchedule.decreasing
-
-
-@dataclass
-class PSOConf:
-    """Budget and swarm mechanics shared by every variant (pso.PSOConfig fields)."""
-
-    particles: int = 50
-    iterations: int = 100
-    v_max_fraction: float = 0.2
-    boundary: Boundary = Boundary.clip
-    nan_policy: NanPolicy = NanPolicy.worst
+def _oc_type(t):
+    """Python annotation -> an OmegaConf-supported annotation."""
+    origin, args = typing.get_origin(t), typing.get_args(t)
+    if t in (int, float, bool, str):
+        return t
+    if t in (tuple, list):
+        return List[Any]
+    if origin in (tuple, list):
+        inner = [a for a in args if a is not Ellipsis]
+        if inner and all(a == inner[0] for a in inner) and inner[0] in (int, float, bool, str):
+            return List[inner[0]]
+        return List[Any]
+    if origin in (typing.Union, types.UnionType) and type(None) in args:
+        rest = [a for a in args if a is not type(None)]
+        return Optional[_oc_type(rest[0])] if len(rest) == 1 else Any
+    return Any
 
 
-@dataclass
-class LayoutConf:
-    """A named layout (layouts.make_layout); null fields keep the named layout's LayoutParams."""
-
-    name: LayoutName = MISSING
-    seed: Optional[int] = None  # obstacle draw; null = the layout's fixed seed (not the job seed)
-    start: Optional[List[float]] = None  # payload start [m]; null = paper start
-    target: Optional[List[float]] = None  # payload target [m]; null = paper target
-    n_static: Optional[int] = None
-    n_moving: Optional[int] = None
-    n_blockers: Optional[int] = None
-    box_fraction: Optional[float] = None
-    box_half: Optional[List[float]] = None
-    radius: Optional[List[float]] = None
-    z: Optional[List[float]] = None
-    region: Optional[List[List[float]]] = None
-    speed: Optional[List[float]] = None
-    min_separation: Optional[float] = None
-    clearance: Optional[float] = None
-    moving_horizon: Optional[float] = None
-    max_tries: Optional[int] = None
+def _listify(v):
+    return [_listify(x) for x in v] if isinstance(v, (tuple, list)) else v
 
 
-@dataclass
-class VehicleConf:
-    """plant.VehicleParams (SI units)."""
+def _schema(name: str, cls, *, only=None, exclude=(), rename=None, optional=False, extra=(), doc=""):
+    """A schema dataclass mirroring ``cls`` (see above); ``optional``: every field None by default."""
+    rename = rename or {}
+    hints = typing.get_type_hints(cls)
+    defaults = cls()
+    specs = list(extra)
+    for f in dataclasses.fields(cls):
+        if (only is not None and f.name not in only) or f.name in exclude:
+            continue
+        key = rename.get(f.name, f.name)
+        t, value = _oc_type(hints[f.name]), getattr(defaults, f.name)
+        if f.name in _CHOICES:
+            t, value = _CHOICES[f.name], _CHOICES[f.name](value)
+        if optional:
+            t, value = Optional[t], None
+        if isinstance(value, (tuple, list)):
+            specs.append((key, t, field(default_factory=functools.partial(_listify, value))))
+        else:
+            specs.append((key, t, field(default=value)))
+    new = dataclasses.make_dataclass(name, specs)
+    new.__module__ = __name__
+    new.__doc__ = doc or f"Schema of {cls.__module__}.{cls.__name__}."
+    new.__qualname__ = name
+    globals()[name] = new  # picklable by reference (joblib, ray and submitit pickle the config)
+    return new
 
-    m_q: float = MISSING
-    inertia: List[float] = MISSING
-    link_masses: List[float] = MISSING
-    link_lengths: List[float] = MISSING
-    g: float = 9.81
-    body_radius: float = 0.25
-    payload_radius: float = 0.05
-    max_thrust_to_weight: float = 2.5
 
-
-@dataclass
-class PositionConf:
-    """position_control.PositionControlParams."""
-
-    lam: List[float] = MISSING
-    k_switch: List[float] = MISSING
-    phi: List[float] = MISSING
-    max_tilt: float = 0.6
-
-
-@dataclass
-class AttitudeConf:
-    """attitude_control.AttitudeControlParams."""
-
-    kp: List[float] = MISSING
-    kd: List[float] = MISSING
-    ki: List[float] = MISSING
-    scaling: Scaling = MISSING
-    integral_limit: float = 0.5
+PSO_GROUP_FIELDS = ("particles", "iterations", "v_max_fraction", "boundary", "nan_policy")
+# variant.*: the variant's name and coefficients (every other PSOConfig field)
+VariantConf = _schema("VariantConf", PSOConfig, exclude=PSO_GROUP_FIELDS, rename={"variant": "name"},
+                      doc="variant.*: optimiser variant (pso.VARIANTS) and its coefficients (unused ones ignored).")
+# pso.*: budget and swarm mechanics shared by every variant
+PSOConf = _schema("PSOConf", PSOConfig, only=PSO_GROUP_FIELDS,
+                  doc="pso.*: budget (particles x iterations evaluations) and swarm mechanics.")
+# layout.*: a named layout; every LayoutParams field is an optional override (null = keep the named layout's)
+LayoutConf = _schema("LayoutConf", LayoutParams, optional=True, extra=(
+    ("name", LayoutName, field(default=MISSING)),
+    ("seed", Optional[int], field(default=None)),  # obstacle draw; null = the layout's fixed seed
+    ("start", Optional[List[float]], field(default=None)),  # payload start [m]; null = paper start
+    ("target", Optional[List[float]], field(default=None)),  # payload target [m]; null = paper target
+), doc="layout.*: named layout (layouts.make_layout); null fields keep the named layout's LayoutParams.")
+VehicleConf = _schema("VehicleConf", VehicleParams)
+PositionConf = _schema("PositionConf", PositionControlParams)
+AttitudeConf = _schema("AttitudeConf", AttitudeControlParams)
+PlannerConf = _schema("PlannerConf", LeaderParams)
+SimConf = _schema("SimConf", SimConfig)
 
 
 @dataclass
 class ControlConf:
+    """control.*: closed_loop.ControlParams(position, attitude)."""
+
     position: PositionConf = field(default_factory=PositionConf)
     attitude: AttitudeConf = field(default_factory=AttitudeConf)
 
 
 @dataclass
-class PlannerConf:
-    """leader.LeaderParams (IAPF and leader dynamics)."""
-
-    rho0: float = 5.0
-    n_exp: float = 1.0
-    damping: float = 1.0
-    v_max: float = 2.0
-    a_max: float = 2.0
-    rho_min: float = 0.05
-    stuck_speed: float = 0.02
-    stuck_time: float = 5.0
-    stuck_radius: float = 1.0
-
-
-@dataclass
-class SimConf:
-    """closed_loop.SimConfig."""
-
-    dt: float = 0.005
-    horizon: float = 60.0
-    early_stop: bool = True
-    stop_radius: float = 0.05
-    stop_speed: float = 0.05
-    stop_hold: float = 2.0
-    settle_radius: float = 0.25
-    tilt_limit: float = 1.2
-    position_limit: float = 1e4
-    clearance_cap: float = 10.0
-    penalty_scale: float = 1.0
-    disturbance: Disturbance = Disturbance.none
-    force_dis: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    torque_dis: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    gust_std: float = 0.5
-    gust_tau: float = 2.0
-    disturbance_seed: int = 0
-    record_every: int = 4
-
-
-@dataclass
 class JobConf:
-    """Runtime switches; not part of the config hash (they do not change results)."""
+    """job.*: runtime switches; not part of the config hash (they do not change results)."""
 
     resume: bool = True  # skip when complete outputs exist for the same config hash
     record: bool = True  # write recording.rrd
@@ -206,13 +167,13 @@ class JobConf:
 
 @dataclass
 class PipelineConf:
-    variant: VariantConf = MISSING
+    variant: VariantConf = field(default_factory=VariantConf)
     layout: LayoutConf = MISSING
-    vehicle: VehicleConf = MISSING
-    control: ControlConf = MISSING
-    planner: PlannerConf = MISSING
-    pso: PSOConf = MISSING
-    sim: SimConf = MISSING
+    vehicle: VehicleConf = field(default_factory=VehicleConf)
+    control: ControlConf = field(default_factory=ControlConf)
+    planner: PlannerConf = field(default_factory=PlannerConf)
+    pso: PSOConf = field(default_factory=PSOConf)
+    sim: SimConf = field(default_factory=SimConf)
     seed: int = 0  # optimiser seed (numpy Generator); the obstacle layout has its own (layout.seed)
     job: JobConf = field(default_factory=JobConf)
 
@@ -235,8 +196,7 @@ def _fields(cls) -> dict[str, Any]:
 
 
 def _schema_child(cls, name: str):
-    f = _fields(cls)[name]
-    t = f.type if not isinstance(f.type, str) else eval(f.type, globals())  # noqa: S307 (own annotations)
+    t = typing.get_type_hints(cls)[name]
     return t if dataclasses.is_dataclass(t) else None
 
 
@@ -317,7 +277,19 @@ def _tuples(d: dict) -> dict:
             for k, v in d.items()}
 
 
+def _check_lengths(key: str, cls, kwargs: dict) -> None:
+    """Fixed-length tuple fields (``tuple[float, float, float]``) need exactly that many entries."""
+    hints = typing.get_type_hints(cls)
+    for name, value in kwargs.items():
+        t = hints.get(name)
+        args = typing.get_args(t)
+        if typing.get_origin(t) is tuple and args and Ellipsis not in args and isinstance(value, (tuple, list)):
+            if len(value) != len(args):
+                raise ConfigError(f"{key}.{name} must have {len(args)} entries, got {len(value)}: {list(value)}")
+
+
 def _make(key: str, cls, kwargs: dict):
+    _check_lengths("pso" if cls is PSOConfig else key, cls, kwargs)
     try:
         return cls(**kwargs)
     except (ValueError, TypeError) as exc:
