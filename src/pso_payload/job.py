@@ -23,6 +23,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas  # noqa: F401  # pyarrow's pandas shim, imported on first table build anyway
+import rerun  # noqa: F401  # ~0.3 s import: process start-up (once per worker), not a per-job recording cost
 from omegaconf import DictConfig
 
 from . import __version__

@@ -449,14 +449,19 @@ def write_recording(path: str | os.PathLike, scenario, traj, result, *, payload_
 
 
 def read_recording(path: str | os.PathLike) -> dict[str, Any]:
-    """Summarise an .rrd with rerun's reader: {"entities": {path: {"rows", "static_rows", "timelines"}},
-    "recordings": n, "blueprints": n}."""
+    """Summarise an .rrd with rerun's reader.
+
+    Returns {"entities": {path: {"rows", "static_rows", "chunks", "timelines"}}, "recordings": n,
+    "blueprints": n}; ``rows`` counts temporal rows (one per logged time), ``chunks`` shows that the
+    data went in columnar (a handful of chunks per entity, not one per step).
+    """
     from rerun.chunk import RrdReader
 
     reader = RrdReader(str(path))
     entities: dict[str, dict[str, Any]] = {}
     for chunk in reader.stream().to_chunks():
-        e = entities.setdefault(chunk.entity_path, {"rows": 0, "static_rows": 0, "timelines": set()})
+        e = entities.setdefault(chunk.entity_path, {"rows": 0, "static_rows": 0, "chunks": 0, "timelines": set()})
+        e["chunks"] += 1
         if chunk.is_static:
             e["static_rows"] += chunk.num_rows
         else:
