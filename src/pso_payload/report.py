@@ -51,6 +51,7 @@ PAPER_GAINS = {
     "tviw": (0.0656, 0.0654, 0.0653, 0.0146, 0.0146, 0.014),
     "classic": (0.0622, 0.0625, 0.0624, 0.0086, 0.0085, 0.0086),
 }
+GRAZE_M = 0.05  # a final flight closer than this to an obstacle "grazes" it (README text)
 SETTLE_BAND_M = 0.25  # per-axis settling: last time |e_axis| > this (the simulator's settling band)
 NEEDED = {
     CONVERGENCE: ("iteration", "gbest"),
@@ -423,34 +424,46 @@ def convergence_curves(jobs: list[Job]) -> np.ndarray:
 
 
 def fig3(out: Path, stem: str, layout: str, groups: dict[str, list[Job]]) -> dict:
+    """(a) gbest J, median over seeds with the IQR band (log y if it spans > 10x); (b) the same minus the best
+    final J of any run on the layout, on a log axis (the variants often differ by far less than J itself)."""
     plt = _plt()
     from matplotlib.ticker import MaxNLocator
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    curves = {var: convergence_curves(jobs) for var, jobs in groups.items()}
+    j_star = min(float(np.nanmin(c[:, -1])) for c in curves.values())
+    floor = max(abs(j_star) * 1e-7, 1e-12)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.4))
     lo_hi, finals, band = [], {}, False
-    for var, jobs in groups.items():
-        c = convergence_curves(jobs)
+    for var, c in curves.items():
         it = np.arange(c.shape[1])
         med = np.nanmedian(c, axis=0)
         finals[var] = float(med[-1])
-        ax.plot(it, med, color=COLOR.get(var), ls="--" if var == "de" else "-",
-                label=f"{LABEL.get(var, var)} (n = {len(jobs)})")
-        if len(jobs) > 1:
+        style = dict(color=COLOR.get(var), ls="--" if var == "de" else "-")
+        ax.plot(it, med, label=f"{LABEL.get(var, var)} (n = {c.shape[0]})", **style)
+        bx.plot(it, np.maximum(med - j_star, floor), **style)
+        lo_hi += [med.min(), med.max()]
+        if c.shape[0] > 1:
             q1, q3 = np.nanpercentile(c, [25, 75], axis=0)
             ax.fill_between(it, q1, q3, color=COLOR.get(var), alpha=0.2, lw=0)
+            bx.fill_between(it, np.maximum(q1 - j_star, floor), np.maximum(q3 - j_star, floor), color=COLOR.get(var),
+                            alpha=0.2, lw=0)
             lo_hi += [q1.min(), q3.max()]
             band = True
-        lo_hi += [med.min(), med.max()]
     log = bool(min(lo_hi) > 0 and max(lo_hi) / min(lo_hi) > 10)
     if log:
         ax.set_yscale("log")
-    ax.set(xlabel="iteration (0 = initial swarm)", ylabel="global-best fitness J",
-           title=f"Fig. 3: fitness convergence, layout '{layout}'" + (" (median, IQR band)" if band else ""))
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.grid(alpha=0.3)
+    bx.set_yscale("log")
+    ax.set(ylabel="global-best fitness J", title="(a) global-best J" + (" (median, IQR band)" if band else ""))
+    bx.set(ylabel=f"J - J*  (J* = {j_star:.1f})", title="(b) excess over the best final J of any run (log)")
+    for a in (ax, bx):
+        a.set_xlabel("iteration (0 = initial swarm)")
+        a.xaxis.set_major_locator(MaxNLocator(integer=True))
+        a.grid(alpha=0.3)
     ax.legend()
+    fig.suptitle(f"Fig. 3: fitness convergence, layout '{layout}'")
+    fig.tight_layout()
     _save(fig, out, stem)
-    return {"log": log, "final_median": finals}
+    return {"log": log, "final_median": finals, "j_star": j_star}
 
 
 def _draw_obstacles(ax, obs: pd.DataFrame, t_final: float) -> None:
@@ -484,10 +497,10 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
     fig, axes = plt.subplots(1, 2, figsize=(10, 7))
     for ax, who, title in zip(axes, ("quad", "payload"), ("(a) quadrotor position", "(b) payload position")):
         _draw_obstacles(ax, obs, t_final)
-        for var, j in reps.items():
+        for k, (var, j) in enumerate(reps.items()):  # widest first, so overlapping paths stay visible
             tr = j.trajectory
-            ax.plot(tr[f"{who}_x_m"], tr[f"{who}_y_m"], color=COLOR.get(var), lw=1.5, zorder=3,
-                    label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})")
+            ax.plot(tr[f"{who}_x_m"], tr[f"{who}_y_m"], color=COLOR.get(var), lw=max(4.0 - 0.9 * k, 1.0), zorder=3,
+                    ls="--" if var == "de" else "-", label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})")
         if start and target:
             ax.plot(*start[:2], "ks", ms=7, zorder=4, label="start")
             ax.plot(*target[:2], "r*", ms=13, zorder=4, label="target")
@@ -499,9 +512,9 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
     handles += [Patch(fc="0.7", ec="0.4", label="fixed obstacle"),
                 Patch(fc="#f7a8d0", ec="#d0508f", label="moving, initial (t = 0)"),
                 Patch(fc="#8e44ad", ec="#5b2c6f", alpha=0.6, label=f"moving, final (t = {t_final:.1f} s)")]
-    fig.legend(handles=handles, loc="lower center", ncol=4, frameon=False)
     fig.suptitle(f"Fig. 4: x-y plane, layout '{layout}' (median-J seed per variant)")
-    fig.tight_layout(rect=(0, 0.08, 1, 0.96))
+    fig.tight_layout(rect=(0, 0.15, 1, 0.97))
+    fig.legend(handles=handles, loc="lower center", ncol=3, frameon=False, bbox_to_anchor=(0.5, 0.0))
     _save(fig, out, stem)
     return {"t_final": t_final}
 
@@ -555,12 +568,15 @@ def _stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) ->
     return ("significant" if r.significant else "not significant") + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {r.effect:+.2f})"
 
 
-def narrative_layout(layout: str, res: pd.DataFrame, stats: pd.DataFrame, f3: dict, s5: dict, s6: dict) -> list[str]:
+def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats: pd.DataFrame, f3: dict, s5: dict,
+                     s6: dict) -> list[str]:
     lines = []
     fin = f3["final_median"]
     order = sorted(fin, key=fin.get)
+    spread = (fin[order[-1]] - fin[order[0]]) / abs(fin[order[0]]) if fin[order[0]] else math.nan
     lines.append(f"* **Fig. 3.** Median final global-best J, lowest first: "
-                 + ", ".join(f"{LABEL.get(v, v)} {fin[v]:.1f}" for v in order) + "."
+                 + ", ".join(f"{LABEL.get(v, v)} {fin[v]:.1f}" for v in order)
+                 + (f" (highest minus lowest: {100 * spread:.2g} % of J)" if len(order) > 1 else "") + "."
                  + (" The y axis is logarithmic (the curves span more than a factor 10)." if f3["log"] else ""))
     pso = [v for v in ("classic", "tviw", "sapso") if v in fin]
     if "classic" in pso and len(pso) > 1:
@@ -578,15 +594,18 @@ def narrative_layout(layout: str, res: pd.DataFrame, stats: pd.DataFrame, f3: di
                      f"{'below' if fin['de'] < fin[best_pso] else 'above'} the best PSO variant "
                      f"({LABEL[best_pso]}, {fin[best_pso]:.1f}); {_stat_phrase(stats, layout, 'J', 'de', best_pso)}.")
     r = res.set_index("variant")
+    grazing = int((df_lay["min_clearance_m"] < GRAZE_M).sum())
     clear = {v: r.loc[v, "min_clearance_m_median"] for v in r.index}
     ferr = {v: r.loc[v, "final_error_m_median"] for v in r.index}
     if "sapso" in clear and len(clear) > 1:
         closest = min(clear, key=clear.get)
         lines.append(f"* **Fig. 4.** The paper says SAPSO's path passes closer to the obstacles and ends nearer the "
-                     f"target. Median minimum clearance: " + ", ".join(f"{LABEL.get(v, v)} {clear[v]:.3f} m" for v in clear)
+                     f"target. Median minimum clearance: " + ", ".join(f"{LABEL.get(v, v)} {clear[v]:.3g} m" for v in clear)
                      + f"; SAPSO {'is' if closest == 'sapso' else 'is not'} the closest. Median final payload error: "
-                     + ", ".join(f"{LABEL.get(v, v)} {ferr[v]:.3f} m" for v in ferr)
-                     + f"; SAPSO {'is' if min(ferr, key=ferr.get) == 'sapso' else 'is not'} the smallest.")
+                     + ", ".join(f"{LABEL.get(v, v)} {ferr[v]:.3g} m" for v in ferr)
+                     + f"; SAPSO {'is' if min(ferr, key=ferr.get) == 'sapso' else 'is not'} the smallest. "
+                     + f"{grazing} of {len(df_lay)} final flights pass within {GRAZE_M * 100:.0f} cm of an obstacle "
+                     "(J rewards speed to the target, not clearance).")
     for fig, settle, what in (("Fig. 5", s5, "payload"), ("Fig. 6", s6, "quadrotor")):
         ok = [v for v in settle if all(math.isfinite(settle[v][a]) for a in "xyz")]
         z_first = [v for v in ok if settle[v]["z"] < min(settle[v]["x"], settle[v]["y"])]
@@ -602,11 +621,15 @@ def narrative_layout(layout: str, res: pd.DataFrame, stats: pd.DataFrame, f3: di
         lines.append(f"* **Settling time** (median over seeds, payload within {SETTLE_BAND_M} m): "
                      + ", ".join(f"{LABEL.get(v, v)} {st[v]:.2f} s" for v in st)
                      + f". The paper says SAPSO and PSO-TVIW settle sooner than classic PSO: here "
-                     + (f"{_names(less)} {'does' if len(less) == 1 else 'do'}" if less else "neither does")
-                     + ("" if len(less) == len(both) else f" and {_names([v for v in both if v not in less])} does not")
-                     + ". " + "; ".join(f"{LABEL[v]} vs classic: {_stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
+                     + _does(less, [v for v in both if v not in less]) + ". " + "; ".join(f"{LABEL[v]} vs classic: {_stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
                                         for v in both) + ".")
     return lines
+
+
+def _does(yes: list[str], no: list[str]) -> str:
+    verb = lambda vs, neg: ("do" if len(vs) > 1 else "does") + (" not" if neg else "")  # noqa: E731
+    parts = [f"{_names(vs)} {verb(vs, neg)}" for vs, neg in ((yes, False), (no, True)) if vs]
+    return ", ".join(parts)
 
 
 def narrative_gains(gains: pd.DataFrame) -> list[str]:
@@ -719,7 +742,7 @@ def _write(inp: Inputs, out: Path) -> dict:
             written["figures"] += names
             reps_txt = ", ".join(f"{LABEL.get(v, v)} seed {j.summary['seed']} (J = {j.summary['J']:.1f}, median of "
                                  f"{len(groups[v])})" for v, j in reps.items())
-            md += [f"## Layout `{lay}`", "", *narrative_layout(lay, res[res.layout == lay], stats, f3, s5, s6), "",
+            md += [f"## Layout `{lay}`", "", *narrative_layout(lay, sub, res[res.layout == lay], stats, f3, s5, s6), "",
                    f"Representative (median-J) seeds in Figs. 4-6: {reps_txt}.", ""]
             caps = [f"Fig. 3: global-best J against iteration (median over seeds, band = interquartile range"
                     f"{', log scale' if f3['log'] else ''}).",

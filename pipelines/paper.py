@@ -1,0 +1,81 @@
+"""Paper pipeline: the paper's sweep (§IV budget, 50 particles x 100 iterations), then reports/paper/.
+
+    python pipelines/paper.py [--seeds 10] [--other-seeds 5] [--layouts paper,sparse,dense,static]
+                              [--variants classic,tviw,sapso,de] [--workers 2]
+                              [--sweep-dir multirun/paper] [--out reports/paper] [--skip-sweep]
+
+Two Hydra sweeps with ``experiment=paper`` and the joblib launcher (``--workers`` processes, numba
+threads = cores // workers in each):
+
+1. layout ``paper``: every variant x seeds 0 .. ``--seeds``-1, into ``<sweep-dir>/paper``;
+2. the other layouts of ``--layouts``: every variant x seeds 0 .. ``--other-seeds``-1, into
+   ``<sweep-dir>/others``;
+
+then ``python -m pso_payload.report <sweep-dir>/paper <sweep-dir>/others --out reports/paper``.
+Resumable: rerunning skips every job whose complete outputs exist for the same config, so an
+interrupted run continues where it stopped (and ``--seeds 20`` adds seeds 10-19 only). A failed
+job does not stop the sweep; the report lists it. Prints how long each stage took.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(cmd: list[str]) -> None:
+    print("+", " ".join(cmd), flush=True)
+    subprocess.run(cmd, cwd=ROOT, check=True)
+
+
+def sweep(sweep_dir: str, variants: str, layouts: list[str], seeds: int, workers: int) -> None:
+    run([sys.executable, "-m", "pso_payload.run", "-m", "experiment=paper", f"variant={variants}",
+         "layout=" + ",".join(layouts), "seed=" + ",".join(map(str, range(seeds))), "hydra/launcher=joblib",
+         f"hydra.launcher.n_jobs={workers}", f"hydra.sweep.dir={sweep_dir}", "job.progress=false"])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=10, help="seeds on the paper layout (0 .. N-1)")
+    ap.add_argument("--other-seeds", type=int, default=5, help="seeds on every other layout")
+    ap.add_argument("--layouts", default="paper,sparse,dense,static", help="comma-separated layouts")
+    ap.add_argument("--variants", default="classic,tviw,sapso,de", help="comma-separated variants")
+    ap.add_argument("--workers", type=int, default=2, help="joblib workers")
+    ap.add_argument("--sweep-dir", default="multirun/paper", help="root of the two sweep directories")
+    ap.add_argument("--out", default="reports/paper", help="report directory")
+    ap.add_argument("--skip-sweep", action="store_true", help="only rebuild the report from existing jobs")
+    a = ap.parse_args(argv)
+    layouts = [x for x in a.layouts.split(",") if x]
+    others = [x for x in layouts if x != "paper"]
+    dirs = ([f"{a.sweep_dir}/paper"] if "paper" in layouts and a.seeds > 0 else []) + \
+           ([f"{a.sweep_dir}/others"] if others and a.other_seeds > 0 else [])
+    t0 = time.perf_counter()
+    times = {}
+    if not a.skip_sweep:
+        if "paper" in layouts and a.seeds > 0:
+            sweep(f"{a.sweep_dir}/paper", a.variants, ["paper"], a.seeds, a.workers)
+            times["sweep paper"] = time.perf_counter() - t0
+        if others and a.other_seeds > 0:
+            t = time.perf_counter()
+            sweep(f"{a.sweep_dir}/others", a.variants, others, a.other_seeds, a.workers)
+            times["sweep " + ",".join(others)] = time.perf_counter() - t
+    dirs = [d for d in dirs if (ROOT / d).is_dir()]
+    if not dirs:
+        print(f"paper pipeline: no sweep directory under {a.sweep_dir}", file=sys.stderr)
+        return 2
+    t = time.perf_counter()
+    run([sys.executable, "-m", "pso_payload.report", *dirs, "--out", a.out])
+    times["report"] = time.perf_counter() - t
+    total = time.perf_counter() - t0
+    print("paper pipeline: " + ", ".join(f"{k} {v / 60:.1f} min" for k, v in times.items())
+          + f"; total {total / 60:.1f} min ({total:.0f} s) -> {a.out}/README.md")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
