@@ -7,6 +7,7 @@ defaults:
 ray:
   init:
     address: null
+    num_cpus: null  # CPUs of the local cluster; null = all
     include_dashboard: false
   remote:
     num_cpus: 1
