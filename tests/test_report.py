@@ -23,7 +23,8 @@ from pso_payload import report as rp
 from pso_payload import report_stats as rs
 
 RUN = [sys.executable, "-m", "pso_payload.run", "-m", "experiment=quick", "job.record=false", "job.progress=false"]
-FIGS = ("fig3_convergence_paper", "fig4_xy_paper", "fig5_payload_error_paper", "fig6_quad_error_paper")
+FIGS = tuple(f"{f}_{lay}" for lay in ("paper", "sparse")
+             for f in ("fig3_convergence", "fig4_xy", "fig5_payload_error", "fig6_quad_error"))
 TABLES = ("results", "gains", "stats", "jobs", "not_used")
 
 
@@ -36,6 +37,7 @@ def _sweep(out: Path, *overrides: str) -> None:
 def sweep(tmp_path_factory):
     root = tmp_path_factory.mktemp("report")
     _sweep(root / "sweep", "variant=classic,sapso", "seed=0,1")
+    _sweep(root / "sparse", "variant=classic,sapso", "seed=0,1", "layout=sparse")
     _sweep(root / "failed", "variant=classic", "seed=5", "layout.n_static=300", "layout.max_tries=3")
     (root / "sweep" / "killed_job" / ".hydra").mkdir(parents=True)  # a job that never wrote its summary
     return root
@@ -44,7 +46,7 @@ def sweep(tmp_path_factory):
 @pytest.fixture(scope="module")
 def report(sweep):
     out = sweep / "reports" / "test"
-    info = rp.build_report([sweep / "sweep", sweep / "failed"], out)
+    info = rp.build_report([sweep / "sweep", sweep / "sparse", sweep / "failed"], out)
     return out, info
 
 
@@ -67,26 +69,29 @@ def test_every_figure_and_table_file_exists(report):
 
 def test_table_values_equal_the_summaries(sweep, report):
     out, _ = report
-    done = pd.DataFrame([s for s in _summaries(sweep / "sweep") if s["complete"]])
-    assert len(done) == 4
-    res = pd.read_csv(out / "results.csv").set_index("variant")
-    gains = pd.read_csv(out / "gains.csv").set_index("variant")
+    done = pd.DataFrame([s for d in ("sweep", "sparse") for s in _summaries(sweep / d) if s["complete"]])
+    assert len(done) == 8 and set(done.layout) == {"paper", "sparse"}
+    res = pd.read_csv(out / "results.csv").set_index(["layout", "variant"])
+    gains = pd.read_csv(out / "gains.csv").set_index(["layout", "variant"])
     jobs = pd.read_csv(out / "jobs.csv")
-    for var, g in done.groupby("variant"):
-        assert res.loc[var, "J_median"] == pytest.approx(float(np.median(g["J"])), rel=1e-12)
-        assert res.loc[var, "n"] == len(g)
-        assert res.loc[var, "collisions"] == int((g["status"] == "collision").sum())
-        assert res.loc[var, "wall_time_s_total"] == pytest.approx(g["wall_time_s"].sum(), rel=1e-12)
+    md = (out / "results.md").read_text()
+    for key, g in done.groupby(["layout", "variant"]):
+        assert res.loc[key, "J_median"] == pytest.approx(float(np.median(g["J"])), rel=1e-12)
+        assert f"{np.median(g['J']):.1f}" in md
+        assert res.loc[key, "n"] == len(g)
+        assert res.loc[key, "collisions"] == int((g["status"] == "collision").sum())
+        assert res.loc[key, "wall_time_s_total"] == pytest.approx(g["wall_time_s"].sum(), rel=1e-12)
         k = pd.DataFrame(list(g["gains"]))
         for name in rp.GAINS:
-            assert gains.loc[var, f"{name}_mean"] == pytest.approx(k[name].mean(), rel=1e-12)
-            assert gains.loc[var, f"{name}_std"] == pytest.approx(k[name].std(ddof=1), rel=1e-12)
-    assert gains.loc["sapso", "k_my_paper"] == 0.0646 and gains.loc["sapso", "k_mz_paper"] == 0.065
-    merged = jobs.merge(done[["variant", "seed", "J"]], on=["variant", "seed"], suffixes=("", "_summary"))
-    assert len(merged) == 4 and (merged["J"] == merged["J_summary"]).all()  # CSV round-trips full precision
-    md = (out / "results.md").read_text()
-    for j in np.median(done.groupby("variant")["J"].apply(list).tolist(), axis=1):
-        assert f"{j:.1f}" in md
+            assert gains.loc[key, f"{name}_mean"] == pytest.approx(k[name].mean(), rel=1e-12)
+            assert gains.loc[key, f"{name}_std"] == pytest.approx(k[name].std(ddof=1), rel=1e-12)
+    assert gains.loc[("paper", "sapso"), "k_my_paper"] == 0.0646 and gains.loc[("paper", "sapso"), "k_mz_paper"] == 0.065
+    merged = jobs.merge(done[["layout", "variant", "seed", "J"]], on=["layout", "variant", "seed"], suffixes=("", "_s"))
+    assert len(merged) == 8 and (merged["J"] == merged["J_s"]).all()  # the CSV round-trips full precision
+    st = pd.read_csv(out / "stats.csv")
+    assert set(st.family) == {"paper", "sparse", "all layouts"}
+    pooled = st[(st.family == "all layouts") & (st.value == "J")].iloc[0]
+    assert pooled.n == 4 and not pooled.tested and pooled.note == "n/a (n = 4)"  # 2 layouts x 2 seeds, paired
 
 
 def test_failed_and_missing_jobs_are_listed(sweep, report):
@@ -97,8 +102,8 @@ def test_failed_and_missing_jobs_are_listed(sweep, report):
     assert (nu.kind == "missing").sum() == 1 and nu[nu.kind == "missing"].iloc[0].path.endswith("killed_job")
     readme = (out / "README.md").read_text()
     assert "1 failed" in readme and "1 missing" in readme and "random_layout" in readme
-    res = pd.read_csv(out / "results.csv").set_index("variant")
-    assert res.loc["classic", "failed_or_missing_jobs"] == 1  # the failed job is counted, not dropped
+    res = pd.read_csv(out / "results.csv").set_index(["layout", "variant"])
+    assert res.loc[("paper", "classic"), "failed_or_missing_jobs"] == 1  # the failed job is counted, not dropped
 
 
 def test_readme_shows_every_figure_and_table_and_the_code_version(sweep, report):
@@ -108,7 +113,7 @@ def test_readme_shows_every_figure_and_table_and_the_code_version(sweep, report)
         assert f"]({stem}.png)" in readme and f"({stem}.pdf)" in readme
     for stem in TABLES:
         assert f"({stem}.csv)" in readme and f"({stem}.tex)" in readme
-    commits = {s["git_commit"] for s in _summaries(sweep / "sweep") if s["complete"]}
+    commits = {s["git_commit"] for s in _summaries(sweep) if s["complete"]}
     assert all(c in readme for c in commits)
     assert "not reproduced" in readme or "reproduced" in readme  # gain sentence generated
     assert "n/a (n = 2)" in readme  # two seeds: too few for a test, said so

@@ -411,7 +411,7 @@ def _plt():
 
 
 def _save(fig, out: Path, stem: str) -> None:
-    fig.savefig(out / f"{stem}.png", dpi=150, bbox_inches="tight")
+    fig.savefig(out / f"{stem}.png", dpi=120, bbox_inches="tight")
     fig.savefig(out / f"{stem}.pdf", bbox_inches="tight", metadata={"CreationDate": None})
     _plt().close(fig)
 
@@ -604,8 +604,8 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
                      + f"; SAPSO {'is' if closest == 'sapso' else 'is not'} the closest. Median final payload error: "
                      + ", ".join(f"{LABEL.get(v, v)} {ferr[v]:.3g} m" for v in ferr)
                      + f"; SAPSO {'is' if min(ferr, key=ferr.get) == 'sapso' else 'is not'} the smallest. "
-                     + f"{grazing} of {len(df_lay)} final flights pass within {GRAZE_M * 100:.0f} cm of an obstacle "
-                     "(J rewards speed to the target, not clearance).")
+                     + f"{grazing} of {len(df_lay)} final flights pass within {GRAZE_M * 100:.0f} cm of an obstacle"
+                     + (" (J = int t |e| dt rewards reaching the target early, not clearance)." if grazing else "."))
     for fig, settle, what in (("Fig. 5", s5, "payload"), ("Fig. 6", s6, "quadrotor")):
         ok = [v for v in settle if all(math.isfinite(settle[v][a]) for a in "xyz")]
         z_first = [v for v in ok if settle[v]["z"] < min(settle[v]["x"], settle[v]["y"])]
@@ -708,7 +708,10 @@ def _write(inp: Inputs, out: Path) -> dict:
     if len(df):
         ver = df.groupby(["package_version", "git_commit"], dropna=False).size()
         md += ["**Code version of the jobs:** " + "; ".join(f"pso-payload {v} at commit `{c}` ({n} jobs)"
-                                                             for (v, c), n in ver.items()) + ".", ""]
+                                                             for (v, c), n in ver.items())
+               + ((" **(mixed code versions: jobs resume by config hash, not by commit; delete the sweep directory to rerun "
+                  "everything on one commit)**") if len(ver) > 1 else "")
+               + ".", ""]
         budget = df.groupby(["particles", "iterations", "dt_s", "horizon_s"], dropna=False).size()
         md += ["**Budget:** " + "; ".join(f"{p} particles x {i} iterations, dt {d} s, horizon {h} s ({n} jobs)"
                                           for (p, i, d, h), n in budget.items())
