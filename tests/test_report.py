@@ -154,6 +154,16 @@ def test_job_in_the_sweep_definition_without_directory_is_missing(sweep, tmp_pat
     assert len(row) == 1 and "multirun.yaml" in row.iloc[0].reason
 
 
+def test_different_obstacles_on_one_layout_are_flagged(sweep, tmp_path):
+    src = _copy(sweep, tmp_path)
+    path = src / "seed=0,variant=sapso" / "obstacles.parquet"
+    obs = pd.read_parquet(path)
+    obs["cx_m"] += 1.0
+    obs.to_parquet(path)
+    rp.build_report([src], tmp_path / "rep")
+    assert "do not all have the same obstacles" in (tmp_path / "rep" / "README.md").read_text()
+
+
 def test_rebuild_replaces_the_old_report(sweep, tmp_path):
     out = tmp_path / "rep"
     out.mkdir()

@@ -333,7 +333,7 @@ def markdown(df: pd.DataFrame) -> str:
 
 _TEX = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
         "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}", "±": r"$\pm$", "–": "--", "≤": r"$\le$",
-        "…": r"\dots{}"}
+        "…": r"\dots{}", "§": r"\S{}"}
 
 
 def latex(df: pd.DataFrame, caption: str, label: str) -> str:
@@ -564,7 +564,7 @@ def _stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) ->
         return ""
     r = r.iloc[0]
     if not r.tested:
-        return f"too few seeds for a test ({r.note})"
+        return f"too few seeds for a test, {r.note}"
     return ("significant" if r.significant else "not significant") + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {r.effect:+.2f})"
 
 
@@ -671,6 +671,13 @@ def narrative_stats(stats: pd.DataFrame) -> list[str]:
 # --------------------------------------------------------------------------- the report
 
 
+def _same_obstacles(jobs: list[Job]) -> bool:
+    cols = ["cx_m", "cy_m", "hx_m", "hy_m", "r_m", "vx_m_s", "vy_m_s"]
+    ref = jobs[0].obstacles[cols].to_numpy(float)
+    return all(j.obstacles[cols].shape == ref.shape and np.allclose(j.obstacles[cols].to_numpy(float), ref)
+               for j in jobs[1:])
+
+
 def _git_commit() -> str | None:
     try:
         p = subprocess.run(["git", "-C", str(Path(__file__).resolve().parent), "rev-parse", "HEAD"],
@@ -743,10 +750,14 @@ def _write(inp: Inputs, out: Path) -> dict:
             s5 = fig_errors(out, names[2], lay, reps, "payload", "Fig. 5: payload position error")
             s6 = fig_errors(out, names[3], lay, reps, "quad", "Fig. 6: quadrotor position error (to its final reference)")
             written["figures"] += names
+            same = _same_obstacles([j for js in groups.values() for j in js])
             reps_txt = ", ".join(f"{LABEL.get(v, v)} seed {j.summary['seed']} (J = {j.summary['J']:.1f}, median of "
                                  f"{len(groups[v])})" for v, j in reps.items())
             md += [f"## Layout `{lay}`", "", *narrative_layout(lay, sub, res[res.layout == lay], stats, f3, s5, s6), "",
                    f"Representative (median-J) seeds in Figs. 4-6: {reps_txt}.", ""]
+            if not same:
+                md += [f"**Warning:** the jobs on layout `{lay}` do not all have the same obstacles (layout overrides?); "
+                       "Fig. 4 shows those of the first representative job.", ""]
             caps = [f"Fig. 3: global-best J against iteration (median over seeds, band = interquartile range"
                     f"{', log scale' if f3['log'] else ''}).",
                     f"Fig. 4: x-y plane, (a) quadrotor and (b) payload. Fixed obstacles grey; moving obstacles at "
