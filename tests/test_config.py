@@ -258,7 +258,8 @@ def test_wheel_ships_the_configs(tmp_path):
     """Build a wheel, unpack it as a site dir first on sys.path, compose from an unrelated cwd."""
     root = Path(__file__).resolve().parents[1]
     src = tmp_path / "src_copy"  # build from a copy: pip builds in-tree and the tree is shared
-    shutil.copytree(root / "src", src / "src", symlinks=True, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+    shutil.copytree(root / "src", src / "src", symlinks=True,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
     shutil.copytree(root / "conf", src / "conf")
     for name in ("pyproject.toml", "README.md", "LICENSE"):
         if (root / name).exists():

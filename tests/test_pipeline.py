@@ -253,7 +253,14 @@ def test_progress_bar_over_iterations(tmp_path, monkeypatch):
 
     err = Tty()
     monkeypatch.setattr(sys, "stderr", err)
-    monkeypatch.setenv("TQDM_MININTERVAL", "0")  # draw every update (tqdm reads TQDM_* defaults)
+    import tqdm
+
+    class EveryUpdate(tqdm.tqdm):  # draw every update: a warm quick job takes less than mininterval
+        def __init__(self, *args, **kwargs):
+            kwargs["mininterval"] = 0
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(tqdm, "tqdm", EveryUpdate)
     cfg = C.compose(["experiment=quick", "job.record=false", "job.progress=true"])
     assert J.run_job(cfg, tmp_path)["complete"]
     text = err.getvalue()

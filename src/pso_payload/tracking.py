@@ -133,7 +133,8 @@ def _table(columns: dict[str, np.ndarray], metadata: dict[str, Any] | None = Non
         unit = unit_of(name) if units else None
         fields.append(pa.field(name, arr.type, metadata={"unit": unit} if unit else None))
         arrays.append(arr)
-    meta = {k: (v if isinstance(v, str) else json.dumps(_json_safe(v), sort_keys=True)) for k, v in (metadata or {}).items()}
+    meta = {k: (v if isinstance(v, str) else json.dumps(_json_safe(v), sort_keys=True))
+            for k, v in (metadata or {}).items()}
     if units:
         meta["units"] = json.dumps({n: unit_of(n) for n in columns if unit_of(n)}, sort_keys=True)
     return pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta or None))
