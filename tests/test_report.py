@@ -229,3 +229,11 @@ def test_table_writers_escape():
     assert "x\\|y" in rp.markdown(df)
     tex = rp.latex(df, "cap_1", "t")
     assert r"a\_b" in tex and r"1 $\pm$ 2 \%" in tex and r"\caption{cap\_1}" in tex
+
+
+def test_file_names_are_the_writers():
+    from pso_payload import tracking as tk
+
+    assert (rp.SUMMARY, rp.CONVERGENCE, rp.TRAJECTORY, rp.OBSTACLES) == (tk.SUMMARY, tk.CONVERGENCE, tk.TRAJECTORY,
+                                                                          tk.OBSTACLES)
+    assert rp.GAINS == tk.GAIN_COLUMNS

@@ -40,7 +40,8 @@ import pyarrow.parquet as pq
 from . import __version__
 from . import report_stats as rs
 
-SUMMARY, CONVERGENCE, TRAJECTORY, OBSTACLES = "summary.json", "convergence.parquet", "trajectory.parquet", "obstacles.parquet"
+SUMMARY, CONVERGENCE = "summary.json", "convergence.parquet"  # the names tracking.py writes
+TRAJECTORY, OBSTACLES = "trajectory.parquet", "obstacles.parquet"
 GAINS = ("k_mx", "k_my", "k_mz", "k_tx", "k_ty", "k_tz")
 ORDER = ("classic", "tviw", "sapso", "de")
 LABEL = {"classic": "classic PSO", "tviw": "PSO-TVIW", "sapso": "SAPSO", "de": "DE (baseline)"}
@@ -181,7 +182,8 @@ def discover(roots) -> Inputs:
             old = best.get(job.key)
             if old is not None:
                 keep, drop = sorted([old, job], key=lambda j: (j.dir / SUMMARY).stat().st_mtime)[::-1]
-                note("duplicate", drop.dir, drop.summary, f"same layout, variant and seed as {_rel(keep.dir)} (newer, used)")
+                note("duplicate", drop.dir, drop.summary,
+                     f"same layout, variant and seed as {_rel(keep.dir)} (newer, used)")
                 job = keep
             best[job.key] = job
     inp.jobs = [best[k] for k in sorted(best, key=_sort_key)]
@@ -201,8 +203,7 @@ def load(inp: Inputs) -> Inputs:
     for job in inp.jobs:
         job.convergence = read_parquet(job.dir / CONVERGENCE, ["iteration", "gbest"])
         job.trajectory = read_parquet(job.dir / TRAJECTORY, NEEDED[TRAJECTORY])
-        obs = read_parquet(job.dir / OBSTACLES)
-        job.obstacles = obs
+        job.obstacles = read_parquet(job.dir / OBSTACLES)
     return inp
 
 
@@ -621,8 +622,9 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
         lines.append(f"* **Settling time** (median over seeds, payload within {SETTLE_BAND_M} m): "
                      + ", ".join(f"{LABEL.get(v, v)} {st[v]:.2f} s" for v in st)
                      + f". The paper says SAPSO and PSO-TVIW settle sooner than classic PSO: here "
-                     + _does(less, [v for v in both if v not in less]) + ". " + "; ".join(f"{LABEL[v]} vs classic: {_stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
-                                        for v in both) + ".")
+                     + _does(less, [v for v in both if v not in less]) + ". "
+                     + "; ".join(f"{LABEL[v]} vs classic: {_stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
+                                 for v in both) + ".")
     return lines
 
 
@@ -758,8 +760,9 @@ def _write(inp: Inputs, out: Path) -> dict:
             if not same:
                 md += [f"**Warning:** the jobs on layout `{lay}` do not all have the same obstacles (layout overrides?); "
                        "Fig. 4 shows those of the first representative job.", ""]
-            caps = [f"Fig. 3: global-best J against iteration (median over seeds, band = interquartile range"
-                    f"{', log scale' if f3['log'] else ''}).",
+            caps = [f"Fig. 3: (a) global-best J against iteration (median over seeds, band = interquartile range"
+                    f"{', log scale' if f3['log'] else ''}); (b) the same minus J* = {f3['j_star']:.1f}, the best final "
+                    "J of any run on this layout, on a log axis.",
                     f"Fig. 4: x-y plane, (a) quadrotor and (b) payload. Fixed obstacles grey; moving obstacles at "
                     f"t = 0 (pink) and at t = {f4['t_final']:.1f} s, the end of the longest plotted flight (purple).",
                     "Fig. 5: payload position error (target - payload) in x, y, z.",
