@@ -26,9 +26,9 @@ import json
 import re
 import types
 import typing
-from pathlib import Path
 from dataclasses import dataclass, field
 from enum import Enum
+from pathlib import Path
 from typing import Any, List, Optional
 
 from omegaconf import MISSING, DictConfig, OmegaConf
@@ -219,9 +219,9 @@ def check_key(key: str) -> None:
 def check_overrides(argv: list[str]) -> None:
     """Check the keys of command-line overrides against the schema before Hydra composes.
 
-    Skips hydra options and flags, ``hydra.*`` keys, group choices (``variant=tviw``), appends
-    (``+key``) and deletions (``~key``); Hydra itself reports unknown group options with the list
-    of available ones.
+    Skips hydra options and flags, ``hydra.*`` keys, group choices (``variant=tviw``) and
+    deletions (``~key``); appends (``+key=v``) are checked too, the schema being closed. Hydra
+    itself reports unknown group options with the list of available ones.
     """
     from hydra.core.override_parser.overrides_parser import OverridesParser
 

@@ -16,11 +16,10 @@ import contextlib
 import json
 import math
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 import numpy as np
 import pyarrow as pa
@@ -474,21 +473,11 @@ def read_recording(path: str | os.PathLike) -> dict[str, Any]:
 
 
 def verify_recording(path: str | os.PathLike, timeout: float = 120.0) -> tuple[bool, str]:
-    """Run ``rerun rrd verify``; True only if it reports "1 file verified" (it exits 0 on empty files)."""
-    exe = shutil.which("rerun")
-    cmd = [exe, "rrd", "verify", str(path)] if exe else [sys.executable, "-m", "rerun", "rrd", "verify", str(path)]
+    """Run ``rerun rrd verify``; True only if it reports "1 file verified" (it exits 0 on empty files).
+
+    ``python -m rerun`` of this interpreter, so the CLI is the installed rerun-sdk's version.
+    """
+    cmd = [sys.executable, "-m", "rerun", "rrd", "verify", str(path)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     out = (proc.stdout or "") + (proc.stderr or "")
     return proc.returncode == 0 and "1 file verified" in out, out
-
-
-def write_all(writers: list[tuple[str, Callable[[Path], None]]], directory: Path) -> dict[str, float]:
-    """Run (name, writer(path)) pairs in order; returns seconds per file."""
-    import time
-
-    seconds = {}
-    for name, fn in writers:
-        t0 = time.perf_counter()
-        fn(directory / name)
-        seconds[name] = time.perf_counter() - t0
-    return seconds
