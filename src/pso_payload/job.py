@@ -1,7 +1,7 @@
 """One pipeline job: scenario -> optimiser on the closed loop -> recorded re-flight of the best gains -> outputs.
 
 Called by Hydra (``task``, through ``python -m pso_payload.run``) in the job's output directory,
-or directly (``run_job(cfg, out_dir)``). Outputs and their schemas: docs/_pipeline.md.
+or directly (``run_job(cfg, out_dir)``). Outputs and their schemas: docs/pipeline.md.
 
 Resume: a job whose ``summary.json`` says complete, with the same config hash and all output
 files present, is skipped. Otherwise the old summary is removed first, stale temporary files are

@@ -4,7 +4,7 @@ One job by default (the paper experiment: classic PSO, paper layout, seed 0, 50 
 ``-m variant=classic,tviw,sapso seed=0,1,2 layout=paper,dense`` sweeps the product, and
 ``experiment=paper`` runs the paper's sweep from config. Launchers: ``hydra/launcher=joblib``
 (local processes), ``ray`` / ``ray_local`` (extra ``[ray]``), ``slurm`` / ``submitit_local``
-(extra ``[slurm]``). Keys are checked against the schema before Hydra starts. See docs/_pipeline.md.
+(extra ``[slurm]``). Keys are checked against the schema before Hydra starts. See docs/pipeline.md.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Every file is written to a temporary name in the same directory (``.tmp-<name>-<
 moved into place with ``os.replace`` after an fsync, so a killed job never leaves a truncated
 file under a final name. ``summary.json`` is written last: it is the completion marker.
 
-Schemas (docs/_pipeline.md): ``trajectory.parquet`` has the SI unit in every column name and
+Schemas (docs/pipeline.md): ``trajectory.parquet`` has the SI unit in every column name and
 in the Arrow field and schema metadata; ``convergence.parquet``, ``particles.parquet`` and
 ``obstacles.parquet`` are plain tables. ``recording.rrd`` is written with ``rr.send_columns``
 (one call per entity, no per-step logging) and carries a default blueprint.
