@@ -72,7 +72,10 @@ def configure_threads(requested: int | None = None) -> tuple[int, str]:
 
 @functools.lru_cache(maxsize=1)
 def git_commit() -> str | None:
-    """HEAD of the repository this package is imported from (editable installs), else None."""
+    """HEAD of the repository this package is imported from (editable installs), else None.
+
+    ``<sha>-dirty`` when tracked code or configs (src/, conf/, pyproject.toml) differ from HEAD.
+    """
     here = Path(__file__).resolve().parent
     try:
         top = subprocess.run(["git", "-C", str(here), "rev-parse", "--show-toplevel"], capture_output=True,
@@ -84,7 +87,11 @@ def git_commit() -> str | None:
             return None  # an unrelated repository around an installed copy
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
                               timeout=5)
-        return (head.stdout.strip() or None) if head.returncode == 0 else None
+        if head.returncode != 0 or not head.stdout.strip():
+            return None
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--",
+                                "src", "conf", "pyproject.toml"], capture_output=True, text=True, timeout=5)
+        return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return None
 
