@@ -12,5 +12,5 @@ hydra:
   sweeper:
     params:
       variant: classic,tviw,sapso,de
-      seed: 0,1,2
+      seed: 0,1,2,3,4,5,6,7,8,9
       layout: paper
