@@ -1,6 +1,5 @@
 """Sliding-mode position control (§III.B) and PID attitude control (§III.C)."""
 
-import math
 
 import numpy as np
 import pytest

@@ -21,7 +21,7 @@ State vector layout (float64, size 18 + 6n), see :func:`state_size`::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
