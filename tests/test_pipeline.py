@@ -19,6 +19,7 @@ import pytest
 
 from pso_payload import config as C
 from pso_payload import job as J
+from pso_payload import recording as rec
 from pso_payload import tracking as tk
 
 QUICK = ["experiment=quick", "job.progress=false"]
@@ -106,9 +107,9 @@ def test_payload_reaches_the_target(sweep):
 def test_recording_of_a_job(sweep):
     d, _ = sweep
     job = d / "variant=sapso"
-    ok, out = tk.verify_recording(job / tk.RECORDING)
+    ok, out = rec.verify_recording(job / tk.RECORDING)
     assert ok, out
-    info = tk.read_recording(job / tk.RECORDING)
+    info = rec.read_recording(job / tk.RECORDING)
     rows = len(pd.read_parquet(job / tk.TRAJECTORY))
     ents = info["entities"]
     for e in ("/world/quadrotor", "/world/cable", "/world/payload", "/world/leader", "/flight/errors/payload"):
@@ -206,7 +207,7 @@ def test_killed_sweep_resumes_without_redoing_or_losing_anything(tmp_path):
         for f in job.glob("*.parquet"):
             pd.read_parquet(f)
         if (job / tk.RECORDING).exists():
-            assert tk.verify_recording(job / tk.RECORDING)[0]
+            assert rec.verify_recording(job / tk.RECORDING)[0]
     table = run([str(d)], cwd=tmp_path, module="pso_payload.runs")
     assert "incomplete" in table.stdout  # the interrupted job is listed, not silently missing
     kept = {name: (d / name / tk.SUMMARY).read_bytes() for name in done}

@@ -10,6 +10,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from pso_payload import recording as rec
 from pso_payload import tracking as tk
 from pso_payload.closed_loop import SimConfig, simulate
 from pso_payload.layouts import make_layout
@@ -155,9 +156,9 @@ def test_quaternions_match_scipy():
     from scipy.spatial.transform import Rotation
 
     R = Rotation.random(500, random_state=3)
-    q = tk._quaternions(R.as_matrix())
+    q = rec._quaternions(R.as_matrix())
     np.testing.assert_allclose(np.abs(np.sum(q * R.as_quat(), axis=1)), 1.0, atol=1e-12)
-    np.testing.assert_allclose(tk._quaternions(np.eye(3)[None]), [[0, 0, 0, 1]])
+    np.testing.assert_allclose(rec._quaternions(np.eye(3)[None]), [[0, 0, 0, 1]])
 
 
 # --------------------------------------------------------------------------- recording
@@ -167,13 +168,13 @@ def test_quaternions_match_scipy():
 def recording(tmp_path_factory, flight, swarm):
     sc, traj, _ = flight
     path = tmp_path_factory.mktemp("rrd") / tk.RECORDING
-    tk.write_recording(path, sc, traj, swarm, recording_id="test")
+    rec.write_recording(path, sc, traj, swarm, recording_id="test")
     return path, sc, traj
 
 
 def test_recording_entities_and_row_counts(recording, swarm):
     path, sc, traj = recording
-    info = tk.read_recording(path)
+    info = rec.read_recording(path)
     assert info["recordings"] == 1 and info["blueprints"] == 1
     ents = info["entities"]
     T = len(traj.t)
@@ -200,15 +201,15 @@ def test_recording_entities_and_row_counts(recording, swarm):
 
 def test_recording_verifies_and_an_empty_file_does_not(recording, tmp_path):
     path, _, _ = recording
-    ok, out = tk.verify_recording(path)
+    ok, out = rec.verify_recording(path)
     assert ok, out
     empty = tmp_path / "empty.rrd"
     empty.write_bytes(b"")
-    ok, out = tk.verify_recording(empty)
+    ok, out = rec.verify_recording(empty)
     assert not ok and "0 files verified" in out  # exit code 0, but not "1 file verified"
     cut = tmp_path / "cut.rrd"
     cut.write_bytes(path.read_bytes()[:100])
-    assert not tk.verify_recording(cut)[0]
+    assert not rec.verify_recording(cut)[0]
 
 
 def test_recording_component_values(recording):

@@ -28,6 +28,7 @@ import rerun  # noqa: F401  # ~0.3 s import: process start-up (once per worker),
 from omegaconf import DictConfig
 
 from . import __version__
+from . import recording
 from . import tracking as tk
 from .config import ConfigError, JobSpec, build, config_hash
 
@@ -227,7 +228,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     t_rrd = 0.0
     if record:
         t0 = time.perf_counter()
-        tk.write_recording(out_dir / tk.RECORDING, scenario, traj, result,
+        recording.write_recording(out_dir / tk.RECORDING, scenario, traj, result,
                            payload_radius=spec.vehicle.payload_radius, body_radius=spec.vehicle.body_radius,
                            recording_id=chash, title=f"{spec.variant} seed {spec.seed} {spec.layout}")
         t_rrd = time.perf_counter() - t0

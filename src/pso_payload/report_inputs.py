@@ -12,11 +12,10 @@ from pathlib import Path
 import pandas as pd
 import pyarrow.parquet as pq
 
+from .pso import VARIANTS as ORDER  # report order = the optimisers' order
+from .tracking import CONVERGENCE, OBSTACLES, SUMMARY, TRAJECTORY  # noqa: F401  (the file names jobs write)
+from .tracking import GAIN_COLUMNS as GAINS  # noqa: F401  (used by the other report modules)
 
-SUMMARY, CONVERGENCE = "summary.json", "convergence.parquet"  # the names tracking.py writes
-TRAJECTORY, OBSTACLES = "trajectory.parquet", "obstacles.parquet"
-GAINS = ("k_mx", "k_my", "k_mz", "k_tx", "k_ty", "k_tz")
-ORDER = ("classic", "tviw", "sapso", "de")
 LABEL = {"classic": "classic PSO", "tviw": "PSO-TVIW", "sapso": "SAPSO", "de": "DE (baseline)"}
 COLOR = {"classic": "tab:blue", "tviw": "tab:orange", "sapso": "tab:green", "de": "tab:gray"}
 # §IV of the paper; its "k_m = diag([0.0649, 0646, 065])" for SAPSO is read as 0.0646, 0.065.
