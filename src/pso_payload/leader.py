@@ -104,6 +104,16 @@ def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
 
 
 @njit(cache=True)
+def _clip_norm(x, y, z, limit):
+    """The vector scaled down to norm ``limit`` if it is longer."""
+    n = math.sqrt(x * x + y * y + z * z)
+    if n > limit:
+        s = limit / n
+        return x * s, y * s, z * s
+    return x, y, z
+
+
+@njit(cache=True)
 def leader_step(lead, F, lp, dt):
     """Advance the leader state lead = [x, y, z, vx, vy, vz] in place by dt (semi-implicit Euler).
 
@@ -112,24 +122,8 @@ def leader_step(lead, F, lp, dt):
     c = lp[2]
     vmax = lp[3]
     amax = lp[4]
-    ax = F[0] - c * lead[3]
-    ay = F[1] - c * lead[4]
-    az = F[2] - c * lead[5]
-    an = math.sqrt(ax * ax + ay * ay + az * az)
-    if an > amax:
-        s = amax / an
-        ax *= s
-        ay *= s
-        az *= s
-    vx = lead[3] + ax * dt
-    vy = lead[4] + ay * dt
-    vz = lead[5] + az * dt
-    vn = math.sqrt(vx * vx + vy * vy + vz * vz)
-    if vn > vmax:
-        s = vmax / vn
-        vx *= s
-        vy *= s
-        vz *= s
+    ax, ay, az = _clip_norm(F[0] - c * lead[3], F[1] - c * lead[4], F[2] - c * lead[5], amax)
+    vx, vy, vz = _clip_norm(lead[3] + ax * dt, lead[4] + ay * dt, lead[5] + az * dt, vmax)
     eax = (vx - lead[3]) / dt
     eay = (vy - lead[4]) / dt
     eaz = (vz - lead[5]) / dt
