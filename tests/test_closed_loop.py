@@ -146,7 +146,9 @@ def test_bad_gains_fail_before_simulating(paper, gains, match):
 @pytest.mark.parametrize(
     "kwargs, key",
     [({"dt": 0.0}, "sim.dt"), ({"dt": 0.05}, "sim.dt"), ({"horizon": -1.0}, "sim.horizon"),
-     ({"disturbance": "wind"}, "sim.disturbance"), ({"record_every": 0}, "sim.record_every")],
+     ({"disturbance": "wind"}, "sim.disturbance"), ({"record_every": 0}, "sim.record_every"),
+     ({"force_dis": (1.0, 2.0)}, "sim.force_dis"), ({"torque_dis": (0.0, float("nan"), 0.0)}, "sim.torque_dis"),
+     ({"collision_margin": -0.1}, "sim.collision_margin")],
 )
 def test_bad_sim_config_fails_with_the_key(kwargs, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):

@@ -88,6 +88,11 @@ class SimConfig:
             raise ValueError(f"sim.collision_margin must be in [0, sim.clearance_cap) m, got {self.collision_margin!r}")
         if not (self.penalty_scale >= 0) or not (self.gust_std >= 0):
             raise ValueError("sim.penalty_scale and sim.gust_std must be >= 0")
+        for name in ("force_dis", "torque_dis"):
+            v = tuple(getattr(self, name))
+            if len(v) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):
+                raise ValueError(f"sim.{name} must be 3 finite numbers (x, y, z) [N or N m], got {v!r}")
+            object.__setattr__(self, name, tuple(float(x) for x in v))
         if not isinstance(self.record_every, int) or self.record_every < 1:
             raise ValueError(f"sim.record_every must be an integer >= 1, got {self.record_every!r}")
 
