@@ -208,6 +208,7 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
     e0 = math.sqrt((target[0] - start[0]) ** 2 + (target[1] - start[1]) ** 2 + (target[2] - start[2]) ** 2)
     cap = sp[9]
     margin = sp[12]
+    cos_tilt = math.cos(sp[7])
     broad = L + body_r + margin + 0.5  # obstacles farther than this from the quadrotor cannot touch the cable
     J = 0.0
     status = 0
@@ -310,7 +311,7 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
             if not math.isfinite(s[j]):
                 bad = True
                 break
-        if bad or abs(s[0]) > sp[8] or abs(s[1]) > sp[8] or abs(s[2]) > sp[8] or s[iR + 8] < math.cos(sp[7]):
+        if bad or abs(s[0]) > sp[8] or abs(s[1]) > sp[8] or abs(s[2]) > sp[8] or s[iR + 8] < cos_tilt:
             status = 2
             t = t + dt
             break
@@ -324,7 +325,7 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
                 break
         else:
             slow = 0.0
-        if early:
+        if early and e < sp[3]:
             # payload speed from the plant velocities: v + sum l_i omega_i x q_i
             vx_ = s[3]
             vy_ = s[4]
@@ -337,7 +338,7 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
                 vy_ += li * (wz * qx - wx * qz)
                 vz_ += li * (wx * qy - wy * qx)
             pv = math.sqrt(vx_ * vx_ + vy_ * vy_ + vz_ * vz_)
-            if e < sp[3] and pv < sp[4]:
+            if pv < sp[4]:
                 hold += dt
                 if hold >= sp[5]:
                     t = t + dt
@@ -345,9 +346,12 @@ def _fly(gains, vp, cp, ap, lp, sp, obs, start, target, dist, rec, out):
                     e = math.sqrt((target[0] - px) ** 2 + (target[1] - py) ** 2 + (target[2] - pz) ** 2)
                     J += 0.5 * dt * ((t - dt) * prev_e + t * e)
                     J += e * (T * T - t * t) / 2.0  # the error is taken to stay for the rest of T
+                    prev_e = e
                     break
             else:
                 hold = 0.0
+        else:
+            hold = 0.0
     if status != 0:
         # failure: the error is frozen for the rest of the horizon, plus the do-nothing cost
         J += prev_e * (T * T - t * t) / 2.0 + sp[10] * e0 * T * T / 2.0
