@@ -168,3 +168,15 @@ def test_collision_margin_makes_near_misses_collisions(paper):
     margin = 0.5 * (res.min_clearance[0] + res.min_clearance[1])
     strict = simulate(paper, np.stack([skim, GOOD]), sim=SimConfig(collision_margin=margin))
     assert list(strict.status) == [COLLISION, OK]
+
+
+def test_gusts_are_an_ornstein_uhlenbeck_process_with_the_stated_std_and_correlation():
+    from pso_payload.closed_loop import disturbance_series
+
+    sim = SimConfig(disturbance="gusts", gust_std=0.8, gust_tau=2.0, horizon=4000.0, force_dis=(1.0, 0.0, 0.0))
+    g = disturbance_series(sim)[:, :3]
+    np.testing.assert_allclose(g.mean(axis=0), [1.0, 0.0, 0.0], atol=0.1)  # mean = force_dis
+    np.testing.assert_allclose(g.std(axis=0), 0.8, rtol=0.1)
+    lag = int(2.0 / sim.dt)  # one correlation time: autocorrelation e^-1
+    x = g[:, 1] - g[:, 1].mean()
+    assert np.dot(x[:-lag], x[lag:]) / np.dot(x, x) == pytest.approx(np.exp(-1), abs=0.08)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, prange
+from scipy.signal import lfilter
 
 from . import plant as _plant
 from .attitude_control import AttitudeControlParams, euler_rates, euler_zyx, pid_torque
@@ -117,9 +118,8 @@ def disturbance_series(sim: SimConfig) -> np.ndarray:
     rng = np.random.default_rng(sim.disturbance_seed)
     a = math.exp(-sim.dt / sim.gust_tau)
     noise = rng.standard_normal((sim.steps, 3)) * sim.gust_std * math.sqrt(1 - a * a)
-    g = np.zeros((sim.steps, 3))
-    for k in range(1, sim.steps):
-        g[k] = a * g[k - 1] + noise[k]
+    noise[0] = 0.0  # calm at t = 0
+    g = lfilter([1.0], [1.0, -a], noise, axis=0)  # g[k] = a g[k-1] + noise[k]
     out = np.tile(base, (sim.steps, 1))
     out[:, :3] += g
     return out
