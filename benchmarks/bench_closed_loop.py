@@ -14,9 +14,11 @@ import numba
 import numpy as np
 import pytest
 
-from pso_payload.closed_loop import GAIN_BOUNDS, SimConfig, make_fitness, simulate
-from pso_payload.layouts import make_layout
-from pso_payload.pso import PSOConfig, optimise
+from pso_payload.optim.base import Budget
+from pso_payload.optim.registry import optimise
+from pso_payload.sim.closed_loop import make_fitness, simulate
+from pso_payload.sim.layouts import make_layout
+from pso_payload.sim.settings import GAIN_BOUNDS, SimConfig
 
 SCENARIO = make_layout("paper")
 GAINS = np.random.default_rng(0).uniform(0.001, 1.0, (50, 6))
@@ -49,7 +51,7 @@ def test_pso_sized_evaluation(benchmark):
     bounds = np.array([GAIN_BOUNDS] * 6)
 
     def run():
-        return optimise(fit, bounds, PSOConfig(variant="classic"), np.random.default_rng(0))
+        return optimise("classic", fit, bounds, Budget(50, 100), np.random.default_rng(0))
 
     t0 = time.perf_counter()
     res = benchmark.pedantic(run, rounds=1, iterations=1)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from pso_payload import tracking as tk
+from pso_payload.pipeline import tracking as tk
 
 SWEEP = ["-m", "variant=classic,tviw,sapso", "job.progress=false"]
 LIMIT_S = 60.0

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pso_payload.pso import VARIANTS, PSOConfig, optimise
+from pso_payload.optim.base import Budget
+from pso_payload.optim.registry import VARIANTS, optimise
 
 PAPER_BOUNDS = np.array([[0.001, 1.0]] * 6)  # [k_mx, k_my, k_mz, k_tx, k_ty, k_tz]
 REALISTIC_FITNESS_S_PER_ITER = 50 * 10e-3  # 50 flights x ~10 ms, one call per iteration
@@ -26,17 +27,17 @@ def cheap_fitness(x: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_optimiser_overhead_paper_size(benchmark, variant):
-    cfg = PSOConfig(variant=variant, particles=50, iterations=100)
+    budget = Budget(particles=50, iterations=100)
     seeds = iter(range(10**6))
-    result = benchmark(lambda: optimise(cheap_fitness, PAPER_BOUNDS, cfg,
+    result = benchmark(lambda: optimise(variant, cheap_fitness, PAPER_BOUNDS, budget,
                                         np.random.default_rng(next(seeds))))
     assert result.evaluations == 50 * 100
-    per_iter = result.optimiser_time / cfg.iterations
+    per_iter = result.optimiser_time / budget.iterations
     ratio = per_iter / REALISTIC_FITNESS_S_PER_ITER
     benchmark.extra_info.update(optimiser_ms_per_iteration=1e3 * per_iter,
-                                fitness_ms_per_iteration=1e3 * result.fitness_time / cfg.iterations,
+                                fitness_ms_per_iteration=1e3 * result.fitness_time / budget.iterations,
                                 ratio_to_realistic_fitness=ratio)
     print(f"\n{variant}: optimiser {1e3 * per_iter:.3f} ms/iteration "
-          f"(fitness {1e3 * result.fitness_time / cfg.iterations:.3f} ms/iteration); "
+          f"(fitness {1e3 * result.fitness_time / budget.iterations:.3f} ms/iteration); "
           f"vs 0.5 s/iteration closed-loop fitness: {100 * ratio:.4f} %")
     assert ratio < 0.01

@@ -1,0 +1,1 @@
+"""Optimisation stage: one interface (base.py), one module per optimiser, the registry of variants."""

@@ -1,0 +1,200 @@
+"""The optimisers' common interface: batched fitness, budget, result and trace types.
+
+An optimiser minimises ``fitness(X) -> (N,)`` over a box ``bounds`` (D, 2) and knows nothing
+about quadrotors. Every one takes the same arguments (its config, the fitness, the bounds, a
+:class:`Budget`, a seeded ``numpy.random.Generator`` and an optional per-iteration callback)
+and returns an :class:`OptimResult`; :class:`Evaluator` (one fitness call per batch, shape check,
+non-finite policy, counting and timing) and :class:`Trace` (the per-iteration history) are shared
+so the job, the Parquet tables, the recording and the report treat every optimiser alike.
+
+Iteration convention: iteration k is the k-th fitness call, one batch of ``particles`` points
+(iteration 0 = the initial population). ``Budget(particles, iterations)`` allows exactly
+``particles * iterations`` evaluations in ``iterations`` calls; per-iteration arrays have one row
+per call made.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+NAN_POLICIES = ("worst", "raise")
+
+Fitness = Callable[[np.ndarray], np.ndarray]
+
+
+class Callback(Protocol):
+    def __call__(self, iteration: int, record: "IterationRecord") -> object: ...
+
+
+def check_choice(name, value, allowed):
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+
+
+def check_real(name, value, low, high, low_open=False, high_open=False):
+    """A finite real in [low, high] (open ends as asked), else ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+    bad = value <= low if low_open else value < low
+    bad |= value >= high if high_open else value > high
+    if bad:
+        lo, hi = ("(" if low_open else "[") + f"{low}", f"{high}" + (")" if high_open else "]")
+        raise ValueError(f"{name} must lie in {lo}, {hi}, got {value!r}")
+
+
+def check_count(name, value, low=1):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How the fitness may be called: ``iterations`` calls of ``particles`` points each.
+
+    ``nan_policy``: "worst" (a non-finite value counts as +inf, is counted, never becomes best)
+    or "raise" (ValueError on the first one).
+    """
+
+    particles: int = 50
+    iterations: int = 100
+    nan_policy: str = "worst"
+
+    def __post_init__(self):
+        check_count("particles", self.particles)
+        check_count("iterations", self.iterations)
+        check_choice("nan_policy", self.nan_policy, NAN_POLICIES)
+
+    @property
+    def evaluations(self) -> int:
+        return self.particles * self.iterations
+
+
+@dataclass(frozen=True)
+class IterationRecord:
+    """What ``callback(iteration, record)`` receives after every fitness call."""
+
+    iteration: int
+    evaluations: int
+    gbest: float
+    best_fitness_iter: float
+    mean_fitness: float
+    w: float
+    c1: float
+    c2: float
+    diversity: float
+
+
+@dataclass
+class OptimResult:
+    """Plain record of one run. Arrays indexed by iteration k = 0..K-1 (see module docstring)."""
+
+    variant: str
+    best_position: np.ndarray  # (D,)
+    best_fitness: float
+    evaluations: int
+    gbest: np.ndarray  # (K,) best cost found up to and including iteration k
+    mean_fitness: np.ndarray  # (K,) mean of the finite fitness values of iteration k
+    best_fitness_iter: np.ndarray  # (K,) the batch's best at iteration k
+    w: np.ndarray  # (K,) PSO coefficients of the step that produced iteration k (NaN otherwise)
+    c1: np.ndarray
+    c2: np.ndarray
+    mean_abs_velocity: np.ndarray  # (K,) eq (22) V-bar (PSO; NaN otherwise)
+    diversity: np.ndarray  # (K,) mean |x_i - centroid| / |high - low| (bounds' diagonal)
+    positions: np.ndarray  # (K, N, D) evaluated points
+    fitness: np.ndarray  # (K, N) values as returned (NaN kept; treated as +inf internally)
+    fitness_time: float  # seconds inside the fitness function
+    optimiser_time: float  # seconds in the optimiser's own code (excludes fitness and callback)
+    nan_count: int  # number of non-finite fitness values seen
+    info: dict | None = None  # optimiser-specific facts (e.g. the algorithm NGOpt chose)
+
+
+def check_bounds(bounds) -> np.ndarray:
+    """Validate a (D, 2) [low, high] box and return it as float array."""
+    b = np.asarray(bounds, dtype=float)
+    if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] < 1:
+        raise ValueError(f"bounds must have shape (D, 2) [low, high], got {b.shape}")
+    if not np.all(np.isfinite(b)):
+        raise ValueError("bounds must be finite")
+    bad = np.flatnonzero(b[:, 0] >= b[:, 1])
+    if bad.size:
+        raise ValueError(f"bounds: low must be < high, violated in dimension(s) {bad.tolist()}")
+    return b
+
+
+class Evaluator:
+    """Calls the fitness once per batch, checks the shape, applies nan_policy, keeps time and counts."""
+
+    def __init__(self, fitness: Fitness, budget: Budget):
+        self.fitness, self.budget = fitness, budget
+        self.calls = self.evaluations = self.nan_count = 0
+        self.seconds = 0.0
+
+    def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(raw values, costs with non-finite -> +inf) of the points ``x`` (N, D)."""
+        if self.calls >= self.budget.iterations:
+            raise RuntimeError(f"fitness call {self.calls + 1} exceeds the budget of {self.budget.iterations} calls")
+        t0 = time.perf_counter()
+        raw = self.fitness(x.copy())
+        self.seconds += time.perf_counter() - t0
+        raw = np.asarray(raw, dtype=float)
+        if raw.shape != (x.shape[0],):
+            raise ValueError(f"fitness must return shape ({x.shape[0]},) for a batch of shape "
+                             f"{x.shape}, got {raw.shape}")
+        bad = ~np.isfinite(raw)
+        if bad.any() and self.budget.nan_policy == "raise":
+            raise ValueError(f"fitness returned {int(bad.sum())} non-finite value(s) (nan_policy='raise')")
+        self.calls += 1
+        self.evaluations += raw.size
+        self.nan_count += int(bad.sum())
+        return raw, np.where(bad, np.inf, raw)
+
+
+class Trace:
+    """Per-iteration history shared by every optimiser."""
+
+    def __init__(self, budget: Budget, bounds: np.ndarray, callback: Callback | None):
+        k, n, d = budget.iterations, budget.particles, bounds.shape[0]
+        self.bounds, self.callback, self.callback_seconds = bounds, callback, 0.0
+        self.t_start = time.perf_counter()
+        self.diag = float(np.linalg.norm(bounds[:, 1] - bounds[:, 0]))
+        self.cols = {name: np.full(k, np.nan) for name in
+                     ("gbest", "mean_fitness", "best_fitness_iter", "w", "c1", "c2",
+                      "mean_abs_velocity", "diversity")}
+        self.positions = np.full((k, n, d), np.nan)
+        self.fitness = np.full((k, n), np.nan)
+        self.calls = 0
+
+    def record(self, k, x, raw, cost, gbest, evaluations, coeffs=(np.nan,) * 3, velocity=None):
+        c = self.cols
+        finite = raw[np.isfinite(raw)]
+        c["gbest"][k] = gbest
+        c["mean_fitness"][k] = finite.mean() if finite.size else np.nan
+        c["best_fitness_iter"][k] = cost.min()
+        c["w"][k], c["c1"][k], c["c2"][k] = coeffs
+        if velocity is not None:
+            c["mean_abs_velocity"][k] = np.mean(np.abs(velocity))
+        c["diversity"][k] = np.mean(np.linalg.norm(x - x.mean(axis=0), axis=1)) / self.diag
+        self.positions[k], self.fitness[k] = x, raw
+        self.calls = max(self.calls, k + 1)
+        if self.callback is not None:
+            t0 = time.perf_counter()
+            self.callback(k, IterationRecord(k, evaluations, float(gbest), float(cost.min()),
+                                             float(c["mean_fitness"][k]), *map(float, coeffs),
+                                             float(c["diversity"][k])))
+            self.callback_seconds += time.perf_counter() - t0
+
+    def result(self, variant, best_position, best_fitness, ev: Evaluator, info: dict | None = None) -> OptimResult:
+        """The run's OptimResult; the history is cut to the calls actually made (an optimiser may stop early)."""
+        k = self.calls
+        wall = time.perf_counter() - self.t_start
+        return OptimResult(variant=variant, best_position=np.asarray(best_position, dtype=float),
+                           best_fitness=float(best_fitness), evaluations=ev.evaluations,
+                           **{name: col[:k] for name, col in self.cols.items()},
+                           positions=self.positions[:k], fitness=self.fitness[:k], fitness_time=ev.seconds,
+                           optimiser_time=max(wall - ev.seconds - self.callback_seconds, 0.0),
+                           nan_count=ev.nan_count, info=info)

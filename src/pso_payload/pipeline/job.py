@@ -1,0 +1,270 @@
+"""One pipeline job: scenario -> optimiser on the closed loop -> recorded re-flight of the best gains -> outputs.
+
+Called by Hydra (``task``, through ``python -m pso_payload.run``) in the job's output directory,
+or directly (``run_job(cfg, out_dir)``). Outputs and their schemas: docs/pipeline.md.
+
+Resume: a job whose ``summary.json`` says complete, with the same config hash and all output
+files present, is skipped. Otherwise the old summary is removed first, stale temporary files are
+cleaned, every file is written atomically and ``summary.json`` comes last, so an interrupted job
+is simply redone. A failing job (invalid value, infeasible layout, ...) writes a summary with
+``complete: false, status: "failed", error: "..."`` and, in a sweep, lets the others go on.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import os
+import subprocess
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas  # noqa: F401  # pyarrow's pandas shim, imported on first table build anyway
+import rerun  # noqa: F401  # ~0.3 s import: process start-up (once per worker), not a per-job recording cost
+from omegaconf import DictConfig
+
+from .. import __version__
+from . import recording
+from . import tracking as tk
+from .config import ConfigError, JobSpec, build, config_hash
+
+log = logging.getLogger(__name__)
+
+SUMMARY_KEYS = (
+    "variant", "seed", "layout", "gains", "J", "status", "settling_time_s", "min_clearance_m", "max_swing_rad",
+    "final_error_m", "path_length_m", "wall_time_s", "fitness_time_s", "optimiser_time_s", "evaluations",
+    "particles", "iterations", "tviw_schedule", "start", "target", "config_hash", "package_version", "git_commit",
+    "complete", "error",
+)
+
+
+# --------------------------------------------------------------------------- environment
+
+
+def configure_threads(requested: int | None = None) -> tuple[int, str]:
+    """Set numba's thread count for this job; returns (threads, where the number came from).
+
+    Order: ``job.threads``; NUMBA_NUM_THREADS (the joblib/loky launcher sets it to
+    cores // workers in each worker); OMP_NUM_THREADS (Ray sets it from the task's num_cpus);
+    SLURM_CPUS_PER_TASK; else every core numba sees.
+    """
+    import numba
+
+    avail = int(numba.config.NUMBA_NUM_THREADS)
+    n, source = avail, "all cores"
+    if requested is not None:
+        n, source = int(requested), "job.threads"
+    else:
+        for var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "SLURM_CPUS_PER_TASK"):
+            value = os.environ.get(var, "").strip()
+            if value.isdigit() and int(value) > 0:
+                n, source = int(value), var
+                break
+    if n < 1:
+        raise ConfigError(f"job.threads must be an integer >= 1 or null, got {requested!r}")
+    n = min(n, avail)
+    numba.set_num_threads(n)
+    return n, source
+
+
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str | None:
+    """HEAD of the repository this package is imported from (editable installs), else None.
+
+    ``<sha>-dirty`` when tracked code or configs (src/, conf/, pyproject.toml) differ from HEAD.
+    """
+    here = Path(__file__).resolve().parent
+    try:
+        top = subprocess.run(["git", "-C", str(here), "rev-parse", "--show-toplevel"], capture_output=True,
+                             text=True, timeout=5)
+        if top.returncode != 0:
+            return None
+        root = Path(top.stdout.strip())
+        if not (root / "pyproject.toml").is_file() or "pso-payload" not in (root / "pyproject.toml").read_text():
+            return None  # an unrelated repository around an installed copy
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=5)
+        if head.returncode != 0 or not head.stdout.strip():
+            return None
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--",
+                                "src", "conf", "pyproject.toml"], capture_output=True, text=True, timeout=5)
+        return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+# --------------------------------------------------------------------------- resume
+
+
+def required_outputs(record: bool) -> tuple[str, ...]:
+    return tk.OUTPUTS + ((tk.RECORDING,) if record else ())
+
+
+def completed_summary(out_dir: Path, chash: str, record: bool) -> dict | None:
+    """The summary of a complete earlier run with the same config hash and all files present, else None."""
+    path = out_dir / tk.SUMMARY
+    if not path.is_file():
+        return None
+    try:
+        summary = tk.read_json(path)
+    except (OSError, ValueError):
+        return None
+    if summary.get("complete") is not True or summary.get("config_hash") != chash:
+        return None
+    if not all((out_dir / name).is_file() for name in required_outputs(record)):
+        return None
+    return summary
+
+
+# --------------------------------------------------------------------------- the job
+
+
+def _base_summary(cfg: DictConfig, spec: JobSpec | None, chash: str | None) -> dict[str, Any]:
+    s: dict[str, Any] = dict.fromkeys(SUMMARY_KEYS)
+    if spec is not None:
+        s.update(variant=spec.variant, seed=spec.seed, layout=spec.layout, particles=spec.budget.particles,
+                 iterations=spec.budget.iterations,
+                 tviw_schedule=spec.optimiser.tviw_schedule if spec.variant == "tviw" else None)
+    else:  # best effort from the raw config
+        def get(path):
+            node = cfg
+            for part in path.split("."):
+                node = node.get(part) if hasattr(node, "get") else None
+            return getattr(node, "name", node) if node is not None else None
+
+        s.update(variant=get("variant.name"), seed=get("seed"), layout=get("layout.name"),
+                 particles=get("pso.particles"), iterations=get("pso.iterations"))
+    s.update(config_hash=chash, package_version=__version__, git_commit=git_commit(), complete=False, error=None)
+    return s
+
+
+def run_job(cfg: DictConfig, out_dir: str | os.PathLike, overrides: list[str] | None = None) -> dict[str, Any]:
+    """Run (or skip) one job writing into ``out_dir``; returns the summary dict (also on failure)."""
+    t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    spec: JobSpec | None = None
+    chash: str | None = None
+    try:
+        chash = config_hash(cfg)
+        spec = build(cfg)  # validation: fails before any simulation
+        job = cfg.get("job", {}) or {}
+        record = bool(job.get("record", True))
+        if job.get("resume", True):
+            done = completed_summary(out_dir, chash, record)
+            if done is not None:
+                log.info("skip %s: complete outputs exist for config %s", out_dir, chash)
+                return done
+        (out_dir / tk.SUMMARY).unlink(missing_ok=True)
+        tk.clean_tmp(out_dir)
+        threads, source = configure_threads(job.get("threads"))
+        log.info("job %s seed=%d layout=%s: %d particles x %d iterations, dt=%g s, horizon=%g s, "
+                 "%d numba thread(s) (%s), config %s -> %s", spec.variant, spec.seed, spec.layout,
+                 spec.budget.particles, spec.budget.iterations, spec.sim.dt, spec.sim.horizon, threads, source, chash,
+                 out_dir)
+        return _execute(spec, chash, out_dir, record, bool(job.get("progress", True)), overrides, t_start,
+                        _base_summary(cfg, spec, chash))
+    except Exception as exc:  # recorded, never raised: one failing job must not stop a sweep
+        summary = _base_summary(cfg, spec, chash)
+        summary.update(status="failed", complete=False, error=f"{type(exc).__name__}: {exc}",
+                       wall_time_s=time.perf_counter() - t_start, overrides=list(overrides or []))
+        if isinstance(exc, ConfigError):  # the message says it all
+            log.error("job failed: %s", summary["error"])
+        else:
+            log.error("job failed: %s\n%s", summary["error"], traceback.format_exc())
+        try:
+            tk.write_json(out_dir / tk.SUMMARY, summary)
+        except Exception:  # noqa: BLE001 (the directory itself may be the problem)
+            log.exception("could not write %s", out_dir / tk.SUMMARY)
+        return summary
+
+
+def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: bool, overrides, t_start: float,
+             summary: dict[str, Any]) -> dict[str, Any]:
+    from tqdm import tqdm
+
+    from ..optim.registry import optimise
+    from ..sim.closed_loop import make_fitness, simulate
+    from ..sim.settings import GAIN_BOUNDS, GAIN_NAMES, STATUS
+
+    scenario = spec.scenario()
+    fitness = make_fitness(scenario, spec.vehicle, spec.control, spec.planner, spec.sim)
+    bounds = np.array([GAIN_BOUNDS] * len(GAIN_NAMES), dtype=np.float64)
+    K = spec.budget.iterations
+    every = max(1, K // 10)
+    bar = tqdm(total=K, desc=f"{spec.variant} seed={spec.seed} {spec.layout}", unit="it", leave=False,
+               disable=True if not progress else None, file=sys.stderr)
+    quiet = bar.disable
+
+    def callback(k, rec):
+        bar.update(1)
+        bar.set_postfix(gbest=f"{rec.gbest:.6g}", refresh=False)
+        if quiet and (k % every == 0 or k == K - 1):
+            log.info("iteration %d/%d: gbest %.6g, mean %.6g, diversity %.3g", k + 1, K, rec.gbest,
+                     rec.mean_fitness, rec.diversity)
+
+    try:
+        result = optimise(spec.optimiser, fitness, bounds, spec.budget, np.random.default_rng(spec.seed), callback)
+    finally:
+        bar.close()
+    t_opt = time.perf_counter()
+
+    best = np.asarray(result.best_position, dtype=np.float64)
+    final = simulate(scenario, best[None, :], spec.vehicle, spec.control, spec.planner, spec.sim, record=[0])
+    traj = final.trajectories[0]
+    t_replay = time.perf_counter()
+
+    meta = {"config_hash": chash, "variant": spec.variant, "seed": str(spec.seed), "layout": spec.layout}
+    t0 = time.perf_counter()
+    tk.write_table(out_dir / tk.TRAJECTORY, tk.trajectory_table(traj, meta))
+    tk.write_table(out_dir / tk.CONVERGENCE, tk.convergence_table(result, spec.variant, spec.seed, spec.layout))
+    tk.write_table(out_dir / tk.PARTICLES, tk.particles_table(result))
+    tk.write_table(out_dir / tk.OBSTACLES, tk.obstacles_table(scenario.obstacles, spec.sim.horizon,
+                                                              float(final.t_end[0])))
+    t_parquet = time.perf_counter() - t0
+    t_rrd = 0.0
+    if record:
+        t0 = time.perf_counter()
+        recording.write_recording(out_dir / tk.RECORDING, scenario, traj, result,
+                           payload_radius=spec.vehicle.payload_radius, body_radius=spec.vehicle.body_radius,
+                           recording_id=chash, title=f"{spec.variant} seed {spec.seed} {spec.layout}")
+        t_rrd = time.perf_counter() - t0
+    else:
+        (out_dir / tk.RECORDING).unlink(missing_ok=True)
+
+    status = STATUS[int(final.status[0])]
+    summary.update(
+        gains=dict(zip(GAIN_NAMES, map(float, best))), J=float(final.J[0]), status=status,
+        settling_time_s=float(final.settling_time[0]), min_clearance_m=float(final.min_clearance[0]),
+        max_swing_rad=float(final.max_swing[0]), final_error_m=float(final.final_error[0]),
+        path_length_m=float(final.path_length[0]), fitness_time_s=float(result.fitness_time),
+        optimiser_time_s=float(result.optimiser_time), evaluations=int(result.evaluations),
+        start=scenario.start.tolist(), target=scenario.target.tolist(), complete=True, error=None,
+        # extras (not part of the fixed schema; the runs table keeps them)
+        best_fitness=float(result.best_fitness), layout_seed=scenario.seed, n_obstacles=scenario.obstacles.n,
+        max_tilt_rad=float(final.max_tilt[0]), t_end_s=float(final.t_end[0]), nan_count=int(result.nan_count),
+        optimise_time_s=t_opt - t_start, replay_time_s=t_replay - t_opt, parquet_time_s=t_parquet,
+        recording_time_s=t_rrd, dt_s=spec.sim.dt, horizon_s=spec.sim.horizon, overrides=list(overrides or []),
+    )
+    summary["wall_time_s"] = time.perf_counter() - t_start
+    tk.write_json(out_dir / tk.SUMMARY, summary)  # last: the completion marker
+    log.info("done: J=%.6g status=%s settling=%s s, final error %.3g m, wall %.1f s (recording %.2f s, "
+             "parquet %.2f s)", summary["J"], status, summary["settling_time_s"], summary["final_error_m"],
+             summary["wall_time_s"], t_rrd, t_parquet)
+    return summary
+
+
+def task(cfg: DictConfig) -> dict[str, Any]:
+    """Hydra task function (see pso_payload.run): one job in Hydra's output directory."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    summary = run_job(cfg, Path(hc.runtime.output_dir), overrides=list(hc.overrides.task))
+    if not summary.get("complete") and hc.mode != RunMode.MULTIRUN:
+        sys.exit(1)  # a single failed run is an error for the shell; a sweep goes on
+    return summary

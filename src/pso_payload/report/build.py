@@ -1,0 +1,184 @@
+"""Report stage: ``python -m pso_payload.report SWEEP_DIR [SWEEP_DIR ...] --out reports/NAME``.
+
+Reads only what the jobs wrote (``summary.json`` and the Parquet files, see ``tracking.py``); it
+never reruns a simulation. Writes, into ``--out`` (built in a temporary directory next to it and
+renamed into place, so a failed report never leaves a half-written one):
+
+* ``fig3_convergence_<layout>``: global-best J against iteration per variant (median over seeds,
+  interquartile band); ``fig4_xy_<layout>``: x-y paths of (a) the quadrotor and (b) the payload
+  for one representative seed per variant (the median-J seed), fixed obstacles grey, moving ones
+  at their initial (pink) and final (purple) positions; ``fig5_payload_error_<layout>`` and
+  ``fig6_quad_error_<layout>``: position error in x, y, z against time. PNG and PDF.
+* tables ``gains``, ``results``, ``stats``, ``jobs`` and ``not_used`` as Markdown, CSV and LaTeX;
+* ``README.md``: every figure and table with text generated from the numbers (what matches the
+  paper, what does not) and the code version the jobs came from.
+
+Jobs: every ``summary.json`` under the given directories; a job directory (Hydra's ``.hydra/``)
+without one, a failed job (``complete: false``), a complete job with a missing output file, a
+duplicate (same variant, layout and seed found twice: the newest is used) and a job a sweep's
+``multirun.yaml`` asked for but that has no directory are all listed in ``not_used``, never
+dropped silently. An unreadable summary or Parquet file is an error naming the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from .figures import fig3, fig4, fig_errors
+from .inputs import (  # noqa: F401  (file names and errors re-exported for callers)
+    CONVERGENCE, GAINS, GRAZE_M, LABEL, OBSTACLES, ORDER, PAPER_GAINS, SETTLE_BAND_M, SUMMARY, TRAJECTORY, Inputs, Job,
+    ReportInputError, rel_path, discover, layouts_of, load, variants_of,
+)
+from .text import narrative_gains, narrative_layout, narrative_stats
+from .tables import (  # noqa: F401  (markdown, latex re-exported)
+    fmt, gains_table, jobs_frame, latex, markdown, representative, results_table, show_gains, show_results,
+    show_stats, stats_table, write_table,
+)
+
+
+# --------------------------------------------------------------------------- the report
+
+
+def _same_obstacles(jobs: list[Job]) -> bool:
+    cols = ["cx_m", "cy_m", "hx_m", "hy_m", "r_m", "vx_m_s", "vy_m_s"]
+    ref = jobs[0].obstacles[cols].to_numpy(float)
+    return all(j.obstacles[cols].shape == ref.shape and np.allclose(j.obstacles[cols].to_numpy(float), ref)
+               for j in jobs[1:])
+
+
+def _git_commit() -> str | None:
+    try:
+        p = subprocess.run(["git", "-C", str(Path(__file__).resolve().parent), "rev-parse", "HEAD"],
+                           capture_output=True, text=True, timeout=5)
+        return p.stdout.strip() or None if p.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def build_report(roots, out) -> dict:
+    """Build the whole report into ``out`` (atomically); returns a small summary of what was written."""
+    out = Path(out)
+    inp = load(discover(roots))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".tmp-{out.name}-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    try:
+        info = _write(inp, tmp)
+        old = out.parent / f".old-{out.name}-{os.getpid()}"
+        if out.exists():
+            os.replace(out, old)
+        os.replace(tmp, out)
+        shutil.rmtree(old, ignore_errors=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return info
+
+
+def _write(inp: Inputs, out: Path) -> dict:
+    df = jobs_frame(inp) if inp.jobs else pd.DataFrame(columns=["layout", "variant", "seed", "J"])
+    md: list[str] = ["# pso-payload report", ""]
+    md += [f"Built by `python -m pso_payload.report {' '.join(rel_path(r) for r in inp.roots)}` from the jobs' files only "
+           f"(no simulation rerun). Report code: pso-payload {__version__}, commit {_git_commit() or 'unknown'}.", ""]
+    if len(df):
+        ver = df.groupby(["package_version", "git_commit"], dropna=False).size()
+        md += ["**Code version of the jobs:** " + "; ".join(f"pso-payload {v} at commit `{c}` ({n} jobs)"
+                                                             for (v, c), n in ver.items())
+               + ((" **(mixed code versions: jobs resume by config hash, not by commit; delete the sweep directory to rerun "
+                  "everything on one commit)**") if len(ver) > 1 else "")
+               + ".", ""]
+        budget = df.groupby(["particles", "iterations", "dt_s", "horizon_s"], dropna=False).size()
+        md += ["**Budget:** " + "; ".join(f"{p} particles x {i} iterations, dt {d} s, horizon {h} s ({n} jobs)"
+                                          for (p, i, d, h), n in budget.items())
+               + (" **(mixed budgets: the comparison mixes different settings)**" if len(budget) > 1 else "") + ".", ""]
+    kinds = pd.Series([r["kind"] for r in inp.not_used]).value_counts().to_dict()
+    md += [f"**Jobs:** {len(df)} used; " + (", ".join(f"{n} {k}" for k, n in kinds.items()) or "none failed or missing")
+           + " (listed under *Jobs not used*).", ""]
+
+    written = {"figures": [], "tables": []}
+    tables = []
+    if len(df):
+        res = results_table(df, inp.not_used)
+        gains = gains_table(df)
+        stats = stats_table(df)
+        tables = [("results", res, show_results(res), "Results per layout and variant (final flight of the best gains; "
+                   "median over seeds, IQR = 25th - 75th percentile)."),
+                  ("gains", gains, show_gains(gains), "Optimised gains per variant (mean ± std over seeds) and the "
+                   "paper's §IV values."),
+                  ("stats", stats, show_stats(stats) if len(stats) else stats,
+                   "Paired comparisons over seeds (Wilcoxon signed-rank, Holm within each scope and value; r = "
+                   "rank-biserial of a - b, negative = a lower; settling time of a flight that never settled = the horizon).")]
+        for lay in layouts_of(df):
+            sub = df[df.layout == lay]
+            groups = {v: [j for j in inp.jobs if j.key[0] == lay and j.key[1] == v] for v in variants_of(sub)}
+            reps = {v: next(j for j in groups[v] if j.key[2] == representative(sub, lay, v)) for v in groups}
+            names = [f"fig3_convergence_{lay}", f"fig4_xy_{lay}", f"fig5_payload_error_{lay}", f"fig6_quad_error_{lay}"]
+            f3 = fig3(out, names[0], lay, groups)
+            f4 = fig4(out, names[1], lay, reps)
+            s5 = fig_errors(out, names[2], lay, reps, "payload", "Fig. 5: payload position error")
+            s6 = fig_errors(out, names[3], lay, reps, "quad", "Fig. 6: quadrotor position error (to its final reference)")
+            written["figures"] += names
+            same = _same_obstacles([j for js in groups.values() for j in js])
+            reps_txt = ", ".join(f"{LABEL.get(v, v)} seed {j.summary['seed']} (J = {j.summary['J']:.1f}, median of "
+                                 f"{len(groups[v])})" for v, j in reps.items())
+            md += [f"## Layout `{lay}`", "", *narrative_layout(lay, sub, res[res.layout == lay], stats, f3, s5, s6), "",
+                   f"Representative (median-J) seeds in Figs. 4-6: {reps_txt}.", ""]
+            if not same:
+                md += [f"**Warning:** the jobs on layout `{lay}` do not all have the same obstacles (layout overrides?); "
+                       "Fig. 4 shows those of the first representative job.", ""]
+            caps = [f"Fig. 3: (a) global-best J against iteration (median over seeds, band = interquartile range"
+                    f"{', log scale' if f3['log'] else ''}); (b) the same minus J* = {f3['j_star']:.1f}, the best final "
+                    "J of any run on this layout, on a log axis.",
+                    f"Fig. 4: x-y plane, (a) quadrotor and (b) payload. Fixed obstacles grey; moving obstacles at "
+                    f"t = 0 (pink) and at t = {f4['t_final']:.1f} s, the end of the longest plotted flight (purple).",
+                    "Fig. 5: payload position error (target - payload) in x, y, z.",
+                    "Fig. 6: quadrotor position error to its final reference (target raised by the cable length)."]
+            for name, cap in zip(names, caps):
+                md += [f"![{cap}]({name}.png)", "", f"*{cap}* ([PDF]({name}.pdf))", ""]
+        md += ["## Summary against the paper", "", *narrative_gains(gains), *narrative_stats(stats), ""]
+    job_cols = ["layout", "variant", "seed", "status", "J", "settling_time_s", "min_clearance_m", "max_swing_rad",
+                "final_error_m", "wall_time_s", *GAINS, "git_commit", "path"]
+    jobs_num = df[[c for c in job_cols if c in df]] if len(df) else df
+    jobs_shown = jobs_num.copy()
+    for c in jobs_shown.columns:
+        if jobs_shown[c].dtype.kind == "f":
+            jobs_shown[c] = [fmt(x, ".6g") for x in jobs_shown[c]]
+    nu = pd.DataFrame(inp.not_used, columns=["kind", "layout", "variant", "seed", "path", "reason"])
+    tables += [("jobs", jobs_num, jobs_shown, "Every job used (values as in its summary.json)."),
+               ("not_used", nu, nu, "Jobs not used: missing, failed, incomplete outputs or duplicates.")]
+    md += ["## Tables", ""]
+    for stem, num, shown, cap in tables:
+        body = write_table(out, stem, num, shown, cap)
+        written["tables"].append(stem)
+        md += [f"### {stem}", "", cap + f" ([CSV]({stem}.csv), [LaTeX]({stem}.tex))", "",
+               body if len(shown) else "(none)\n", ""]
+    (out / "README.md").write_text("\n".join(md))
+    return {"jobs": len(df), "not_used": len(inp.not_used), **written}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m pso_payload.report", description=__doc__.split("\n\n")[0])
+    ap.add_argument("dirs", nargs="+", help="sweep (or job) directories; summary.json files are found recursively")
+    ap.add_argument("--out", required=True, help="report directory, e.g. reports/paper")
+    a = ap.parse_args(argv)
+    try:
+        info = build_report(a.dirs, a.out)
+    except ReportInputError as exc:
+        print(f"pso_payload.report: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"report {a.out}: {info['jobs']} jobs used, {info['not_used']} not used (listed), "
+          f"{len(info['figures'])} figures, {len(info['tables'])} tables")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,204 @@
+"""Report stage, inputs: find the jobs under sweep directories and read their files.
+
+Only what the jobs wrote is read (``summary.json`` and Parquet, see ``tracking.py``). An unreadable
+file is a :class:`ReportInputError` naming it; what is not used is listed, never dropped.
+"""
+
+import itertools
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+
+from ..optim.registry import REGISTRY
+from ..optim.registry import VARIANTS as ORDER  # report order = the optimisers' order
+from ..pipeline.tracking import CONVERGENCE, OBSTACLES, SUMMARY, TRAJECTORY  # noqa: F401  (the file names jobs write)
+from ..pipeline.tracking import GAIN_COLUMNS as GAINS  # noqa: F401  (used by the other report modules)
+
+LABEL = {name: e.label for name, e in REGISTRY.items()}
+COLOR = {"classic": "tab:blue", "tviw": "tab:orange", "sapso": "tab:green", "de": "tab:gray"}
+# §IV of the paper; its "k_m = diag([0.0649, 0646, 065])" for SAPSO is read as 0.0646, 0.065.
+PAPER_GAINS = {
+    "sapso": (0.0649, 0.0646, 0.065, 0.0122, 0.0121, 0.0123),
+    "tviw": (0.0656, 0.0654, 0.0653, 0.0146, 0.0146, 0.014),
+    "classic": (0.0622, 0.0625, 0.0624, 0.0086, 0.0085, 0.0086),
+}
+GRAZE_M = 0.05  # a final flight closer than this to an obstacle "grazes" it (README text)
+SETTLE_BAND_M = 0.25  # per-axis settling: last time |e_axis| > this (the simulator's settling band)
+NEEDED = {
+    CONVERGENCE: ("iteration", "gbest"),
+    TRAJECTORY: ("t_s", "quad_x_m", "quad_y_m", "payload_x_m", "payload_y_m",
+                 *(f"{w}_err_{a}_m" for w in ("payload", "quad") for a in "xyz")),
+    OBSTACLES: ("kind", "cx_m", "cy_m", "hx_m", "hy_m", "r_m", "vx_m_s", "vy_m_s", "moving"),
+}
+
+
+class ReportInputError(RuntimeError):
+    """A job file is unreadable or malformed; the message names the file."""
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+@dataclass
+class Job:
+    dir: Path
+    summary: dict
+    convergence: pd.DataFrame | None = None
+    trajectory: pd.DataFrame | None = None
+    obstacles: pd.DataFrame | None = None
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        s = self.summary
+        return (str(s.get("layout")), str(s.get("variant")), _int(s.get("seed")))
+
+
+@dataclass
+class Inputs:
+    roots: list[Path]
+    jobs: list[Job] = field(default_factory=list)  # complete, all outputs present, used
+    not_used: list[dict] = field(default_factory=list)  # kind, layout, variant, seed, path, reason
+
+
+def _int(v):
+    try:
+        return int(v)
+    except (TypeError, ValueError):
+        return -1
+
+
+def read_summary(path: Path) -> dict:
+    try:
+        s = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ReportInputError(f"{path}: unreadable summary ({type(exc).__name__}: {exc})") from None
+    if not isinstance(s, dict) or not {"variant", "seed", "layout", "complete"} <= s.keys():
+        raise ReportInputError(f"{path}: not a job summary (needs variant, seed, layout, complete)")
+    return s
+
+
+def read_parquet(path: Path, columns=None) -> pd.DataFrame:
+    need = NEEDED.get(path.name, ())
+    try:
+        df = pq.read_table(path).to_pandas()
+    except Exception as exc:  # noqa: BLE001 (pyarrow raises several types for damaged files)
+        raise ReportInputError(f"{path}: unreadable Parquet ({type(exc).__name__}: {exc})") from None
+    missing = [c for c in need if c not in df.columns]
+    if missing:
+        raise ReportInputError(f"{path}: missing columns {missing}")
+    return df[list(columns)] if columns is not None else df
+
+
+def expected_grid(multirun_yaml: Path) -> set[tuple[str, str, int]]:
+    """(layout, variant, seed) combinations a Hydra sweep asked for, from its multirun.yaml."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+
+    try:
+        cfg = OmegaConf.load(multirun_yaml)
+        params = dict(OmegaConf.select(cfg, "hydra.sweeper.params") or {})
+        task = list(OmegaConf.select(cfg, "hydra.overrides.task") or [])
+        values = {"layout": [str(OmegaConf.select(cfg, "layout.name"))],
+                  "variant": [str(OmegaConf.select(cfg, "variant.name"))], "seed": [str(cfg.get("seed", 0))]}
+        parser = OverridesParser.create()
+        for o in parser.parse_overrides([f"{k}={v}" for k, v in params.items()] + task):
+            if o.key_or_group in values:  # later (command line) wins, as in Hydra's sweeper
+                values[o.key_or_group] = (list(o.sweep_string_iterator()) if o.is_sweep_override()
+                                          else [o.get_value_element_as_str()])
+    except Exception as exc:  # noqa: BLE001
+        raise ReportInputError(f"{multirun_yaml}: cannot read the sweep definition ({exc})") from None
+    return {(lay, var, int(seed)) for lay, var, seed in itertools.product(values["layout"], values["variant"],
+                                                                            values["seed"])}
+
+
+def _skip(p: Path) -> bool:
+    return any(part.startswith(".tmp-") for part in p.parts)
+
+
+def discover(roots) -> Inputs:
+    """Find every job under ``roots``; sort them into used jobs and the not-used list (no Parquet read yet)."""
+    roots = [Path(r) for r in roots]
+    inp = Inputs(roots=roots)
+    found: dict[Path, dict | None] = {}
+    sweeps: list[Path] = []
+    for root in roots:
+        if not root.is_dir():
+            raise ReportInputError(f"{root}: no such directory")
+        for p in root.rglob(SUMMARY):
+            if not _skip(p):
+                found[p.parent.resolve()] = read_summary(p)
+        for p in root.rglob(".hydra"):
+            if p.is_dir() and not _skip(p) and p.parent.resolve() not in found:
+                found[p.parent.resolve()] = None
+        sweeps += [p for p in root.rglob("multirun.yaml") if not _skip(p)]
+    if not found:
+        raise ReportInputError(f"no job (summary.json or .hydra/) under {', '.join(map(str, roots))}")
+
+    def note(kind, d, s, reason):
+        s = s or {}
+        inp.not_used.append({"kind": kind, "layout": s.get("layout"), "variant": s.get("variant"),
+                             "seed": s.get("seed"), "path": rel_path(d), "reason": reason})
+
+    best: dict[tuple, Job] = {}
+    for d, s in sorted(found.items()):
+        if s is None:
+            note("missing", d, None, "job directory without summary.json (killed, or still running)")
+        elif s.get("complete") is not True:
+            note("failed", d, s, str(s.get("error") or f"status {s.get('status')}, complete = false"))
+        elif absent := [n for n in NEEDED if not (d / n).is_file()]:
+            note("incomplete outputs", d, s, "missing " + ", ".join(absent))
+        else:
+            job = Job(d, s)
+            old = best.get(job.key)
+            if old is not None:
+                keep, drop = sorted([old, job], key=lambda j: (j.dir / SUMMARY).stat().st_mtime)[::-1]
+                note("duplicate", drop.dir, drop.summary,
+                     f"same layout, variant and seed as {rel_path(keep.dir)} (newer, used)")
+                job = keep
+            best[job.key] = job
+    inp.jobs = [best[k] for k in sorted(best, key=_sort_key)]
+
+    for mr in sweeps:
+        here = mr.parent.resolve()
+        seen = {(str(s.get("layout")), str(s.get("variant")), _int(s.get("seed")))
+                for d, s in found.items() if s is not None and here in d.parents}
+        for lay, var, seed in sorted(expected_grid(mr) - seen):
+            inp.not_used.append({"kind": "missing", "layout": lay, "variant": var, "seed": seed, "path": rel_path(here),
+                                 "reason": "in the sweep definition (multirun.yaml) but no job directory"})
+    return inp
+
+
+def load(inp: Inputs) -> Inputs:
+    """Read the Parquet files of every used job (all of them, so a damaged file is always an error)."""
+    for job in inp.jobs:
+        job.convergence = read_parquet(job.dir / CONVERGENCE, ["iteration", "gbest"])
+        job.trajectory = read_parquet(job.dir / TRAJECTORY, NEEDED[TRAJECTORY])
+        job.obstacles = read_parquet(job.dir / OBSTACLES)
+    return inp
+
+
+def rel_path(p: Path) -> str:
+    try:
+        return str(Path(p).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(p)
+
+
+def _sort_key(key):
+    lay, var, seed = key
+    return (lay != "paper", lay, ORDER.index(var) if var in ORDER else len(ORDER), var, seed)
+
+
+def variants_of(df: pd.DataFrame) -> list[str]:
+    present = set(df["variant"])
+    return [v for v in ORDER if v in present] + sorted(present - set(ORDER))
+
+
+def layouts_of(df: pd.DataFrame) -> list[str]:
+    present = set(df["layout"])
+    return (["paper"] if "paper" in present else []) + sorted(present - {"paper"})
+
+

@@ -1,0 +1,128 @@
+"""Report stage, README text generated from the numbers (what matches the paper, what does not)."""
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from . import stats as rs
+from .inputs import GAINS, GRAZE_M, LABEL, ORDER, PAPER_GAINS, SETTLE_BAND_M
+
+
+def _names(vs) -> str:
+    vs = [LABEL.get(v, v) for v in vs]
+    return vs[0] if len(vs) == 1 else ", ".join(vs[:-1]) + " and " + vs[-1]
+
+
+def _stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> str:
+    r = stats[(stats.family == scope) & (stats.value == value) & (((stats.a == a) & (stats.b == b)) |
+                                                                  ((stats.a == b) & (stats.b == a)))]
+    if r.empty:
+        return ""
+    r = r.iloc[0]
+    if not r.tested:
+        return f"too few seeds for a test, {r.note}"
+    return ("significant" if r.significant else "not significant") + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {r.effect:+.2f})"
+
+
+def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats: pd.DataFrame, f3: dict, s5: dict,
+                     s6: dict) -> list[str]:
+    lines = []
+    fin = f3["final_median"]
+    order = sorted(fin, key=fin.get)
+    spread = (fin[order[-1]] - fin[order[0]]) / abs(fin[order[0]]) if fin[order[0]] else math.nan
+    lines.append("* **Fig. 3.** Median final global-best J, lowest first: "
+                 + ", ".join(f"{LABEL.get(v, v)} {fin[v]:.1f}" for v in order)
+                 + (f" (highest minus lowest: {100 * spread:.2g} % of J)" if len(order) > 1 else "") + "."
+                 + (" The y axis is logarithmic (the curves span more than a factor 10)." if f3["log"] else ""))
+    pso = [v for v in ("classic", "tviw", "sapso") if v in fin]
+    if "classic" in pso and len(pso) > 1:
+        others = [v for v in pso if v != "classic"]
+        higher = all(fin["classic"] > fin[v] for v in others)
+        tail = "; ".join(f"classic vs {LABEL[v]}: {_stat_phrase(stats, layout, 'J', 'classic', v)}" for v in others)
+        lines.append(f"  The paper says classic PSO ends with the highest fitness and SAPSO does best. Here classic "
+                     f"{'does' if higher else 'does not'} end highest among the PSO variants"
+                     + (f", and SAPSO {'is' if min(pso, key=fin.get) == 'sapso' else 'is not'} the lowest"
+                        if "sapso" in pso else "") + f" ({'matches' if higher else 'does not match'} the paper). "
+                     + (f"Paired over seeds (final J of the best gains): {tail}." if tail else ""))
+    if "de" in fin and pso:
+        best_pso = min(pso, key=fin.get)
+        lines.append(f"  The DE baseline (not in the paper) ends at {fin['de']:.1f}, "
+                     f"{'below' if fin['de'] < fin[best_pso] else 'above'} the best PSO variant "
+                     f"({LABEL[best_pso]}, {fin[best_pso]:.1f}); {_stat_phrase(stats, layout, 'J', 'de', best_pso)}.")
+    r = res.set_index("variant")
+    grazing = int((df_lay["min_clearance_m"] < GRAZE_M).sum())
+    clear = {v: r.loc[v, "min_clearance_m_median"] for v in r.index}
+    ferr = {v: r.loc[v, "final_error_m_median"] for v in r.index}
+    if "sapso" in clear and len(clear) > 1:
+        closest = min(clear, key=clear.get)
+        lines.append("* **Fig. 4.** The paper says SAPSO's path passes closer to the obstacles and ends nearer the "
+                     "target. Median minimum clearance: " + ", ".join(f"{LABEL.get(v, v)} {clear[v]:.3g} m" for v in clear)
+                     + f"; SAPSO {'is' if closest == 'sapso' else 'is not'} the closest. Median final payload error: "
+                     + ", ".join(f"{LABEL.get(v, v)} {ferr[v]:.3g} m" for v in ferr)
+                     + f"; SAPSO {'is' if min(ferr, key=ferr.get) == 'sapso' else 'is not'} the smallest. "
+                     + f"{grazing} of {len(df_lay)} final flights pass within {GRAZE_M * 100:.0f} cm of an obstacle"
+                     + (" (J = int t |e| dt rewards reaching the target early, not clearance)." if grazing else "."))
+    for fig, settle, what in (("Fig. 5", s5, "payload"), ("Fig. 6", s6, "quadrotor")):
+        ok = [v for v in settle if all(math.isfinite(settle[v][a]) for a in "xyz")]
+        z_first = [v for v in ok if settle[v]["z"] < min(settle[v]["x"], settle[v]["y"])]
+        per = "; ".join(f"{LABEL.get(v, v)} x {settle[v]['x']:.1f}, y {settle[v]['y']:.1f}, z {settle[v]['z']:.1f} s"
+                        for v in settle)
+        lines.append(f"* **{fig}.** Time after which the {what} error stays within {SETTLE_BAND_M} m per axis "
+                     f"(representative seeds; NaN = never): {per}. The paper says z converges faster than x and y: "
+                     f"true for {len(z_first)} of {len(settle)} variants.")
+    st = {v: r.loc[v, "settling_time_s_median"] for v in r.index}
+    if "classic" in st and any(v in st for v in ("tviw", "sapso")):
+        both = [v for v in ("tviw", "sapso") if v in st]
+        less = [v for v in both if st[v] < st["classic"]]
+        lines.append(f"* **Settling time** (median over seeds, payload within {SETTLE_BAND_M} m): "
+                     + ", ".join(f"{LABEL.get(v, v)} {st[v]:.2f} s" for v in st)
+                     + ". The paper says SAPSO and PSO-TVIW settle sooner than classic PSO: here "
+                     + _does(less, [v for v in both if v not in less]) + ". "
+                     + "; ".join(f"{LABEL[v]} vs classic: {_stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
+                                 for v in both) + ".")
+    return lines
+
+
+def _does(yes: list[str], no: list[str]) -> str:
+    verb = lambda vs, neg: ("do" if len(vs) > 1 else "does") + (" not" if neg else "")  # noqa: E731
+    parts = [f"{_names(vs)} {verb(vs, neg)}" for vs, neg in ((yes, False), (no, True)) if vs]
+    return ", ".join(parts)
+
+
+def narrative_gains(gains: pd.DataFrame) -> list[str]:
+    g = gains[gains.variant.isin(list(PAPER_GAINS))]
+    if g.empty:
+        return []
+    ratios_m = np.concatenate([g[f"{k}_mean"] / g[f"{k}_paper"] for k in GAINS[:3]])
+    ratios_t = np.concatenate([g[f"{k}_mean"] / g[f"{k}_paper"] for k in GAINS[3:]])
+    close = lambda r: bool(np.all(np.abs(np.log(r)) < np.log(1.25)))  # noqa: E731
+    text = []
+    for name, r in (("repulsion gains k_m", ratios_m), ("attraction gains k_t", ratios_t)):
+        text.append(f"our mean {name} are {r.min():.2g} to {r.max():.2g} times the paper's "
+                    f"({'within 25 %: reproduced' if close(r) else 'not reproduced'})")
+    cv = np.nanmedian(np.concatenate([g[f"{k}_std"] / g[f"{k}_mean"] for k in GAINS]))
+    spread = (f" The median coefficient of variation over seeds is {cv:.2f}" +
+              (", so the optimum is poorly identified by J." if cv > 0.25 else ".")) if math.isfinite(cv) else ""
+    return [f"* **Gains.** Over {_names(sorted(set(g.variant), key=ORDER.index))} (all layouts): " + "; ".join(text)
+            + "." + spread + " docs/model.md §2 explains why the paper's values are not expected here (they depend on "
+            "leader dynamics and units the paper does not give)."]
+
+
+def narrative_stats(stats: pd.DataFrame) -> list[str]:
+    if stats.empty:
+        return []
+    tested = stats[stats.tested]
+    sig = tested[tested.significant]
+    lines = [f"* **Statistics.** {len(stats)} paired comparisons (Wilcoxon signed-rank, two-sided, Holm-corrected "
+             f"within each scope and value; effect size = matched-pairs rank-biserial r of a - b, negative = a "
+             f"lower); {len(stats) - len(tested)} could not be tested (fewer than {rs.MIN_PAIRS} non-identical pairs), "
+             f"{len(sig)} of {len(tested)} tested are significant at {rs.ALPHA}."]
+    for r in sig.itertuples():
+        lines.append(f"  * {r.family}, {r.value}: {r.verdict} (r = {r.effect:+.2f}, {r.a_lower}/{r.n} pairs lower).")
+    if len(tested) > len(sig):
+        lines.append("  * Every other tested difference is **not significant**: the seeds do not separate those "
+                     "variants.")
+    return lines
+
+

@@ -1,0 +1,163 @@
+"""Improved artificial potential field (IAPF) virtual leader (paper §III.A.1, eqs 13-19).
+
+The leader is a virtual *payload* point r_l. Attraction (14): F_att = -k_t (r_l - r_t).
+Repulsion (15)-(18), per obstacle within rho_0, with the goal-distance factor rho_g^n
+(Ge & Cui), rho = signed distance to the obstacle surface, rho_g = |r_l - r_t|::
+
+    U_rep = 1/2 (1/rho - 1/rho_0)^2 rho_g^n
+    F_rep = k_m [ (1/rho - 1/rho_0) rho_g^n / rho^2 grad(rho)
+                  - n/2 (1/rho - 1/rho_0)^2 rho_g^(n-2) (r_l - r_t) ]
+
+k_t, k_m are per-axis (diagonal) gains [1/s^2]; with diagonal k_m the force is k_m applied to the
+gradient of the scalar potential above. The leader model replaces eq (19) r'' = F by
+r'' = sat_a(F - c r') with a speed limit |r'| <= v_max (c = 0, no limits gives eq 19 as printed).
+See docs/model.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .obstacles import distances, lower_bound, signed_distance
+
+N_EXPONENTS = (0.0, 0.5, 1.0, 2.0)
+
+
+@dataclass(frozen=True)
+class LeaderParams:
+    """IAPF and leader-dynamics parameters (SI units)."""
+
+    rho0: float = 5.0  # obstacle influence distance rho_0 [m]
+    n_exp: float = 1.0  # goal-distance exponent n, one of 0, 0.5, 1, 2
+    damping: float = 1.0  # leader damping c [1/s]; 0 = eq (19) as printed
+    v_max: float = 2.0  # leader speed limit [m/s]; inf = none
+    a_max: float = 2.0  # leader acceleration limit [m/s^2]; inf = none
+    rho_min: float = 0.05  # floor on rho in the 1/rho terms [m] (keeps the force finite inside)
+    stuck_speed: float = 0.02  # leader slower than this ... [m/s]
+    stuck_time: float = 5.0  # ... for this long [s] ...
+    stuck_radius: float = 1.0  # ... while farther than this from the target [m] = stuck
+
+    def __post_init__(self) -> None:
+        if self.n_exp not in N_EXPONENTS:
+            raise ValueError(f"planner.n_exp must be one of {N_EXPONENTS}, got {self.n_exp!r}")
+        for name in ("rho0", "rho_min", "v_max", "a_max", "stuck_time", "stuck_radius"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or math.isnan(v) or v <= 0:
+                raise ValueError(f"planner.{name} must be a number > 0, got {v!r}")
+        for name in ("damping", "stuck_speed"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"planner.{name} must be a finite number >= 0, got {v!r}")
+        if self.rho_min >= self.rho0:
+            raise ValueError(f"planner.rho_min ({self.rho_min}) must be < planner.rho0 ({self.rho0})")
+
+    def record(self):
+        """The named record the numba kernels read (records.LEADER_DTYPE)."""
+        from .records import leader_record
+
+        return leader_record(self)
+
+
+@njit(cache=True)
+def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
+    """Total IAPF force per unit mass at the leader position [m/s^2], eqs (14)-(18).
+
+    gains = [k_mx, k_my, k_mz, k_tx, k_ty, k_tz]; obs = packed obstacles (Obstacles.packed());
+    lp = a records.LEADER_DTYPE record. Returns (Fx, Fy, Fz).
+    """
+    rho0 = lp.rho0
+    n = lp.n_exp
+    rho_min = lp.rho_min
+    ex = px - tx
+    ey = py - ty
+    ez = pz - tz
+    rg = math.sqrt(ex * ex + ey * ey + ez * ez)
+    rx = 0.0
+    ry = 0.0
+    rz = 0.0
+    for k in range(obs.shape[0]):
+        if lower_bound(obs, k, t, px, py) > rho0:
+            continue
+        d, gx, gy, gz = signed_distance(obs, k, t, px, py, pz)
+        if d > rho0:
+            continue
+        rho = d if d > rho_min else rho_min
+        a = 1.0 / rho - 1.0 / rho0
+        if n == 0.0:
+            c1 = a / (rho * rho)
+            c2 = 0.0
+        else:
+            c1 = a / (rho * rho) * rg**n
+            c2 = 0.5 * n * a * a * rg ** (n - 2.0) if rg > 1e-9 else 0.0
+        rx += c1 * gx - c2 * ex
+        ry += c1 * gy - c2 * ey
+        rz += c1 * gz - c2 * ez
+    Fx = gains[0] * rx - gains[3] * ex
+    Fy = gains[1] * ry - gains[4] * ey
+    Fz = gains[2] * rz - gains[5] * ez
+    return Fx, Fy, Fz
+
+
+@njit(cache=True)
+def _clip_norm(x, y, z, limit):
+    """The vector scaled down to norm ``limit`` if it is longer."""
+    n = math.sqrt(x * x + y * y + z * z)
+    if n > limit:
+        s = limit / n
+        return x * s, y * s, z * s
+    return x, y, z
+
+
+@njit(cache=True)
+def leader_step(lead, F, lp, dt):
+    """Advance the leader state lead = [x, y, z, vx, vy, vz] in place by dt (semi-implicit Euler).
+
+    r'' = sat_{a_max}(F - c r'), |r'| <= v_max. Returns the effective acceleration (ax, ay, az).
+    """
+    c = lp.damping
+    vmax = lp.v_max
+    amax = lp.a_max
+    ax, ay, az = _clip_norm(F[0] - c * lead[3], F[1] - c * lead[4], F[2] - c * lead[5], amax)
+    vx, vy, vz = _clip_norm(lead[3] + ax * dt, lead[4] + ay * dt, lead[5] + az * dt, vmax)
+    eax = (vx - lead[3]) / dt
+    eay = (vy - lead[4]) / dt
+    eaz = (vz - lead[5]) / dt
+    lead[3] = vx
+    lead[4] = vy
+    lead[5] = vz
+    lead[0] += vx * dt
+    lead[1] += vy * dt
+    lead[2] += vz * dt
+    return eax, eay, eaz
+
+
+# --------------------------------------------------------------------------- numpy versions
+
+
+def potential(points: np.ndarray, target, obstacles, t: float, params: LeaderParams, gains) -> np.ndarray:
+    """Scalar potentials per point: (U_att with k_t, U_rep without k_m) for gradient checks.
+
+    Returns (U_att (P,), U_rep (P,)) with U_att = 1/2 sum_a k_ta (r_a - r_ta)^2 and
+    U_rep = sum_obstacles 1/2 (1/rho - 1/rho0)^2 rho_g^n (unit gain, eq 15).
+    """
+    pts = np.atleast_2d(points)
+    e = pts - np.asarray(target)
+    u_att = 0.5 * np.sum(np.asarray(gains)[3:] * e * e, axis=1)
+    rg = np.linalg.norm(e, axis=1)
+    d = distances(obstacles, t, pts)  # (P, K)
+    rho = np.maximum(d, params.rho_min)
+    a = np.where(d <= params.rho0, 1.0 / rho - 1.0 / params.rho0, 0.0)
+    u_rep = np.sum(0.5 * a * a, axis=1) * rg**params.n_exp
+    return u_att, u_rep
+
+
+def force(point, target, obstacles, t: float, params: LeaderParams, gains) -> np.ndarray:
+    """IAPF force at one point [m/s^2] (wraps the numba kernel)."""
+    p = np.asarray(point, dtype=np.float64)
+    tg = np.asarray(target, dtype=np.float64)
+    return np.array(iapf_force(p[0], p[1], p[2], tg[0], tg[1], tg[2], np.asarray(gains, dtype=np.float64),
+                               obstacles.packed(), float(t), params.record()))

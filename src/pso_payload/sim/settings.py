@@ -1,0 +1,99 @@
+"""Closed-loop simulation settings (§IV): step, horizon, termination, penalties, disturbances.
+
+``SimConfig`` is the ``sim`` config group; the statuses, gain names and gain bounds are the
+vocabulary shared by the kernel, the optimisers' fitness and the pipeline.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+STATUS = ("ok", "collision", "diverged", "stuck")
+OK, COLLISION, DIVERGED, STUCK = range(4)
+DISTURBANCES = ("none", "constant", "gusts")
+GAIN_NAMES = ("k_mx", "k_my", "k_mz", "k_tx", "k_ty", "k_tz")
+GAIN_BOUNDS = (0.001, 1.0)
+# RK4 is stable for |lambda dt| < 2.78; the stiffest closed-loop pole of the default presets is
+# ~60 rad/s, the cable's highest mode ~27 rad/s: dt above this bound is refused.
+DT_MAX = 0.02
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Integration, horizon, termination and penalty settings (SI units)."""
+
+    dt: float = 0.01  # step [s]: J within 0.3 % of dt = 1 ms on the paper layout (docs/model.md)
+    horizon: float = 80.0  # [s]
+    early_stop: bool = True  # stop a particle once settled (J completed analytically)
+    stop_radius: float = 0.05  # settled for early stop: |e| below this [m] ...
+    stop_speed: float = 0.05  # ... payload speed below this [m/s] ...
+    stop_hold: float = 2.0  # ... for this long [s]
+    settle_radius: float = 0.25  # settling time: last time |e| > this [m]
+    tilt_limit: float = 1.2  # diverged beyond this tilt [rad]
+    position_limit: float = 1e4  # diverged beyond this |x| [m]
+    clearance_cap: float = 10.0  # min clearance is reported up to this value [m]
+    penalty_scale: float = 1.0  # failure penalty in units of the do-nothing cost |e0| T^2 / 2
+    disturbance: str = "none"  # none | constant | gusts
+    force_dis: tuple[float, float, float] = (0.0, 0.0, 0.0)  # constant / mean F_dis [N]
+    torque_dis: tuple[float, float, float] = (0.0, 0.0, 0.0)  # constant / mean tau_dis [N m]
+    gust_std: float = 0.5  # std of the gust force (Ornstein-Uhlenbeck) [N]
+    gust_tau: float = 2.0  # gust correlation time [s]
+    disturbance_seed: int = 0  # the same gusts for every particle (common random numbers)
+    record_every: int = 4  # recorded trajectories keep every k-th step
+    collision_margin: float = 0.0  # a clearance below this counts as a collision [m] (paper: 0)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.dt, (int, float)) or not (0 < self.dt <= DT_MAX):
+            raise ValueError(f"sim.dt must be in (0, {DT_MAX}] s (RK4 stability and accuracy), got {self.dt!r}")
+        if not (self.horizon > self.dt) or not math.isfinite(self.horizon):
+            raise ValueError(f"sim.horizon must be finite and > sim.dt, got {self.horizon!r}")
+        if self.disturbance not in DISTURBANCES:
+            raise ValueError(f"sim.disturbance must be one of {DISTURBANCES}, got {self.disturbance!r}")
+        for name in ("stop_radius", "stop_speed", "stop_hold", "settle_radius", "tilt_limit", "position_limit",
+                     "clearance_cap", "gust_tau"):
+            v = getattr(self, name)
+            if not (v > 0) or not math.isfinite(v):
+                raise ValueError(f"sim.{name} must be a finite number > 0, got {v!r}")
+        if not (0 <= self.collision_margin < self.clearance_cap):
+            raise ValueError(f"sim.collision_margin must be in [0, sim.clearance_cap) m, got {self.collision_margin!r}")
+        if not (self.penalty_scale >= 0) or not (self.gust_std >= 0):
+            raise ValueError("sim.penalty_scale and sim.gust_std must be >= 0")
+        for name in ("force_dis", "torque_dis"):
+            v = tuple(getattr(self, name))
+            if len(v) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):
+                raise ValueError(f"sim.{name} must be 3 finite numbers (x, y, z) [N or N m], got {v!r}")
+            object.__setattr__(self, name, tuple(float(x) for x in v))
+        if not isinstance(self.record_every, int) or self.record_every < 1:
+            raise ValueError(f"sim.record_every must be an integer >= 1, got {self.record_every!r}")
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.horizon / self.dt))
+
+    def record(self):
+        """The named record the numba kernels read (records.SIM_DTYPE)."""
+        from .records import sim_record
+
+        return sim_record(self)
+
+
+def disturbance_series(sim: SimConfig) -> np.ndarray:
+    """(S, 6) rows [F_dis, tau_dis] per step; S = 1 for none/constant. Seeded OU gusts."""
+    base = np.array([*sim.force_dis, *sim.torque_dis], dtype=np.float64)
+    if sim.disturbance == "none":
+        return np.zeros((1, 6))
+    if sim.disturbance == "constant":
+        return base[None, :]
+    from scipy.signal import lfilter  # imported here: scipy.signal is slow to import
+
+    rng = np.random.default_rng(sim.disturbance_seed)
+    a = math.exp(-sim.dt / sim.gust_tau)
+    noise = rng.standard_normal((sim.steps, 3)) * sim.gust_std * math.sqrt(1 - a * a)
+    noise[0] = 0.0  # calm at t = 0
+    g = lfilter([1.0], [1.0, -a], noise, axis=0)  # g[k] = a g[k-1] + noise[k]
+    out = np.tile(base, (sim.steps, 1))
+    out[:, :3] += g
+    return out

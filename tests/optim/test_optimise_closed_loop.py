@@ -1,0 +1,31 @@
+"""PSO variants and the DE baseline on the real closed-loop fitness (issue 3), small budget."""
+
+import numpy as np
+import pytest
+
+from pso_payload.optim.base import Budget
+from pso_payload.optim.registry import VARIANTS, optimise
+from pso_payload.sim.closed_loop import make_fitness, simulate
+from pso_payload.sim.layouts import make_layout
+from pso_payload.sim.settings import GAIN_BOUNDS, OK
+
+BOUNDS = np.array([GAIN_BOUNDS] * 6)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return make_layout("paper")
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_variant_improves_J_and_its_best_gains_fly_to_the_target(paper, variant):
+    fit = make_fitness(paper)
+    res = optimise(variant, fit, BOUNDS, Budget(particles=12, iterations=8), np.random.default_rng(3))
+    assert res.evaluations == 96
+    assert res.gbest[-1] < res.gbest[0]  # improved over the first iteration
+    assert np.all(np.diff(res.gbest) <= 0)
+    assert np.all((res.best_position >= 0.001) & (res.best_position <= 1.0))
+    flight = simulate(paper, res.best_position[None])
+    assert flight.J[0] == pytest.approx(res.best_fitness)  # the fitness is the flight's J
+    assert flight.status[0] == OK
+    assert flight.final_error[0] < 0.1
