@@ -7,7 +7,7 @@ from pso_payload.optim.base import Budget
 from pso_payload.optim.registry import VARIANTS, optimise
 from pso_payload.sim.closed_loop import make_fitness, simulate
 from pso_payload.sim.layouts import make_layout
-from pso_payload.sim.settings import GAIN_BOUNDS, OK
+from pso_payload.sim.settings import GAIN_BOUNDS, REACHED
 
 BOUNDS = np.array([GAIN_BOUNDS] * 6)
 
@@ -27,5 +27,5 @@ def test_variant_improves_J_and_its_best_gains_fly_to_the_target(paper, variant)
     assert np.all((res.best_position >= 0.001) & (res.best_position <= 1.0))
     flight = simulate(paper, res.best_position[None])
     assert flight.J[0] == pytest.approx(res.best_fitness)  # the fitness is the flight's J
-    assert flight.status[0] == OK
+    assert flight.status[0] == REACHED
     assert flight.final_error[0] < 0.1

@@ -57,7 +57,7 @@ def test_sweep_writes_every_output(sweep):
         assert set(J.SUMMARY_KEYS) <= set(summary)
         assert summary["complete"] is True and summary["error"] is None
         assert summary["variant"] == name.split("=")[1] and summary["seed"] == 0 and summary["layout"] == "paper"
-        assert summary["status"] in ("ok", "collision", "diverged", "stuck")
+        assert summary["status"] in ("reached", "timeout", "collision", "diverged", "stuck", "swing")
         assert set(summary["gains"]) == set(tk.GAIN_COLUMNS)
         assert all(0.001 <= g <= 1.0 for g in summary["gains"].values())
         assert summary["evaluations"] == summary["particles"] * summary["iterations"] == 18
@@ -98,7 +98,7 @@ def test_payload_reaches_the_target(sweep):
     traj = pd.read_parquet(job / tk.TRAJECTORY)
     target = np.array(s["target"])
     final = traj[["payload_x_m", "payload_y_m", "payload_z_m"]].to_numpy()[-1]
-    assert s["status"] == "ok" and s["settling_time_s"] is not None
+    assert s["status"] == "reached" and s["settling_time_s"] is not None
     assert np.linalg.norm(final - target) < 0.25
     assert traj["payload_err_norm_m"].iloc[0] > 70  # it started 76 m away
     assert s["min_clearance_m"] > 0

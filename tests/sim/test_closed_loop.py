@@ -8,7 +8,7 @@ from pso_payload.sim.closed_loop import make_fitness, simulate
 from pso_payload.sim.control import paper_printed_control
 from pso_payload.sim.layouts import Scenario, make_layout
 from pso_payload.sim.obstacles import Obstacles, distances
-from pso_payload.sim.settings import COLLISION, DIVERGED, OK, STUCK, SimConfig
+from pso_payload.sim.settings import COLLISION, DIVERGED, REACHED, STUCK, SimConfig
 
 GOOD = np.array([1.0, 1.0, 1.0, 0.2357, 0.2357, 0.2357])  # flies the paper layout (found by a grid sweep)
 WEAK = np.array([0.001, 0.001, 0.001, 1.0, 1.0, 1.0])  # almost no repulsion: hits the first obstacle
@@ -21,7 +21,7 @@ def paper():
 
 def test_default_presets_fly_the_payload_to_the_target_on_the_paper_layout(paper):
     res = simulate(paper, GOOD[None], record=[0])
-    assert res.status[0] == OK
+    assert res.status[0] == REACHED
     assert res.final_error[0] < 0.05  # metres from [45, 60, -10]
     assert res.min_clearance[0] > 0
     assert np.isfinite(res.settling_time[0])
@@ -49,7 +49,7 @@ def test_fitness_is_the_integral_of_t_times_the_payload_error(paper):
 def test_collision_ends_only_that_particle(paper):
     alone = simulate(paper, GOOD[None])
     batch = simulate(paper, np.stack([WEAK, GOOD, WEAK]))
-    assert list(batch.status) == [COLLISION, OK, COLLISION]
+    assert list(batch.status) == [COLLISION, REACHED, COLLISION]
     assert batch.J[1] == alone.J[0]  # bitwise: particles never disturb each other
     assert batch.min_clearance[0] < 0
     assert batch.J[0] > batch.J[1]
@@ -164,10 +164,10 @@ def test_collision_margin_makes_near_misses_collisions(paper):
     """sim.collision_margin inflates every body: a flight that skims obstacles becomes a collision."""
     skim = np.array([0.001, 0.001, 0.884, 0.4545, 0.8132, 0.6553])  # PSO optimum: 6 mm clearance
     res = simulate(paper, np.stack([skim, GOOD]))
-    assert res.status[0] == OK and 0 < res.min_clearance[0] < 0.05
+    assert res.status[0] == REACHED and 0 < res.min_clearance[0] < 0.05
     margin = 0.5 * (res.min_clearance[0] + res.min_clearance[1])
     strict = simulate(paper, np.stack([skim, GOOD]), sim=SimConfig(collision_margin=margin))
-    assert list(strict.status) == [COLLISION, OK]
+    assert list(strict.status) == [COLLISION, REACHED]
 
 
 def test_gusts_are_an_ornstein_uhlenbeck_process_with_the_stated_std_and_correlation():

@@ -25,7 +25,7 @@ from pso_payload.sim.layouts import Scenario, make_layout
 from pso_payload.sim.leader import LeaderParams
 from pso_payload.sim.obstacles import Obstacles
 from pso_payload.sim.plant import VehicleParams
-from pso_payload.sim.settings import SimConfig
+from pso_payload.sim.settings import REACHED, TIMEOUT, SimConfig
 
 REF = Path(__file__).resolve().parents[1] / "data" / "closed_loop_reference.npz"
 OUTPUTS = ("J", "status", "t_end", "min_clearance", "settling_time", "max_swing", "final_error", "max_tilt",
@@ -109,6 +109,11 @@ def test_closed_loop_is_bitwise_identical_to_the_stored_reference(name, referenc
     got = compute(name)
     want = {k: v for k, v in reference.items() if k.startswith(f"{name}/")}
     assert set(got) == set(want)
+    status, ferr = got[f"{name}/status"], got[f"{name}/final_error"]
+    settle = literal(cases()[name][3])["sim"].settle_radius
+    # the reference commit had one status "ok" (0) for both; timeout = not within settle_radius at the end
+    assert np.all((status == TIMEOUT) == ((want[f"{name}/status"] == 0) & (ferr > settle)))
+    got[f"{name}/status"] = np.where(status == TIMEOUT, REACHED, status)
     for k, v in want.items():
         if k.endswith(("#sha256", "#shape")):
             assert np.array_equal(got[k], v), k

@@ -11,6 +11,13 @@ Iteration convention: iteration k is the k-th fitness call, one batch of ``parti
 (iteration 0 = the initial population). ``Budget(particles, iterations)`` allows exactly
 ``particles * iterations`` evaluations in ``iterations`` calls; per-iteration arrays have one row
 per call made.
+
+Bounded evaluation (pruning). An optimiser may pass ``bound`` (N,) with a batch: it only needs a
+point's exact value if the value is <= its bound (e.g. a PSO particle's personal best). A fitness
+that supports this (attribute ``accepts_bound = True``) may stop early and return an
+:class:`Evaluation` whose ``exact`` mask is False where the value is only a lower bound known to
+exceed the bound; the optimiser's decisions are then the same as with exact values. Lower bounds
+are recorded and flagged (``OptimResult.exact``), never used as exact values in a statistic.
 """
 
 from __future__ import annotations
@@ -29,6 +36,14 @@ Fitness = Callable[[np.ndarray], np.ndarray]
 
 class Callback(Protocol):
     def __call__(self, iteration: int, record: "IterationRecord") -> object: ...
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """A bounded fitness's answer: ``values`` (N,) and ``exact`` (N,) bool (False = a lower bound > bound)."""
+
+    values: np.ndarray
+    exact: np.ndarray
 
 
 def check_choice(name, value, allowed):
@@ -63,11 +78,14 @@ class Budget:
     particles: int = 50
     iterations: int = 100
     nan_policy: str = "worst"
+    pruning: bool = True  # pass bounds to a fitness that accepts them, where the optimiser's decisions stay exact
 
     def __post_init__(self):
         check_count("particles", self.particles)
         check_count("iterations", self.iterations)
         check_choice("nan_policy", self.nan_policy, NAN_POLICIES)
+        if not isinstance(self.pruning, (bool, np.bool_)):
+            raise ValueError(f"pruning must be true or false, got {self.pruning!r}")
 
     @property
     def evaluations(self) -> int:
@@ -83,6 +101,7 @@ class IterationRecord:
     gbest: float
     best_fitness_iter: float
     mean_fitness: float
+    pruned: int
     w: float
     c1: float
     c2: float
@@ -98,8 +117,8 @@ class OptimResult:
     best_fitness: float
     evaluations: int
     gbest: np.ndarray  # (K,) best cost found up to and including iteration k
-    mean_fitness: np.ndarray  # (K,) mean of the finite fitness values of iteration k
-    best_fitness_iter: np.ndarray  # (K,) the batch's best at iteration k
+    mean_fitness: np.ndarray  # (K,) mean of the finite exact fitness values of iteration k
+    best_fitness_iter: np.ndarray  # (K,) the batch's best exact value at iteration k
     w: np.ndarray  # (K,) PSO coefficients of the step that produced iteration k (NaN otherwise)
     c1: np.ndarray
     c2: np.ndarray
@@ -107,10 +126,16 @@ class OptimResult:
     diversity: np.ndarray  # (K,) mean |x_i - centroid| / |high - low| (bounds' diagonal)
     positions: np.ndarray  # (K, N, D) evaluated points
     fitness: np.ndarray  # (K, N) values as returned (NaN kept; treated as +inf internally)
+    exact: np.ndarray  # (K, N) bool: False where ``fitness`` is only a lower bound (a pruned flight)
     fitness_time: float  # seconds inside the fitness function
     optimiser_time: float  # seconds in the optimiser's own code (excludes fitness and callback)
     nan_count: int  # number of non-finite fitness values seen
     info: dict | None = None  # optimiser-specific facts (e.g. the algorithm NGOpt chose)
+
+    @property
+    def pruned(self) -> np.ndarray:
+        """(K,) number of lower-bound (pruned) evaluations per iteration."""
+        return np.sum(~self.exact, axis=1)
 
 
 def check_bounds(bounds) -> np.ndarray:
@@ -127,31 +152,44 @@ def check_bounds(bounds) -> np.ndarray:
 
 
 class Evaluator:
-    """Calls the fitness once per batch, checks the shape, applies nan_policy, keeps time and counts."""
+    """Calls the fitness once per batch, checks the shape, applies nan_policy, keeps time and counts.
+
+    ``bound`` (N,) is passed on only if ``budget.pruning`` and the fitness ``accepts_bound``.
+    """
 
     def __init__(self, fitness: Fitness, budget: Budget):
         self.fitness, self.budget = fitness, budget
+        self.bounded = bool(budget.pruning and getattr(fitness, "accepts_bound", False))
         self.calls = self.evaluations = self.nan_count = 0
         self.seconds = 0.0
 
-    def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(raw values, costs with non-finite -> +inf) of the points ``x`` (N, D)."""
+    def __call__(self, x: np.ndarray, bound: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(raw values, costs with non-finite -> +inf, exact mask) of the points ``x`` (N, D)."""
         if self.calls >= self.budget.iterations:
             raise RuntimeError(f"fitness call {self.calls + 1} exceeds the budget of {self.budget.iterations} calls")
         t0 = time.perf_counter()
-        raw = self.fitness(x.copy())
+        if self.bounded and bound is not None:
+            out = self.fitness(x.copy(), bound=np.asarray(bound, dtype=float).copy())
+        else:
+            out = self.fitness(x.copy())
         self.seconds += time.perf_counter() - t0
-        raw = np.asarray(raw, dtype=float)
-        if raw.shape != (x.shape[0],):
+        if isinstance(out, Evaluation):
+            raw, exact = np.asarray(out.values, dtype=float), np.asarray(out.exact, dtype=bool)
+        else:
+            raw = np.asarray(out, dtype=float)
+            exact = np.ones(raw.shape, dtype=bool)
+        if raw.shape != (x.shape[0],) or exact.shape != raw.shape:
             raise ValueError(f"fitness must return shape ({x.shape[0]},) for a batch of shape "
                              f"{x.shape}, got {raw.shape}")
+        if bound is not None and np.any(~exact & ~(raw > np.asarray(bound, dtype=float))):
+            raise ValueError("fitness returned a lower bound that does not exceed its bound")
         bad = ~np.isfinite(raw)
         if bad.any() and self.budget.nan_policy == "raise":
             raise ValueError(f"fitness returned {int(bad.sum())} non-finite value(s) (nan_policy='raise')")
         self.calls += 1
         self.evaluations += raw.size
         self.nan_count += int(bad.sum())
-        return raw, np.where(bad, np.inf, raw)
+        return raw, np.where(bad, np.inf, raw), exact
 
 
 class Trace:
@@ -167,24 +205,26 @@ class Trace:
                       "mean_abs_velocity", "diversity")}
         self.positions = np.full((k, n, d), np.nan)
         self.fitness = np.full((k, n), np.nan)
+        self.exact = np.ones((k, n), dtype=bool)
         self.calls = 0
 
-    def record(self, k, x, raw, cost, gbest, evaluations, coeffs=(np.nan,) * 3, velocity=None):
+    def record(self, k, x, raw, cost, gbest, evaluations, coeffs=(np.nan,) * 3, velocity=None, exact=None):
         c = self.cols
-        finite = raw[np.isfinite(raw)]
+        exact = np.ones(raw.shape, dtype=bool) if exact is None else exact
+        finite = raw[np.isfinite(raw) & exact]
         c["gbest"][k] = gbest
         c["mean_fitness"][k] = finite.mean() if finite.size else np.nan
-        c["best_fitness_iter"][k] = cost.min()
+        c["best_fitness_iter"][k] = cost[exact].min() if exact.any() else np.nan
         c["w"][k], c["c1"][k], c["c2"][k] = coeffs
         if velocity is not None:
             c["mean_abs_velocity"][k] = np.mean(np.abs(velocity))
         c["diversity"][k] = np.mean(np.linalg.norm(x - x.mean(axis=0), axis=1)) / self.diag
-        self.positions[k], self.fitness[k] = x, raw
+        self.positions[k], self.fitness[k], self.exact[k] = x, raw, exact
         self.calls = max(self.calls, k + 1)
         if self.callback is not None:
             t0 = time.perf_counter()
-            self.callback(k, IterationRecord(k, evaluations, float(gbest), float(cost.min()),
-                                             float(c["mean_fitness"][k]), *map(float, coeffs),
+            self.callback(k, IterationRecord(k, evaluations, float(gbest), float(c["best_fitness_iter"][k]),
+                                             float(c["mean_fitness"][k]), int(np.sum(~exact)), *map(float, coeffs),
                                              float(c["diversity"][k])))
             self.callback_seconds += time.perf_counter() - t0
 
@@ -195,6 +235,7 @@ class Trace:
         return OptimResult(variant=variant, best_position=np.asarray(best_position, dtype=float),
                            best_fitness=float(best_fitness), evaluations=ev.evaluations,
                            **{name: col[:k] for name, col in self.cols.items()},
-                           positions=self.positions[:k], fitness=self.fitness[:k], fitness_time=ev.seconds,
+                           positions=self.positions[:k], fitness=self.fitness[:k], exact=self.exact[:k],
+                           fitness_time=ev.seconds,
                            optimiser_time=max(wall - ev.seconds - self.callback_seconds, 0.0),
                            nan_count=ev.nan_count, info=info)

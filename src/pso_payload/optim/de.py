@@ -62,6 +62,11 @@ def run(config: DEConfig, fitness: Fitness, bounds: np.ndarray, budget: Budget, 
     init = rng.uniform(bounds[:, 0], bounds[:, 1], size=(budget.particles, bounds.shape[0]))
     seed = int(rng.integers(2**63))
     caller_errstate = np.geterr()
+    # Trial i competes with population member i (accepted if its energy <= the member's): its exact
+    # value matters only up to that energy. The energies scipy holds: after the initial population,
+    # the evaluated ones with the best swapped into slot 0 (scipy's _promote_lowest_energy); after
+    # every generation, what scipy reports to the callback.
+    targets = {"energies": None}
 
     def func(x_t: np.ndarray) -> np.ndarray:
         x = np.clip(np.atleast_2d(x_t).T, bounds[:, 0], bounds[:, 1])  # guards scipy's round-off
@@ -70,20 +75,29 @@ def run(config: DEConfig, fitness: Fitness, bounds: np.ndarray, budget: Budget, 
             raise _FitnessError(f"DE asked for evaluation call {k + 1} > iterations={budget.iterations}")
         try:
             with np.errstate(**caller_errstate):
-                raw, cost = ev(x)
+                raw, cost, exact = ev(x, bound=targets["energies"])
         except ValueError as exc:
             raise _FitnessError(str(exc)) from exc
         i = int(np.argmin(cost))
         if cost[i] < best["cost"]:
             best["cost"], best["x"] = float(cost[i]), x[i].copy()
-        trace.record(k, x, raw, cost, best["cost"], ev.evaluations)
-        return np.where(np.isinf(cost), _WORST, cost)
+        trace.record(k, x, raw, cost, best["cost"], ev.evaluations, exact=exact)
+        energies = np.where(np.isinf(cost), _WORST, cost)
+        if k == 0:
+            e = energies.copy()
+            lowest = int(np.argmin(e))
+            e[[0, lowest]] = e[[lowest, 0]]
+            targets["energies"] = e
+        return energies
+
+    def generation_done(intermediate_result):
+        targets["energies"] = np.array(intermediate_result.population_energies, dtype=float)
 
     try:
         with np.errstate(over="ignore", invalid="ignore"):
             differential_evolution(func, bounds, maxiter=budget.iterations - 1, init=init, rng=seed,
                                    vectorized=True, updating="deferred", polish=False, tol=0.0,
-                                   atol=0.0)
+                                   atol=0.0, callback=generation_done)
     except _FitnessError as exc:
         raise (exc.__cause__ or ValueError(str(exc))) from None
     if best["x"] is None:  # every evaluation was non-finite: no information, report point 0

@@ -185,15 +185,15 @@ def trajectory_table(traj, metadata: dict[str, Any] | None = None) -> pa.Table:
 
 
 def convergence_table(result, variant: str, seed: int, layout: str) -> pa.Table:
-    """One row per iteration of a PSOResult (pso.py conventions: row 0 = the initial swarm)."""
+    """One row per iteration of an OptimResult (optim/base.py conventions: row 0 = the initial population)."""
     k = len(result.gbest)
     cols = {
         "iteration": np.arange(k, dtype=np.int64),
         "gbest": result.gbest, "mean_fitness": result.mean_fitness, "best_fitness": result.best_fitness_iter,
-        "w": result.w, "c1": result.c1, "c2": result.c2, "mean_abs_velocity": result.mean_abs_velocity,
-        "diversity": result.diversity,
+        "pruned": np.asarray(result.pruned, dtype=np.int64), "w": result.w, "c1": result.c1, "c2": result.c2,
+        "mean_abs_velocity": result.mean_abs_velocity, "diversity": result.diversity,
     }
-    cols = {n: (np.asarray(v, dtype=np.float64) if n != "iteration" else v) for n, v in cols.items()}
+    cols = {n: (np.asarray(v, dtype=np.float64) if n not in ("iteration", "pruned") else v) for n, v in cols.items()}
     cols["variant"] = np.array([variant] * k, dtype=object)
     cols["seed"] = np.full(k, seed, dtype=np.int64)
     cols["layout"] = np.array([layout] * k, dtype=object)
@@ -201,7 +201,8 @@ def convergence_table(result, variant: str, seed: int, layout: str) -> pa.Table:
 
 
 def particles_table(result) -> pa.Table:
-    """Every evaluated particle at every iteration: iteration, particle, the six gains, fitness."""
+    """Every evaluated particle at every iteration: iteration, particle, the six gains, fitness, pruned
+    (True: the flight stopped once its running J passed the optimiser's bound; fitness is a lower bound)."""
     pos = np.asarray(result.positions, dtype=np.float64)  # (K, N, D)
     k, n, d = pos.shape
     cols: dict[str, np.ndarray] = {
@@ -211,6 +212,7 @@ def particles_table(result) -> pa.Table:
     for j, name in enumerate(GAIN_COLUMNS[:d]):
         cols[name] = pos[:, :, j].reshape(-1)
     cols["fitness"] = np.asarray(result.fitness, dtype=np.float64).reshape(-1)
+    cols["pruned"] = ~np.asarray(result.exact, dtype=bool).reshape(-1)
     return _table(cols)
 
 

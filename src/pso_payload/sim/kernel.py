@@ -19,7 +19,7 @@ from .control import control_step
 from .leader import iapf_force, leader_step
 from .obstacles import lower_bound, segment_distance, signed_distance
 from .plant import plant_work, rk4_step
-from .settings import COLLISION, DIVERGED, OK, STUCK
+from .settings import COLLISION, DIVERGED, REACHED, STUCK, TIMEOUT
 
 # one row per flight
 FLIGHT_DTYPE = np.dtype([
@@ -238,7 +238,7 @@ def fly(gains, p, obs, start, target, dist, rec, out):
     cos_tilt = math.cos(sim.tilt_limit)
     broad = veh.cable_length + veh.body_radius + margin + 0.5  # farther obstacles cannot touch the cable
     J = 0.0
-    status = OK
+    status = REACHED  # until a failure, or the horizon without settling (TIMEOUT, set at the end)
     clear = sim.clearance_cap
     last_out = 0.0
     swing = 0.0
@@ -272,7 +272,7 @@ def fly(gains, p, obs, start, target, dist, rec, out):
         clear = clearance(obs, t, s, veh, clear, broad)
         if clear < margin:
             status = COLLISION
-        if status != OK or k == steps:
+        if status != REACHED or k == steps:
             break
         # ---- leader, control, recording
         lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt)
@@ -309,14 +309,16 @@ def fly(gains, p, obs, start, target, dist, rec, out):
                 break
         else:
             hold = 0.0
-    if status != OK:
+    if status != REACHED:
         # failure: the error is frozen for the rest of the horizon, plus the do-nothing cost
         J += prev_e * (T * T - t * t) / 2.0 + sim.penalty_scale * e0 * T * T / 2.0
+    elif prev_e > sim.settle_radius:
+        status = TIMEOUT  # no failure, no penalty, but not at the target when the flight ended
     out.J = J
     out.status = status
     out.t_end = t
     out.min_clearance = clear
-    out.settling_time = last_out if (status == OK and prev_e <= sim.settle_radius) else np.nan
+    out.settling_time = last_out if status == REACHED else np.nan
     out.max_swing = swing
     out.final_error = prev_e
     out.max_tilt = tilt_max

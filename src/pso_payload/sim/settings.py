@@ -11,8 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-STATUS = ("ok", "collision", "diverged", "stuck")
-OK, COLLISION, DIVERGED, STUCK = range(4)
+# How a flight ended. reached: settled at the target (final payload error <= sim.settle_radius);
+# timeout: the horizon came first; collision, diverged, stuck, swing: failures (penalised in J);
+# pruned: stopped as soon as its running J exceeded the bound its optimiser passed in (J is then
+# a lower bound, never an exact value).
+STATUS = ("reached", "collision", "diverged", "stuck", "timeout", "swing", "pruned")
+REACHED, COLLISION, DIVERGED, STUCK, TIMEOUT, SWING, PRUNED = range(7)
+FAILURES = ("collision", "diverged", "stuck", "swing")
 DISTURBANCES = ("none", "constant", "gusts")
 GAIN_NAMES = ("k_mx", "k_my", "k_mz", "k_tx", "k_ty", "k_tz")
 GAIN_BOUNDS = (0.001, 1.0)
