@@ -59,9 +59,11 @@ def test_atomic_path_replaces_only_on_success(tmp_path):
 
 def test_clean_tmp_removes_leftovers_of_killed_writers(tmp_path):
     (tmp_path / f"{tk.TMP_PREFIX}trajectory.parquet-123").write_bytes(b"PAR1")
+    (tmp_path / f"{tk.TMP_PREFIX}runs.parquet-123").write_bytes(b"PAR1")  # not a job output: someone else's
     (tmp_path / "summary.json").write_text("{}")
-    removed = tk.clean_tmp(tmp_path)
-    assert len(removed) == 1 and sorted(p.name for p in tmp_path.iterdir()) == ["summary.json"]
+    removed = tk.clean_tmp(tmp_path, (tk.SUMMARY, tk.TRAJECTORY))
+    assert len(removed) == 1 and sorted(p.name for p in tmp_path.iterdir()) == [f"{tk.TMP_PREFIX}runs.parquet-123",
+                                                                                "summary.json"]
 
 
 def test_json_has_no_nan(tmp_path):
@@ -121,7 +123,7 @@ def test_trajectory_table_columns_units_and_values(tmp_path, flight):
 def test_convergence_and_particles_tables(tmp_path, swarm):
     tk.write_table(tmp_path / "c.parquet", tk.convergence_table(swarm, "classic", 3, "paper"))
     c = tk.read_table(tmp_path / "c.parquet")
-    assert list(c.columns) == ["iteration", "gbest", "mean_fitness", "best_fitness", "w", "c1", "c2",
+    assert list(c.columns) == ["iteration", "gbest", "mean_fitness", "best_fitness", "pruned", "w", "c1", "c2",
                                "mean_abs_velocity", "diversity", "variant", "seed", "layout"]
     assert list(c["iteration"]) == [0, 1, 2, 3]
     assert (c["variant"] == "classic").all() and (c["seed"] == 3).all() and (c["layout"] == "paper").all()
@@ -129,7 +131,7 @@ def test_convergence_and_particles_tables(tmp_path, swarm):
     np.testing.assert_array_equal(c["gbest"], swarm.gbest)
     tk.write_table(tmp_path / "p.parquet", tk.particles_table(swarm))
     p = tk.read_table(tmp_path / "p.parquet")
-    assert list(p.columns) == ["iteration", "particle", *tk.GAIN_COLUMNS, "fitness"]
+    assert list(p.columns) == ["iteration", "particle", *tk.GAIN_COLUMNS, "fitness", "pruned"]
     assert len(p) == 4 * 5
     row = p[(p.iteration == 2) & (p.particle == 3)].iloc[0]
     np.testing.assert_array_equal(row[list(tk.GAIN_COLUMNS)].to_numpy(float), swarm.positions[2, 3])
