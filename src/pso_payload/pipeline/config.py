@@ -16,6 +16,7 @@ import dataclasses
 import difflib
 import hashlib
 import json
+import math
 import re
 import typing
 from dataclasses import dataclass
@@ -156,18 +157,120 @@ def build(cfg: DictConfig) -> JobSpec:
 
         _make("layout", LayoutParams, {**dataclasses.asdict(layout_params(name)), **params})
     seed = c.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
-    return JobSpec(variant=optimiser.variant, seed=seed, layout=name, layout_seed=layout_seed,
+    _check_seed("seed", seed)
+    if layout_seed is not None:
+        _check_seed("layout.seed", layout_seed)
+    spec = JobSpec(variant=optimiser.variant, seed=seed, layout=name, layout_seed=layout_seed,
                    layout_overrides=overrides, optimiser=optimiser, budget=budget, vehicle=vehicle, control=control,
                    planner=planner, sim=sim)
+    check_mission(spec)
+    check_cost(spec, (c.get("job") or {}).get("max_flight_steps", MAX_FLIGHT_STEPS))
+    return spec
+
+
+# --------------------------------------------------------------------------- checks across groups
+
+SEED_MAX = 2**63 - 1  # numpy's default_rng takes any integer >= 0; the tables store seeds as int64
+MAX_FLIGHT_STEPS = 1_000_000_000  # job.max_flight_steps default: ~25 x a paper job (50 x 100 x 8000)
+
+
+def _check_seed(key: str, seed) -> None:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+        raise ConfigError(f"{key} must be an integer in [0, 2**63 - 1] (numpy's default_rng takes integers >= 0; "
+                          f"the tables store it as int64), got {seed!r}")
+
+
+def min_flight_time(distance: float, v_max: float, a_max: float) -> float:
+    """Shortest rest-to-rest time [s] over ``distance`` [m] at speed limit v_max and acceleration limit a_max."""
+    if distance <= 0 or (math.isinf(v_max) and math.isinf(a_max)):
+        return 0.0
+    if math.isinf(a_max):
+        return distance / v_max
+    if math.isinf(v_max) or distance <= v_max * v_max / a_max:  # never reaches v_max
+        return 2.0 * math.sqrt(distance / a_max)
+    return distance / v_max + v_max / a_max
+
+
+def check_mission(spec: JobSpec) -> None:
+    """Start and target above the ground and inside the flight volume, apart, reachable within the horizon.
+
+    Frame z down: the ground is z = 0, z > 0 is below it; the payload rests on the ground at z = 0.
+    Disturbances are bounded by the vehicle: no controller holds a vehicle against a force above
+    its maximum thrust f_max = vehicle.max_thrust_to_weight x total mass x g, or against a torque
+    above f_max x vehicle.body_radius.
+    """
+    from ..sim.layouts import PAPER_START, PAPER_TARGET
+
+    points = {"start": spec.layout_overrides.get("start", PAPER_START),
+              "target": spec.layout_overrides.get("target", PAPER_TARGET)}
+    sim, lim = spec.sim, spec.sim.position_limit
+    for which, p in points.items():
+        p = [float(x) for x in p]
+        if len(p) != 3 or not all(math.isfinite(x) for x in p):
+            raise ConfigError(f"layout.{which} must be 3 finite numbers (x, y, z) [m], got {p}")
+        if p[2] > 0:
+            raise ConfigError(f"layout.{which} = {p} is below the ground (z down: z = {p[2]:g} m > 0); allowed: "
+                              "z <= 0 (the payload rests on the ground at z = 0)")
+        if max(map(abs, p)) >= lim:
+            raise ConfigError(f"layout.{which} = {p} is outside the flight volume: every |coordinate| must be < "
+                              f"sim.position_limit = {lim:g} m (beyond it a flight counts as diverged)")
+    start, target = (tuple(float(x) for x in points[k]) for k in ("start", "target"))
+    d = math.dist(start, target)
+    if d <= sim.settle_radius:
+        raise ConfigError(f"layout.start {list(start)} and layout.target {list(target)} are {d:g} m apart; they must "
+                          f"be more than sim.settle_radius = {sim.settle_radius:g} m apart (the payload would start "
+                          "at the target: nothing to fly)")
+    v, a = spec.planner.v_max, spec.planner.a_max
+    t_min = min_flight_time(d, v, a)
+    if sim.horizon < t_min:
+        raise ConfigError(f"sim.horizon = {sim.horizon:g} s is shorter than the {t_min:.4g} s the leader needs for the "
+                          f"{d:.4g} m from layout.start to layout.target at planner.v_max = {v:g} m/s and planner.a_max "
+                          f"= {a:g} m/s^2; allowed: sim.horizon >= {t_min:.4g} s (or a nearer target)")
+    veh = spec.vehicle
+    f_max = veh.max_thrust_to_weight * (veh.m_q + sum(veh.link_masses)) * veh.g
+    tau_max = f_max * veh.body_radius
+    for key, value, bound, unit, what in (
+            ("sim.force_dis", math.hypot(*sim.force_dis), f_max, "N", "the vehicle's maximum thrust f_max = "
+             "vehicle.max_thrust_to_weight x total mass x vehicle.g"),
+            ("sim.gust_std", sim.gust_std, f_max, "N", "f_max"),
+            ("sim.torque_dis", math.hypot(*sim.torque_dis), tau_max, "N m", "f_max x vehicle.body_radius")):
+        if value > bound:
+            size = "" if key == "sim.gust_std" else " (magnitude)"
+            raise ConfigError(f"{key} = {value:g} {unit}{size} exceeds {what} = {bound:.4g} {unit}; allowed: "
+                              f"[0, {bound:.4g}] {unit} (no controller holds the vehicle against more)")
+
+
+def check_cost(spec: JobSpec, limit) -> None:
+    """Refuse a job whose estimated particle-steps exceed ``job.max_flight_steps`` (null: no limit).
+
+    Estimate = (pso.particles x pso.iterations + 1 re-flight) x sim.horizon / sim.dt: an upper bound
+    (flights that settle or fail stop early), and the number the kernel's speed is measured in.
+    """
+    if limit is None:
+        return
+    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
+        raise ConfigError(f"job.max_flight_steps must be an integer >= 1 or null (no limit), got {limit!r}")
+    steps = spec.sim.steps
+    estimate = (spec.budget.evaluations + 1) * steps
+    if estimate > limit:
+        raise ConfigError(f"estimated {estimate:.3g} flight steps ((pso.particles {spec.budget.particles} x "
+                          f"pso.iterations {spec.budget.iterations} + 1) x sim.horizon / sim.dt {steps:.3g}) exceed "
+                          f"job.max_flight_steps = {limit:.3g}; set job.max_flight_steps to a larger number (or null) "
+                          "to run it anyway")
+
+
+def resolved_config(cfg: DictConfig) -> dict:
+    """The resolved task config without ``job`` and ``hydra``: what the results depend on.
+
+    Stored in summary.json (``config``) so the report compares the settings of the jobs it pools.
+    """
+    c = _plain(cfg)
+    return {k: val for k, val in c.items() if k not in ("job", "hydra")}
 
 
 def config_hash(cfg: DictConfig) -> str:
-    """sha256 (first 16 hex digits) of the resolved task config without ``job`` and ``hydra``."""
-    c = _plain(cfg)
-    c = {k: val for k, val in c.items() if k not in ("job", "hydra")}
-    text = json.dumps(c, sort_keys=True, separators=(",", ":"), default=str)
+    """sha256 (first 16 hex digits) of :func:`resolved_config`."""
+    text = json.dumps(resolved_config(cfg), sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -165,6 +165,8 @@ class JobConf:
     record: bool = True  # write recording.rrd
     threads: Optional[int] = None  # numba threads; null = from NUMBA/OMP/SLURM env, else all cores
     progress: bool = True  # tqdm bar (shown on a terminal only)
+    # refuse a job whose estimated particle-steps (evaluations x horizon / dt) exceed this; null = no limit
+    max_flight_steps: Optional[int] = 1_000_000_000
 
 
 @dataclass

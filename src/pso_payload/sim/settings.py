@@ -64,8 +64,17 @@ class SimConfig:
                 raise ValueError(f"sim.{name} must be a finite number > 0, got {v!r}")
         if not (0 <= self.collision_margin < self.clearance_cap):
             raise ValueError(f"sim.collision_margin must be in [0, sim.clearance_cap) m, got {self.collision_margin!r}")
-        if not (self.penalty_scale >= 0) or not (self.gust_std >= 0):
-            raise ValueError("sim.penalty_scale and sim.gust_std must be >= 0")
+        # penalty: a failed flight costs penalty_scale x the do-nothing cost; beyond 1e6 it carries no
+        # more ranking information and sums of such values approach overflow
+        for name, hi, unit in (("penalty_scale", 1e6, ""), ("gust_std", math.inf, " [N]")):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and 0 <= v <= hi):
+                allowed = f"in [0, {hi:g}]" if math.isfinite(hi) else ">= 0"
+                raise ValueError(f"sim.{name} must be a finite number {allowed}{unit}, got {v!r}")
+        seed = self.disturbance_seed
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not (0 <= seed <= 2**63 - 1):
+            raise ValueError(f"sim.disturbance_seed must be an integer in [0, 2**63 - 1] (numpy's default_rng "
+                             f"takes integers >= 0; stored as int64), got {seed!r}")
         for name in ("force_dis", "torque_dis"):
             v = tuple(getattr(self, name))
             if len(v) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):

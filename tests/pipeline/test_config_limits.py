@@ -1,0 +1,61 @@
+"""Inputs that mean nothing are refused by config.build, before anything runs, naming the key, the value
+and the allowed range (issue 14, item 6); a job that is refused writes no output file."""
+
+from __future__ import annotations
+
+import pytest
+
+from pso_payload.pipeline import config as C
+from pso_payload.pipeline import job as J
+from pso_payload.pipeline import tracking as tk
+
+QUICK = ["experiment=quick", "job.progress=false"]
+
+
+@pytest.mark.parametrize("override, expected", [
+    ("sim.gust_std=inf", ["sim.gust_std", "finite", ">= 0", "got inf"]),
+    ("sim.gust_std=nan", ["sim.gust_std", "got nan"]),
+    ("sim.gust_std=40", ["sim.gust_std", "40 N", "f_max = 27.59 N", "[0, 27.59] N"]),
+    ("sim.force_dis=[1e300,0,0]", ["sim.force_dis", "1e+300 N", "maximum thrust", "[0, 27.59] N"]),
+    ("sim.torque_dis=[0,0,50]", ["sim.torque_dis", "50 N m", "vehicle.body_radius", "[0, 6.898] N m"]),
+    ("sim.penalty_scale=inf", ["sim.penalty_scale", "[0, 1e+06]", "got inf"]),
+    ("sim.penalty_scale=-1", ["sim.penalty_scale", "[0, 1e+06]"]),
+    ("layout.target=[40,40,50]", ["layout.target", "below the ground", "z <= 0"]),
+    ("layout.start=[0,0,2]", ["layout.start", "below the ground", "z <= 0"]),
+    ("layout.target=[20000,0,-5]", ["layout.target", "sim.position_limit = 10000 m"]),
+    ("layout.target=[5000,5000,-5]", ["sim.horizon = 60 s", "7071 m", "planner.v_max = 2 m/s", "sim.horizon >= 3537 s"]),
+    ("sim.horizon=0.05", ["sim.horizon = 0.05 s", "75.66 m", "sim.horizon >= 38.83 s"]),
+    ("layout.target=[0,0,0]", ["layout.start [0.0, 0.0, 0.0] and layout.target [0.0, 0.0, 0.0] are 0 m apart",
+                               "sim.settle_radius"]),
+    ("seed=100000000000000000000000", ["seed must be an integer in [0, 2**63 - 1]", "100000000000000000000000"]),
+    ("layout.seed=-3", ["layout.seed", "[0, 2**63 - 1]", "-3"]),
+    ("sim.disturbance_seed=-1", ["sim.disturbance_seed", "[0, 2**63 - 1]", "-1"]),
+    ("sim.dt=1e-7", ["estimated 1.14e+10 flight steps", "sim.horizon / sim.dt 6e+08", "job.max_flight_steps = 1e+09"]),
+    ("job.max_flight_steps=0", ["job.max_flight_steps", ">= 1 or null"]),
+])
+def test_meaningless_input_is_refused_naming_key_value_and_range(override, expected):
+    with pytest.raises(C.ConfigError) as e:
+        C.build(C.compose([*QUICK, override]))
+    for text in expected:
+        assert text in str(e.value), str(e.value)
+
+
+def test_the_flight_step_limit_is_an_explicit_override():
+    spec = C.build(C.compose([*QUICK, "sim.dt=1e-7", "job.max_flight_steps=null"]))
+    assert spec.sim.steps == 600_000_000
+    C.build(C.compose([*QUICK, "pso.particles=50", "pso.iterations=100"]))  # a paper-sized job is far below it
+    C.build(C.compose(["experiment=paper"]))
+    C.build(C.compose(["planner=printed", "sim.horizon=1"]))  # no speed or acceleration limit: any horizon
+
+
+def test_min_flight_time():
+    assert C.min_flight_time(76.0, 2.0, 2.0) == pytest.approx(76.0 / 2.0 + 1.0)  # cruise at v_max
+    assert C.min_flight_time(1.0, 2.0, 2.0) == pytest.approx(2.0 * (1.0 / 2.0) ** 0.5)  # never reaches v_max
+    assert C.min_flight_time(10.0, 2.0, float("inf")) == pytest.approx(5.0)
+    assert C.min_flight_time(10.0, float("inf"), float("inf")) == 0.0
+
+
+def test_a_refused_job_writes_no_output(tmp_path):
+    s = J.run_job(C.compose([*QUICK, "layout.target=[40,40,50]"]), tmp_path)
+    assert s["status"] == "failed" and "layout.target" in s["error"] and "below the ground" in s["error"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", tk.SUMMARY]
