@@ -20,6 +20,7 @@ job:
   record: true  # write recording.rrd (rerun)
   threads: null  # numba threads per job; null = NUMBA_NUM_THREADS / OMP_NUM_THREADS / SLURM_CPUS_PER_TASK / all cores
   progress: true  # tqdm bar over PSO iterations (terminal only)
+  max_flight_steps: 1000000000  # refuse a job estimated above this many particle-steps; null = no limit
 
 hydra:
   job:
@@ -28,7 +29,17 @@ hydra:
     config:
       override_dirname:
         # runtime switches and the experiment name do not name a job directory
-        exclude_keys: [experiment, job.resume, job.record, job.threads, job.progress]
+        exclude_keys: [experiment, job.resume, job.record, job.threads, job.progress, job.max_flight_steps]
+  # The job writes .hydra/ itself and its log handler tolerates an unwritable directory, so one bad
+  # job directory fails that job, not the sweep (src/pso_payload/pipeline/hooks.py).
+  output_subdir: null
+  job_logging:
+    handlers:
+      file:
+        class: pso_payload.pipeline.hooks.JobFileHandler
+  callbacks:
+    driver_mark:  # workers end with the driver that launched them (pipeline/lifetime.py)
+      _target_: pso_payload.pipeline.hooks.DriverMark
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

@@ -3,11 +3,15 @@
 Called by Hydra (``task``, through ``python -m pso_payload.run``) in the job's output directory,
 or directly (``run_job(cfg, out_dir)``). Outputs and their schemas: docs/pipeline.md.
 
-Resume: a job whose ``summary.json`` says complete, with the same config hash and all output
-files present, is skipped. Otherwise the old summary is removed first, stale temporary files are
-cleaned, every file is written atomically and ``summary.json`` comes last, so an interrupted job
-is simply redone. A failing job (invalid value, infeasible layout, ...) writes a summary with
-``complete: false, status: "failed", error: "..."`` and, in a sweep, lets the others go on.
+The job directory is locked while the job runs (locks.py); a directory held by another live
+process is skipped (``status: "locked"``). Resume: a job whose manifest (manifest.py, written
+last) matches every file, whose ``summary.json`` says complete and has the same config hash, is
+skipped. Otherwise the manifest and the old summary are removed first, stale temporary files are
+cleaned, every file is written atomically, then ``summary.json`` and ``manifest.json`` last, so an
+interrupted or damaged job is simply redone. A failing job (invalid value, infeasible layout, a
+full disk, ...) writes a summary with ``complete: false, status: "failed", error: "..."`` (or, if
+its directory cannot take it, a line in the sweep's ``failed_jobs.jsonl``) and, in a sweep, lets
+the others go on.
 """
 
 from __future__ import annotations
@@ -28,9 +32,10 @@ import rerun  # noqa: F401  # ~0.3 s import: process start-up (once per worker),
 from omegaconf import DictConfig
 
 from .. import __version__
-from . import recording
+from . import hooks, lifetime, manifest, recording
 from . import tracking as tk
-from .config import ConfigError, JobSpec, build, config_hash
+from .config import ConfigError, JobSpec, build, config_hash, resolved_config
+from .locks import JobLock, LockHeld
 
 log = logging.getLogger(__name__)
 
@@ -105,17 +110,21 @@ def required_outputs(record: bool) -> tuple[str, ...]:
 
 
 def completed_summary(out_dir: Path, chash: str, record: bool) -> dict | None:
-    """The summary of a complete earlier run with the same config hash and all files present, else None."""
-    path = out_dir / tk.SUMMARY
-    if not path.is_file():
+    """The summary of a complete earlier run with the same config hash and intact files, else None.
+
+    Complete = the manifest (written last) lists every required output and ``summary.json``, each
+    with the size and SHA-256 it has now; the summary is a JSON object saying ``complete: true``.
+    """
+    problems = manifest.check(out_dir, (tk.SUMMARY, *required_outputs(record)))
+    if problems:
+        if (out_dir / tk.MANIFEST).exists():
+            log.warning("redo %s: %s", out_dir, "; ".join(problems))
         return None
     try:
-        summary = tk.read_json(path)
+        summary = tk.read_json(out_dir / tk.SUMMARY)
     except (OSError, ValueError):
         return None
-    if summary.get("complete") is not True or summary.get("config_hash") != chash:
-        return None
-    if not all((out_dir / name).is_file() for name in required_outputs(record)):
+    if not isinstance(summary, dict) or summary.get("complete") is not True or summary.get("config_hash") != chash:
         return None
     return summary
 
@@ -142,14 +151,54 @@ def _base_summary(cfg: DictConfig, spec: JobSpec | None, chash: str | None) -> d
     return s
 
 
-def run_job(cfg: DictConfig, out_dir: str | os.PathLike, overrides: list[str] | None = None) -> dict[str, Any]:
-    """Run (or skip) one job writing into ``out_dir``; returns the summary dict (also on failure)."""
+def _record_failure(out_dir: Path, summary: dict[str, Any]) -> None:
+    """The failed summary into the job directory; if that fails too, a line in the sweep's failed_jobs.jsonl."""
+    try:
+        tk.write_json(out_dir / tk.SUMMARY, summary)
+        return
+    except OSError as exc:
+        log.error("could not write %s (%s: %s); recording the failure in %s", out_dir / tk.SUMMARY,
+                  type(exc).__name__, exc, out_dir.parent / tk.FAILURES)
+    try:
+        tk.append_line(out_dir.parent / tk.FAILURES, {**summary, "job": out_dir.name, "job_dir": str(out_dir)})
+    except OSError:
+        log.exception("could not record the failure of %s anywhere but this log", out_dir)
+
+
+def run_job(cfg: DictConfig, out_dir: str | os.PathLike, overrides: list[str] | None = None,
+            prepare=None) -> dict[str, Any]:
+    """Run (or skip) one job writing into ``out_dir``; returns the summary dict (also on failure).
+
+    The job directory is locked for the whole job (locks.py); a job whose directory another live
+    process holds is skipped and returned with ``status: "locked"`` (nothing is written).
+    ``prepare(out_dir)`` runs first under the lock (the Hydra task writes ``.hydra/`` there).
+    """
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    lifetime.watch_parent()  # a worker of a sweep ends with its driver
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        lock = JobLock(out_dir).acquire()
+    except LockHeld as exc:
+        log.warning("skip %s: %s", out_dir, exc)
+        return {**_base_summary(cfg, None, None), "status": "locked", "error": f"LockHeld: {exc}"}
+    except OSError as exc:  # the directory is not writable: record it elsewhere, the sweep goes on
+        summary = _base_summary(cfg, None, None)
+        summary.update(status="failed", error=f"{type(exc).__name__}: job directory not writable: {exc}",
+                       wall_time_s=time.perf_counter() - t_start, overrides=list(overrides or []))
+        log.error("job failed: %s", summary["error"])
+        _record_failure(out_dir, summary)
+        return summary
+    with lock:
+        return _locked_job(cfg, out_dir, overrides, t_start, prepare)
+
+
+def _locked_job(cfg: DictConfig, out_dir: Path, overrides, t_start: float, prepare) -> dict[str, Any]:
     spec: JobSpec | None = None
     chash: str | None = None
     try:
+        if prepare is not None:
+            prepare(out_dir)
         chash = config_hash(cfg)
         spec = build(cfg)  # validation: fails before any simulation
         job = cfg.get("job", {}) or {}
@@ -159,15 +208,17 @@ def run_job(cfg: DictConfig, out_dir: str | os.PathLike, overrides: list[str] | 
             if done is not None:
                 log.info("skip %s: complete outputs exist for config %s", out_dir, chash)
                 return done
+        (out_dir / tk.MANIFEST).unlink(missing_ok=True)  # first: from here on the job is incomplete
         (out_dir / tk.SUMMARY).unlink(missing_ok=True)
-        tk.clean_tmp(out_dir)
+        tk.clean_tmp(out_dir, (tk.MANIFEST, tk.SUMMARY, *required_outputs(True)))  # under the lock: writers gone
         threads, source = configure_threads(job.get("threads"))
         log.info("job %s seed=%d layout=%s: %d particles x %d iterations, dt=%g s, horizon=%g s, "
                  "%d numba thread(s) (%s), config %s -> %s", spec.variant, spec.seed, spec.layout,
                  spec.budget.particles, spec.budget.iterations, spec.sim.dt, spec.sim.horizon, threads, source, chash,
                  out_dir)
-        return _execute(spec, chash, out_dir, record, bool(job.get("progress", True)), overrides, t_start,
-                        _base_summary(cfg, spec, chash))
+        summary = _base_summary(cfg, spec, chash)
+        summary["config"] = resolved_config(cfg)
+        return _execute(spec, chash, out_dir, record, bool(job.get("progress", True)), overrides, t_start, summary)
     except Exception as exc:  # recorded, never raised: one failing job must not stop a sweep
         summary = _base_summary(cfg, spec, chash)
         summary.update(status="failed", complete=False, error=f"{type(exc).__name__}: {exc}",
@@ -176,10 +227,7 @@ def run_job(cfg: DictConfig, out_dir: str | os.PathLike, overrides: list[str] | 
             log.error("job failed: %s", summary["error"])
         else:
             log.error("job failed: %s\n%s", summary["error"], traceback.format_exc())
-        try:
-            tk.write_json(out_dir / tk.SUMMARY, summary)
-        except Exception:  # noqa: BLE001 (the directory itself may be the problem)
-            log.exception("could not write %s", out_dir / tk.SUMMARY)
+        _record_failure(out_dir, summary)
         return summary
 
 
@@ -251,7 +299,8 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         recording_time_s=t_rrd, dt_s=spec.sim.dt, horizon_s=spec.sim.horizon, overrides=list(overrides or []),
     )
     summary["wall_time_s"] = time.perf_counter() - t_start
-    tk.write_json(out_dir / tk.SUMMARY, summary)  # last: the completion marker
+    tk.write_json(out_dir / tk.SUMMARY, summary)
+    manifest.write(out_dir, (tk.SUMMARY, *required_outputs(record)), chash)  # last: the completion marker
     log.info("done: J=%.6g status=%s settling=%s s, final error %.3g m, wall %.1f s (recording %.2f s, "
              "parquet %.2f s)", summary["J"], status, summary["settling_time_s"], summary["final_error_m"],
              summary["wall_time_s"], t_rrd, t_parquet)
@@ -264,7 +313,9 @@ def task(cfg: DictConfig) -> dict[str, Any]:
     from hydra.types import RunMode
 
     hc = HydraConfig.get()
-    summary = run_job(cfg, Path(hc.runtime.output_dir), overrides=list(hc.overrides.task))
+    # hydra.output_subdir is null: the job writes .hydra/ itself, under its lock (hooks.py)
+    summary = run_job(cfg, Path(hc.runtime.output_dir), overrides=list(hc.overrides.task),
+                      prepare=lambda d: hooks.save_hydra_files(d, cfg))
     if not summary.get("complete") and hc.mode != RunMode.MULTIRUN:
         sys.exit(1)  # a single failed run is an error for the shell; a sweep goes on
     return summary

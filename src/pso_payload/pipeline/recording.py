@@ -1,4 +1,4 @@
-"""The rerun recording of a job (``recording.rrd``, rerun-sdk 0.41), written atomically.
+"""The rerun recording of a job (``recording.rrd``, rerun-sdk 0.41), built in memory, written atomically.
 
 Timeline ``sim_time``: the best flight in 3-D (obstacles, quadrotor pose, cable, link masses,
 payload, leader and its path, target) and its time series; timeline ``iteration``: the optimiser
@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 from ..sim.obstacles import CYLINDER
 from .tracking import atomic_path
 
-
+FLUSH_TIMEOUT_S = 120.0  # encoding in memory takes well under a second per job; this only guards a stall
 
 def _quaternions(R: np.ndarray) -> np.ndarray:
     """(T, 3, 3) body-to-world rotations -> (T, 4) unit quaternions [x, y, z, w] (rerun's order)."""
@@ -80,7 +80,9 @@ def write_recording(path: str | os.PathLike, scenario, traj, result, *, payload_
     n = traj.link_pos.shape[1]
     with atomic_path(path) as tmp:
         rec = rr.RecordingStream(application_id, recording_id=recording_id or "pso_payload", send_properties=False)
-        rec.save(tmp, default_blueprint=blueprint())
+        # built in memory, written by us: a file sink (rec.save) can hang in flush on a full disk
+        stream = rec.binary_stream()
+        rec.set_sinks(stream, default_blueprint=blueprint())
         if title:
             rec.send_recording_name(title)
         tc = rr.TimeColumn("sim_time", duration=t)
@@ -202,8 +204,14 @@ def write_recording(path: str | os.PathLike, scenario, traj, result, *, payload_
         bj = np.log10(result.best_fitness) if np.isfinite(result.best_fitness) and result.best_fitness > 0 else worst
         rec.log("optimiser/swarm/best", rr.Points3D([[best[:3].mean(), best[3:].mean(), bj]], radii=0.02,
                                                     colors=[(255, 40, 40)], labels=["best"]), static=True)
-        rec.flush()
-        rec.disconnect()
+        try:
+            data = stream.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S)
+        except Exception as exc:  # noqa: BLE001 (rerun raises its own types)
+            raise RuntimeError(f"{path}: rerun did not encode the recording within {FLUSH_TIMEOUT_S} s: {exc}") from exc
+        finally:
+            rec.disconnect()
+        with open(tmp, "wb") as f:  # a full disk raises OSError (ENOSPC) here, at once
+            f.write(data or b"")
 
 
 def read_recording(path: str | os.PathLike) -> dict[str, Any]:

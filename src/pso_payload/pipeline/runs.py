@@ -2,9 +2,12 @@
 
 Gathers every job under the given sweep (or run) directories into one table, printed and written
 as Parquet (default ``<first DIR>/runs.parquet``). A job is a directory holding ``summary.json``
-or Hydra's ``.hydra/``; one with ``.hydra/`` but no summary (killed, or still running) is listed
-with ``status = "incomplete"``. Failed jobs keep their error message. Gains become the columns
-k_mx .. k_tz.
+, Hydra's ``.hydra/`` or a job lock file. ``status`` is the summary's, except: ``running`` (no manifest and another
+process holds the job's lock), ``incomplete`` (no summary, or no manifest: killed, or still
+running on another host), ``corrupt`` (the manifest does not match the files: ``error`` names
+every bad file), ``unreadable`` (summary.json is not a JSON object). Jobs whose directory could not
+take their summary (read-only, full) are read from the sweep's ``failed_jobs.jsonl``. Failed jobs
+keep their error message. Gains become the columns k_mx .. k_tz.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from . import locks, manifest
 from . import tracking as tk
 
 DISPLAY = ("job", "variant", "layout", "seed", "status", "complete", "J", "settling_time_s", "final_error_m",
@@ -23,45 +27,80 @@ DISPLAY = ("job", "variant", "layout", "seed", "status", "complete", "J", "settl
 
 
 def job_dirs(roots) -> list[tuple[Path, Path]]:
-    """(root, job dir) for every directory under ``roots`` holding a job (summary.json or .hydra/)."""
+    """(root, job dir) for every directory under ``roots`` holding a job (summary.json, .hydra/ or a job lock)."""
     found: dict[Path, Path] = {}
     for root in map(Path, roots):
         if not root.exists():
             raise FileNotFoundError(f"no such directory: {root}")
         root = root.resolve()
-        for p in [*root.rglob(tk.SUMMARY), *root.rglob(".hydra")]:
+        for p in [*root.rglob(tk.SUMMARY), *root.rglob(".hydra"), *root.rglob(locks.LOCK)]:
             if p.name == ".hydra" and not p.is_dir():
                 continue
             found.setdefault(p.parent.resolve(), root)
     return sorted(((r, d) for d, r in found.items()), key=lambda rd: str(rd[1]))
 
 
-def _row(root: Path, d: Path) -> dict:
+def _summary(d: Path) -> dict:
+    """The job's summary with ``status`` / ``complete`` / ``error`` saying what is really there."""
     path = d / tk.SUMMARY
-    if path.is_file():
-        try:
-            s = tk.read_json(path)
-        except (OSError, ValueError) as exc:
-            s = {"complete": False, "status": "unreadable", "error": f"{type(exc).__name__}: {exc}"}
-    else:
+    if not path.is_file():
         s = {"complete": False, "status": "incomplete", "error": "no summary.json (interrupted or still running)"}
         overrides = d / ".hydra" / "overrides.yaml"
         if overrides.is_file():
             s["overrides"] = [ln[2:].strip() for ln in overrides.read_text().splitlines() if ln.startswith("- ")]
-    gains = s.pop("gains", None) or {}
+    else:
+        try:
+            s = tk.read_json(path)
+        except (OSError, ValueError) as exc:
+            s = {"complete": False, "status": "unreadable", "error": f"{type(exc).__name__}: {exc}"}
+        if not isinstance(s, dict):
+            s = {"complete": False, "status": "unreadable",
+                 "error": f"{tk.SUMMARY} is not a JSON object (a {type(s).__name__})"}
+        elif s.get("complete") is True and (problems := manifest.check(d, (tk.SUMMARY, *tk.OUTPUTS))):
+            missing = not (d / tk.MANIFEST).exists()
+            s.update(complete=False, status="incomplete" if missing else "corrupt", error="; ".join(problems))
+    if not (d / tk.MANIFEST).exists() and (who := locks.holder(d)):
+        s.update(status="running", error=f"running: locked by {who}")
+    return s
+
+
+def _row(root: Path, d: Path, s: dict | None = None) -> dict:
+    s = dict(_summary(d) if s is None else s)
+    gains = s.pop("gains", None)
+    gains = gains if isinstance(gains, dict) else {}
     for name in tk.GAIN_COLUMNS:
         s[name] = gains.get(name)
-    for key in ("start", "target", "overrides"):
-        if isinstance(s.get(key), list):
-            s[key] = json.dumps(s[key])
+    for key in ("start", "target", "overrides", "config"):
+        if isinstance(s.get(key), (list, dict)):
+            s[key] = json.dumps(s[key], sort_keys=True)
     s["job"] = str(d.relative_to(root)) if d != root else "."
     s["job_dir"] = str(d)
     return s
 
 
+def recorded_failures(roots) -> list[tuple[Path, Path, dict]]:
+    """(root, job dir, summary) from every ``failed_jobs.jsonl`` under ``roots`` (the last line per job wins)."""
+    out: dict[Path, tuple[Path, Path, dict]] = {}
+    for root in map(Path, roots):
+        root = root.resolve()
+        for f in sorted(root.rglob(tk.FAILURES)):
+            for line in f.read_text(errors="replace").splitlines():
+                try:
+                    rec = json.loads(line)
+                except ValueError:
+                    continue
+                if isinstance(rec, dict) and rec.get("job"):
+                    d = (f.parent / str(rec["job"])).resolve()
+                    out[d] = (root, d, {k: v for k, v in rec.items() if k not in ("job", "job_dir")})
+    return list(out.values())
+
+
 def runs_table(roots) -> pd.DataFrame:
     """One row per job under ``roots`` (see module docstring)."""
-    rows = [_row(root, d) for root, d in job_dirs(roots)]
+    dirs = job_dirs(roots)
+    rows = [_row(root, d) for root, d in dirs]
+    seen = {d for _, d in dirs}
+    rows += [_row(root, d, s) for root, d, s in recorded_failures(roots) if d not in seen]
     df = pd.DataFrame(rows)
     if df.empty:
         return df

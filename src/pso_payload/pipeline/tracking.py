@@ -2,7 +2,8 @@
 
 Every file is written to a temporary name in the same directory (``.tmp-<name>-<pid>``) and
 moved into place with ``os.replace`` after an fsync, so a killed job never leaves a truncated
-file under a final name. ``summary.json`` is written last: it is the completion marker.
+file under a final name. ``summary.json`` comes after the outputs and ``manifest.json`` (sizes
+and SHA-256 of every file, manifest.py) last: the manifest is the completion marker.
 
 Schemas (docs/pipeline.md): ``trajectory.parquet`` has the SI unit in every column name and
 in the Arrow field and schema metadata; ``convergence.parquet``, ``particles.parquet`` and
@@ -33,6 +34,8 @@ CONVERGENCE = "convergence.parquet"
 PARTICLES = "particles.parquet"
 OBSTACLES = "obstacles.parquet"
 RECORDING = "recording.rrd"
+MANIFEST = "manifest.json"
+FAILURES = "failed_jobs.jsonl"  # in the sweep directory: jobs whose own directory could not take their summary
 OUTPUTS = (TRAJECTORY, CONVERGENCE, PARTICLES, OBSTACLES)  # + RECORDING when job.record
 FRAME = "x, y horizontal, z down (e3 = gravity); ground z = 0; altitude = -z"
 
@@ -70,14 +73,30 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             tmp.unlink()
 
 
-def clean_tmp(directory: str | os.PathLike) -> list[Path]:
-    """Remove leftover temporary files of killed writers; returns what was removed."""
+def clean_tmp(directory: str | os.PathLike, names) -> list[Path]:
+    """Remove leftover temporary files of ``names`` (``.tmp-<name>-<pid>``); returns what was removed.
+
+    Call it only while holding the directory's job lock (locks.py): every writer of a job
+    directory holds that lock, so a temporary file found then belongs to a writer that is gone.
+    The pid in the name is not trusted (pid reuse, other hosts).
+    """
     removed = []
-    for p in Path(directory).glob(f"{TMP_PREFIX}*"):
-        with contextlib.suppress(OSError):
-            p.unlink()
-            removed.append(p)
+    for name in names:
+        for p in Path(directory).glob(f"{TMP_PREFIX}{name}-*"):
+            with contextlib.suppress(OSError):
+                p.unlink()
+                removed.append(p)
     return removed
+
+
+def append_line(path: str | os.PathLike, obj: dict) -> None:
+    """Append one JSON line (a single O_APPEND write: concurrent writers do not interleave)."""
+    data = (json.dumps(_json_safe(obj), allow_nan=False, sort_keys=True) + "\n").encode()
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, data)
+    finally:
+        os.close(fd)
 
 
 def _json_safe(obj: Any) -> Any:

@@ -1,0 +1,266 @@
+"""Fault injection on job directories (issue 14): damaged files, a summary that is not an object, a job
+killed before its manifest, a directory another process holds, two sweeps in one directory, a full
+disk and a read-only job directory. Every test would fail without the guarantee it names."""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import json
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pso_payload.pipeline import config as C
+from pso_payload.pipeline import job as J
+from pso_payload.pipeline import locks, manifest
+from pso_payload.pipeline import runs as R
+from pso_payload.pipeline import tracking as tk
+
+QUICK = ["experiment=quick", "job.progress=false"]
+RECORDED = (tk.SUMMARY, *tk.OUTPUTS, tk.RECORDING)
+
+
+def run(args, cwd, timeout=300, module="pso_payload.run"):
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def done_job(tmp_path_factory):
+    """One complete quick job (in-process), copied by the tests that damage it."""
+    d = tmp_path_factory.mktemp("job") / "job"
+    s = J.run_job(C.compose([*QUICK, "job.record=false"]), d)
+    assert s["complete"], s["error"]
+    return d
+
+
+def copy(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+def flip(path: Path, n: int = 3) -> None:
+    data = bytearray(path.read_bytes())
+    for k in range(1, n + 1):
+        data[k * len(data) // (n + 1)] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+# --------------------------------------------------------------------------- manifest, resume, runs table
+
+
+def test_manifest_lists_every_output_with_size_and_hash(done_job):
+    m = manifest.read(done_job)
+    assert set(m["files"]) == {tk.SUMMARY, *tk.OUTPUTS} and m["config_hash"] == tk.read_json(
+        done_job / tk.SUMMARY)["config_hash"]
+    for name, entry in m["files"].items():
+        assert entry == manifest.file_entry(done_job / name)
+    assert manifest.check(done_job, tk.OUTPUTS) == []
+    assert manifest.check(done_job, (tk.RECORDING,)) == [f"{tk.RECORDING}: not in the manifest"]
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "summary_list", "no_manifest", "tampered_manifest"])
+def test_resume_redoes_a_damaged_job_and_restores_it(done_job, tmp_path, damage, caplog):
+    d = copy(done_job, tmp_path / "job")
+    traj = d / tk.TRAJECTORY
+    original = {n: (d / n).read_bytes() for n in tk.OUTPUTS}
+    if damage == "truncate":
+        with open(traj, "r+b") as f:
+            f.truncate(1000)
+    elif damage == "flip":
+        flip(traj)  # same size, different content: only the hash sees it
+    elif damage == "summary_list":
+        (d / tk.SUMMARY).write_text("[1, 2]")
+    elif damage == "no_manifest":
+        (d / tk.MANIFEST).unlink()  # killed between summary.json and manifest.json
+    else:
+        m = tk.read_json(d / tk.MANIFEST)
+        m["files"]["../escape"] = {"size": 1, "sha256": "0"}
+        tk.write_json(d / tk.MANIFEST, m)
+    cfg = C.compose([*QUICK, "job.record=false"])
+    assert J.completed_summary(d, C.config_hash(cfg), record=False) is None
+    with caplog.at_level("INFO"):
+        s = J.run_job(cfg, d)
+    assert s["complete"] is True and s["status"] != "failed"  # redone, not recorded as failed
+    assert "skip " not in caplog.text
+    assert manifest.check(d, tk.OUTPUTS) == []
+    for n, data in original.items():  # the same config gives the same bytes
+        assert (d / n).read_bytes() == data, n
+
+
+def test_runs_table_names_every_damaged_job(done_job, tmp_path):
+    root = tmp_path / "sweep"
+    ok = copy(done_job, root / "ok")
+    trunc = copy(done_job, root / "truncated")
+    with open(trunc / tk.TRAJECTORY, "r+b") as f:
+        f.truncate(1000)
+    flip(trunc / tk.PARTICLES)
+    (trunc / tk.OBSTACLES).unlink()
+    (copy(done_job, root / "listed") / tk.SUMMARY).write_text("[1, 2]")
+    (copy(done_job, root / "killed") / tk.MANIFEST).unlink()
+    df = R.runs_table([root]).set_index("job")
+    assert df.loc["ok", "complete"] == True and df.loc["ok", "status"] == tk.read_json(ok / tk.SUMMARY)["status"]  # noqa: E712
+    bad = df.loc["truncated"]
+    assert bad.status == "corrupt" and bad.complete == False  # noqa: E712
+    for text in ("trajectory.parquet: 1000 bytes", "particles.parquet: SHA-256 differs", "obstacles.parquet: missing"):
+        assert text in bad.error, bad.error
+    assert df.loc["listed", "status"] == "unreadable" and "not a JSON object" in df.loc["listed", "error"]
+    assert df.loc["killed", "status"] == "incomplete" and "manifest.json: missing" in df.loc["killed", "error"]
+    assert R.main([str(root), "--out", str(tmp_path / "runs.parquet")]) == 0  # the CLI does not crash either
+
+
+# --------------------------------------------------------------------------- locks
+
+
+HOLD = """import sys, time
+from pso_payload.pipeline.locks import JobLock
+lock = JobLock(sys.argv[1]).acquire()
+print("locked", flush=True)
+time.sleep(120)
+"""
+
+
+@contextlib.contextmanager
+def holder(directory: Path):
+    """A separate process holding the job lock of ``directory``."""
+    p = subprocess.Popen([sys.executable, "-c", HOLD, str(directory)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().strip() == "locked"
+        yield p
+    finally:
+        p.kill()
+        p.wait()
+
+
+def test_a_job_held_by_a_live_process_is_skipped_and_its_temp_files_kept(tmp_path, caplog):
+    d = tmp_path / "job"
+    d.mkdir()
+    cfg = C.compose([*QUICK, "job.record=false"])
+    with holder(d) as p:
+        tmp = d / f"{tk.TMP_PREFIX}{tk.TRAJECTORY}-{p.pid}"  # the holder's in-flight file
+        tmp.write_bytes(b"PAR1 in flight")
+        assert locks.holder(d) == f"pid {p.pid} on host {__import__('socket').gethostname()}"
+        with caplog.at_level("INFO"):
+            s = J.run_job(cfg, d)
+        assert s["status"] == "locked" and not s["complete"] and f"pid {p.pid}" in s["error"]
+        assert f"skip {d}: locked by pid {p.pid}" in caplog.text
+        assert tmp.exists() and not (d / tk.SUMMARY).exists()  # nothing touched
+        runs = R.runs_table([tmp_path]).set_index("job")
+        assert runs.loc["job", "status"] == "running" and f"pid {p.pid}" in runs.loc["job", "error"]
+    assert locks.holder(d) is None  # the lock died with its process
+    s = J.run_job(cfg, d)
+    assert s["complete"] and not tmp.exists()  # now the writer is gone: its temp file is removed
+
+
+def test_two_sweeps_in_one_directory_compute_every_job_once(tmp_path):
+    d = tmp_path / "sweep"
+    base = [*QUICK, "job.record=false", "pso.particles=24", "pso.iterations=16", f"hydra.sweep.dir={d}"]
+    cmd = [sys.executable, "-m", "pso_payload.run", "-m"]
+    # started together, in opposite orders: after their first job both arrive at seed 1 at about the same time
+    procs = [subprocess.Popen([*cmd, seeds, *base], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True) for seeds in ("seed=0,1,2", "seed=2,1,0")]
+    outs = [p.communicate(timeout=300)[0] for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs[0][-2000:] + outs[1][-2000:]
+    both = "".join(outs)
+    assert "job failed" not in both and "Traceback" not in both
+    assert both.count("] - done: ") == 3  # every job computed exactly once
+    assert all("] - done: " in out for out in outs), "the sweeps did not overlap; make the jobs longer"
+    for seed in range(3):
+        assert manifest.check(d / f"pso.iterations=16,pso.particles=24,seed={seed}", tk.OUTPUTS) == []
+    assert not list(d.rglob(f"{tk.TMP_PREFIX}*"))
+
+
+# --------------------------------------------------------------------------- full disk, unwritable directory
+
+
+@contextlib.contextmanager
+def tmpfs(path: Path, size: str = "3m", ro: bool = False):
+    path.mkdir(parents=True, exist_ok=True)
+    p = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}" + (",ro" if ro else ""), "tmpfs", str(path)],
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here (needs root): {p.stderr.strip()}")
+    try:
+        yield path
+    finally:
+        subprocess.run(["umount", "-l", str(path)], capture_output=True)
+
+
+def fill(path: Path, leave: int = 0) -> None:
+    """Fill the file system of ``path`` up, then give back ``leave`` bytes."""
+    filler = path / "filler"
+    with open(filler, "wb") as f:
+        try:
+            while True:
+                f.write(b"\0" * 65536)
+                f.flush()
+        except OSError as exc:
+            assert exc.errno == errno.ENOSPC
+    if leave:
+        with open(filler, "r+b") as f:
+            f.truncate(max(0, filler.stat().st_size - leave))
+
+
+def test_recording_on_a_full_disk_fails_at_once(tmp_path):
+    from pso_payload.optim.registry import optimise
+    from pso_payload.pipeline import recording
+    from pso_payload.sim.closed_loop import make_fitness, simulate
+    from pso_payload.sim.settings import GAIN_BOUNDS
+
+    spec = C.build(C.compose(QUICK))
+    sc = spec.scenario()
+    fit = make_fitness(sc, spec.vehicle, spec.control, spec.planner, spec.sim)
+    res = optimise(spec.optimiser, fit, np.array([GAIN_BOUNDS] * 6), spec.budget, np.random.default_rng(0),
+                   lambda k, r: None)
+    traj = simulate(sc, np.asarray(res.best_position)[None], spec.vehicle, spec.control, spec.planner, spec.sim,
+                    record=[0]).trajectories[0]
+    with tmpfs(tmp_path / "disk") as disk:
+        fill(disk)
+        outcome = {}
+
+        def write():
+            try:
+                recording.write_recording(disk / tk.RECORDING, sc, traj, res)
+            except BaseException as exc:  # noqa: BLE001
+                outcome["error"] = exc
+
+        t0 = time.monotonic()
+        th = threading.Thread(target=write, daemon=True)
+        th.start()
+        th.join(timeout=60)
+        assert not th.is_alive(), "the recording hangs on a full disk"
+        assert time.monotonic() - t0 < 15
+        err = outcome.get("error")
+        assert isinstance(err, OSError) and err.errno == errno.ENOSPC, err
+        assert sorted(p.name for p in disk.iterdir()) == ["filler"]  # no temp file left
+
+
+def test_sweep_goes_on_past_a_full_and_a_read_only_job_directory(tmp_path):
+    d = tmp_path / "sweep"
+    with tmpfs(d / "seed=0", "3m") as full, tmpfs(d / "seed=1", "64k", ro=True):
+        fill(full, leave=200_000)  # room for the small files, not for the trajectory and the recording
+        t0 = time.monotonic()
+        p = run(["-m", "seed=0,1,2", *QUICK, f"hydra.sweep.dir={d}"], cwd=tmp_path, timeout=240)
+        elapsed = time.monotonic() - t0
+        out = p.stdout + p.stderr
+        assert p.returncode == 0, out[-3000:]
+        assert "Unable to configure handler" not in out and "cannot write the job log" in out
+        s0 = tk.read_json(full / tk.SUMMARY)  # written after the failed file was cleaned away
+        assert s0["status"] == "failed" and "No space left on device" in s0["error"] and s0["wall_time_s"] < 30
+        assert not (full / tk.MANIFEST).exists() and not list(full.glob(f"{tk.TMP_PREFIX}*"))
+        table = R.runs_table([d]).set_index("job")
+        assert table.loc["seed=0", "status"] == "failed"
+    assert manifest.check(d / "seed=2", (*tk.OUTPUTS, tk.RECORDING)) == []  # the sweep went on
+    (rec,) = [json.loads(ln) for ln in (d / tk.FAILURES).read_text().splitlines()]
+    assert rec["job"] == "seed=1" and rec["seed"] == 1 and "Read-only file system" in rec["error"]
+    table = R.runs_table([d]).set_index("job")
+    assert table.loc["seed=1", "status"] == "failed" and "Read-only" in table.loc["seed=1", "error"]
+    assert table.loc["seed=2", "complete"] == True  # noqa: E712
+    assert elapsed < 200
