@@ -17,7 +17,9 @@ Jobs: every ``summary.json`` under the given directories; a job directory (Hydra
 without one, a failed job (``complete: false``), a complete job with a missing output file, a
 duplicate (same variant, layout and seed found twice: the newest is used) and a job a sweep's
 ``multirun.yaml`` asked for but that has no directory are all listed in ``not_used``, never
-dropped silently. An unreadable summary or Parquet file is an error naming the file.
+dropped silently; so is a job whose files do not match its manifest, or are unreadable (``corrupt``,
+every bad file named). Jobs of one table cell that differ in any setting but the seed are an error
+naming the keys (report/inputs.py).
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from .. import __version__
 from .figures import fig3, fig4, fig_errors
 from .inputs import (  # noqa: F401  (file names and errors re-exported for callers)
     CONVERGENCE, GAINS, GRAZE_M, LABEL, OBSTACLES, ORDER, PAPER_GAINS, SETTLE_BAND_M, SUMMARY, TRAJECTORY, Inputs, Job,
-    ReportInputError, rel_path, discover, layouts_of, load, variants_of,
+    ReportInputError, rel_path, discover, layouts_of, load, not_used_frame, settings_across_cells, variants_of,
 )
 from .text import narrative_gains, narrative_layout, narrative_stats
 from .tables import (  # noqa: F401  (markdown, latex re-exported)
@@ -97,9 +99,13 @@ def _write(inp: Inputs, out: Path) -> dict:
                   "everything on one commit)**") if len(ver) > 1 else "")
                + ".", ""]
         budget = df.groupby(["particles", "iterations", "dt_s", "horizon_s"], dropna=False).size()
+        differ = settings_across_cells(inp.jobs)  # within a cell nothing differs but the seed (inputs.check_cells)
         md += ["**Budget:** " + "; ".join(f"{p} particles x {i} iterations, dt {d} s, horizon {h} s ({n} jobs)"
                                           for (p, i, d, h), n in budget.items())
-               + (" **(mixed budgets: the comparison mixes different settings)**" if len(budget) > 1 else "") + ".", ""]
+               + (" **(mixed budgets: the comparison mixes different settings)**" if len(budget) > 1 else "")
+               + (". Every job of a table cell has the same settings (all but the seed); **settings that differ "
+                  "between cells:** " + " | ".join(differ) if differ else
+                  ". Every job has the same settings except seed, variant and layout") + ".", ""]
     kinds = pd.Series([r["kind"] for r in inp.not_used]).value_counts().to_dict()
     md += [f"**Jobs:** {len(df)} used; " + (", ".join(f"{n} {k}" for k, n in kinds.items()) or "none failed or missing")
            + " (listed under *Jobs not used*).", ""]
@@ -152,9 +158,10 @@ def _write(inp: Inputs, out: Path) -> dict:
     for c in jobs_shown.columns:
         if jobs_shown[c].dtype.kind == "f":
             jobs_shown[c] = [fmt(x, ".6g") for x in jobs_shown[c]]
-    nu = pd.DataFrame(inp.not_used, columns=["kind", "layout", "variant", "seed", "path", "reason"])
+    nu = not_used_frame(inp)
     tables += [("jobs", jobs_num, jobs_shown, "Every job used (values as in its summary.json)."),
-               ("not_used", nu, nu, "Jobs not used: missing, failed, incomplete outputs or duplicates.")]
+               ("not_used", nu, nu, "Jobs not used: missing, failed, incomplete outputs, corrupt (files do not match "
+               "their manifest) or duplicates.")]
     md += ["## Tables", ""]
     for stem, num, shown, cap in tables:
         body = write_table(out, stem, num, shown, cap)

@@ -41,7 +41,7 @@ def representative(df: pd.DataFrame, layout: str, variant: str) -> int:
 
 
 def results_table(df: pd.DataFrame, not_used: list[dict]) -> pd.DataFrame:
-    failed = pd.DataFrame([r for r in not_used if r["kind"] in ("failed", "missing", "incomplete outputs")],
+    failed = pd.DataFrame([r for r in not_used if r["kind"] in ("failed", "missing", "incomplete outputs", "corrupt")],
                           columns=["layout", "variant", "kind"])
     rows = []
     for lay in layouts_of(df):
