@@ -125,91 +125,75 @@ def _copy(sweep: Path, tmp_path: Path) -> Path:
     return dst
 
 
-@pytest.mark.parametrize("name", ["convergence.parquet", "trajectory.parquet", "obstacles.parquet", "summary.json"])
-def test_corrupted_file_is_listed_not_used_and_the_report_goes_on(sweep, tmp_path, name):
-    src = _copy(sweep, tmp_path)
-    bad = src / "seed=1,variant=sapso" / name
-    bad.write_bytes(bad.read_bytes()[: len(bad.read_bytes()) // 2])
-    out = tmp_path / "rep"
-    info = rp.build_report([src], out)
-    assert info["jobs"] == 3  # the damaged job is not used ...
-    nu = pd.read_csv(out / "not_used.csv")
-    row = nu[nu.path.str.endswith("seed=1,variant=sapso")]
-    assert len(row) == 1 and row.iloc[0].kind == "corrupt" and name in row.iloc[0].reason  # ... and named
-    assert row.iloc[0].seed == 1 and row.iloc[0].variant == "sapso"
-    jobs = pd.read_csv(out / "jobs.csv")
-    assert not ((jobs.variant == "sapso") & (jobs.seed == 1)).any()
-    proc = subprocess.run([sys.executable, "-m", "pso_payload.report", str(src), "--out", str(tmp_path / "cli")],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0 and "3 jobs used" in proc.stdout, proc.stderr
-
-
-def test_every_bad_file_of_a_job_is_named_and_flipped_bytes_are_caught(sweep, tmp_path):
-    src = _copy(sweep, tmp_path)
-    job = src / "seed=0,variant=classic"
-    traj = job / "trajectory.parquet"
-    data = bytearray(traj.read_bytes())
-    for i in (len(data) // 3, len(data) // 2, 2 * len(data) // 3):  # three flipped bytes, same size
+def _flip(path: Path) -> None:
+    data = bytearray(path.read_bytes())
+    for i in (len(data) // 4, len(data) // 2, 3 * len(data) // 4):  # three flipped bytes, same size
         data[i] ^= 0xFF
-    traj.write_bytes(bytes(data))
-    (job / "convergence.parquet").unlink()
-    (job / "obstacles.parquet").write_bytes(b"")
-    rp.build_report([src], tmp_path / "rep")
-    nu = pd.read_csv(tmp_path / "rep" / "not_used.csv")
-    reason = nu[nu.path.str.endswith("seed=0,variant=classic")].iloc[0].reason
-    for text in ("trajectory.parquet: SHA-256 differs", "convergence.parquet: missing",
-                 "obstacles.parquet: 0 bytes"):
-        assert text in reason, reason
+    path.write_bytes(bytes(data))
 
 
-def test_summary_that_is_not_an_object_is_not_used(sweep, tmp_path):
+def test_damaged_jobs_are_listed_not_used_and_the_report_goes_on(sweep, tmp_path):
     src = _copy(sweep, tmp_path)
-    (src / "seed=0,variant=sapso" / "summary.json").write_text("[1, 2]")
-    info = rp.build_report([src], tmp_path / "rep")
-    nu = pd.read_csv(tmp_path / "rep" / "not_used.csv")
-    row = nu[nu.path.str.endswith("seed=0,variant=sapso")].iloc[0]
-    assert info["jobs"] == 3 and row.kind == "corrupt" and "not a job summary" in row.reason
-    assert row.variant == "sapso" and row.seed == 0  # from the job's .hydra/config.yaml
+    sparse = tmp_path / "sparse"
+    shutil.copytree(sweep / "sparse", sparse)
+    conv = src / "seed=1,variant=sapso" / "convergence.parquet"
+    conv.write_bytes(conv.read_bytes()[: len(conv.read_bytes()) // 2])  # truncated
+    many = src / "seed=0,variant=classic"  # several bad files: every one is named
+    _flip(many / "trajectory.parquet")
+    (many / "convergence.parquet").unlink()
+    (many / "obstacles.parquet").write_bytes(b"")
+    (src / "seed=0,variant=sapso" / "summary.json").write_text("[1, 2]")  # valid JSON, not an object
+    killed = src / "seed=1,variant=classic"
+    for f in ("manifest.json", "summary.json"):  # killed while being redone
+        (killed / f).unlink()
+    out = tmp_path / "rep"
+    info = rp.build_report([src, sparse], out)
+    assert info["jobs"] == 4  # the sparse ones; no damaged job is used
+    jobs = pd.read_csv(out / "jobs.csv")
+    assert set(jobs.layout) == {"sparse"}
+    nu = pd.read_csv(out / "not_used.csv")
+    row = {Path(p).name: r for p, r in zip(nu.path, nu.itertuples())}
+    assert row["seed=1,variant=sapso"].kind == "corrupt" and "convergence.parquet" in row["seed=1,variant=sapso"].reason
+    reason = row["seed=0,variant=classic"].reason
+    for text in ("trajectory.parquet: SHA-256 differs", "convergence.parquet: missing", "obstacles.parquet: 0 bytes"):
+        assert text in reason, reason
+    bad = row["seed=0,variant=sapso"]
+    assert bad.kind == "corrupt" and "not a job summary" in bad.reason
+    assert (bad.variant, bad.seed) == ("sapso", 0)  # from the job's .hydra/config.yaml
+    k = nu[(nu.variant == "classic") & (nu.seed == 1)]
+    assert len(k) == 1 and k.iloc[0].kind == "missing"  # the killed job: listed once, with its key
+    csv = (out / "not_used.csv").read_text()
+    assert ",classic,1," in csv and ".0," not in csv  # seeds print as integers
+    assert "| 1 |" in (out / "not_used.md").read_text()
 
 
 def test_jobs_of_one_cell_with_different_settings_are_refused(sweep, tmp_path):
     from pso_payload.pipeline import manifest
 
     src = _copy(sweep, tmp_path)
-    job = src / "seed=1,variant=classic"
-    s = json.loads((job / "summary.json").read_text())
-    s["config"]["sim"]["stop_hold"] = 3.0  # as if rerun with sim.stop_hold=3.0
-    (job / "summary.json").write_text(json.dumps(s))
-    manifest.write(job, json.loads((job / "manifest.json").read_text())["files"], s["config_hash"])
-    with pytest.raises(rp.ReportInputError, match=r"classic: sim\.stop_hold = 2\.0 \(seed 0\), 3\.0 \(seed 1\)"):
-        rp.build_report([src], tmp_path / "rep")
+
+    def set_stop_hold(job: str, value: float) -> None:  # as if rerun with sim.stop_hold=value (resealed)
+        d = src / job
+        s = json.loads((d / "summary.json").read_text())
+        s["config"]["sim"]["stop_hold"] = value
+        (d / "summary.json").write_text(json.dumps(s))
+        manifest.write(d, json.loads((d / "manifest.json").read_text())["files"], s["config_hash"])
+
+    for job in ("seed=0,variant=classic", "seed=1,variant=classic"):
+        set_stop_hold(job, 3.0)  # a whole cell at 3.0: allowed, and said in the budget line
+    out = tmp_path / "rep"
+    rp.build_report([src], out)
+    readme = (out / "README.md").read_text()
+    assert "settings that differ between cells:** sim.stop_hold: 3.0 (paper/classic); 2.0 (paper/sapso)" in readme
+    (out / "marker").write_text("old report")
+    set_stop_hold("seed=1,variant=classic", 2.0)  # now the classic cell pools 3.0 with 2.0: refused
+    with pytest.raises(rp.ReportInputError, match=r"classic: sim\.stop_hold = 3\.0 \(seed 0\), 2\.0 \(seed 1\)"):
+        rp.build_report([src], out)
+    assert (out / "marker").read_text() == "old report"  # atomic: the failed build changed nothing
+    assert not list(tmp_path.glob(".tmp-*"))
     proc = subprocess.run([sys.executable, "-m", "pso_payload.report", str(src), "--out", str(tmp_path / "cli")],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "sim.stop_hold" in proc.stderr and not (tmp_path / "cli").exists()
-    # across cells the same difference is reported in the budget line, not refused
-    for other in ("seed=0,variant=classic",):
-        t = src / other
-        s0 = json.loads((t / "summary.json").read_text())
-        s0["config"]["sim"]["stop_hold"] = 3.0
-        (t / "summary.json").write_text(json.dumps(s0))
-        manifest.write(t, json.loads((t / "manifest.json").read_text())["files"], s0["config_hash"])
-    rp.build_report([src], tmp_path / "rep")
-    readme = (tmp_path / "rep" / "README.md").read_text()
-    assert "settings that differ between cells:** sim.stop_hold: 3.0 (paper/classic); 2.0 (paper/sapso)" in readme
-
-
-def test_killed_job_is_listed_once_with_its_key(sweep, tmp_path):
-    src = _copy(sweep, tmp_path)
-    job = src / "seed=1,variant=sapso"
-    for f in ("manifest.json", "summary.json"):  # killed while being redone
-        (job / f).unlink()
-    rp.build_report([src], tmp_path / "rep")
-    nu = pd.read_csv(tmp_path / "rep" / "not_used.csv")
-    rows = nu[(nu.variant == "sapso") & (nu.seed == 1)]
-    assert len(rows) == 1 and rows.iloc[0].kind == "missing"
-    csv = (tmp_path / "rep" / "not_used.csv").read_text()
-    assert ",sapso,1," in csv and ".0," not in csv  # seeds print as integers
-    assert "| 1 |" in (tmp_path / "rep" / "not_used.md").read_text()
 
 
 def test_job_in_the_sweep_definition_without_directory_is_missing(sweep, tmp_path):

@@ -1,0 +1,185 @@
+"""Processes end with the sweep (issue 14, item 8) and a sweep runs on an existing Ray cluster (issue 11,
+item 4): a SIGKILLed joblib driver leaves no worker behind and no job that looks complete; a cluster
+started here (``ray start --head``, loopback only) runs a 2-job sweep through ``hydra/launcher=ray_cluster``
+with Parquet identical to the basic launcher, and stopping it leaves no process."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+from pso_payload.pipeline import config as C
+from pso_payload.pipeline import job as J
+from pso_payload.pipeline import locks, manifest
+from pso_payload.pipeline import runs as R
+from pso_payload.pipeline import tracking as tk
+
+QUICK = ["experiment=quick", "job.progress=false"]
+
+
+def _stat(pid: int) -> tuple[str, int, int] | None:
+    """(state, ppid, session id) of a live process, None if it is gone."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = text[text.rindex(")") + 2:].split()
+    return fields[0], int(fields[1]), int(fields[3])
+
+
+def alive(pid: int) -> bool:
+    st = _stat(pid)
+    return st is not None and st[0] not in ("Z", "X")
+
+
+def processes() -> dict[int, tuple[str, int, int]]:
+    out = {}
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit() and (st := _stat(int(p.name))) is not None:
+            out[int(p.name)] = st
+    return out
+
+
+def descendants(pid: int) -> set[int]:
+    procs = processes()
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {q for q, (_, ppid, _) in procs.items() if ppid in frontier} - found
+        found |= frontier
+    return found
+
+
+def snapshot(root: Path) -> dict:
+    return {str(p): (p.stat().st_size, p.stat().st_mtime_ns) for p in root.rglob("*") if p.is_file()}
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc (Linux)")
+def test_killed_joblib_driver_leaves_no_worker_and_no_job_that_looks_complete(tmp_path):
+    d = tmp_path / "sweep"
+    names = [f"pso.iterations=40,pso.particles=40,seed={i}" for i in range(4)]  # long jobs: killed mid-job
+    driver = subprocess.Popen([sys.executable, "-m", "pso_payload.run", "-m", "seed=0,1,2,3", *QUICK,
+                               "job.record=false", "pso.particles=40", "pso.iterations=40", "hydra/launcher=joblib",
+                               "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={d}"], cwd=tmp_path,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and driver.poll() is None:
+            holders = [locks.holder(d / n) for n in names[:2]]
+            if all(holders):  # both workers are inside a job (they hold its lock)
+                break
+            time.sleep(0.05)
+        assert driver.poll() is None and all(holders), "the workers never started their jobs"
+        workers = descendants(driver.pid)
+        held_by = {int(h.split()[1]) for h in holders}
+        assert held_by <= workers and driver.pid not in held_by  # the jobs run in the workers, not in the driver
+        os.kill(driver.pid, signal.SIGKILL)  # the driver only, not its process group
+        driver.wait()
+        t_kill = time.monotonic()
+        while any(alive(p) for p in workers) and time.monotonic() - t_kill < 10:
+            time.sleep(0.05)
+        left = sorted(p for p in workers if alive(p))
+        assert not left, f"processes outlived the driver: {left}"
+        assert time.monotonic() - t_kill < 5
+        before = snapshot(d)
+        time.sleep(1.0)
+        assert snapshot(d) == before  # nobody writes after the driver died
+        table = R.runs_table([d]).set_index("job")
+        for n in names[:2]:  # the interrupted jobs: recognised as incomplete everywhere, locks released
+            assert manifest.check(d / n, tk.OUTPUTS) != [] and locks.holder(d / n) is None
+            assert table.loc[n, "status"] == "incomplete" and table.loc[n, "complete"] == False  # noqa: E712
+            assert J.completed_summary(d / n, "any", record=False) is None
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(driver.pid, signal.SIGKILL)
+
+
+# --------------------------------------------------------------------------- an existing Ray cluster
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_port(port: int, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return True
+        time.sleep(0.2)
+    return False
+
+
+def cluster_processes(session: int, temp_dir: str) -> list[int]:
+    """Processes of the test's cluster: in the session of `ray start`, or naming its temp dir."""
+    out = []
+    for pid, (state, _, sid) in processes().items():
+        if state in ("Z", "X") or pid == os.getpid():
+            continue
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        if sid == session or temp_dir in cmd:
+            out.append(pid)
+    return out
+
+
+def test_ray_cluster_launcher_attaches_to_an_existing_cluster(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_ray_launcher", reason="extra [ray] (hydra-ray-launcher) not installed")
+    ray = shutil.which("ray") or pytest.skip("no `ray` command")
+    port = free_port()
+    temp_dir = tempfile.mkdtemp(prefix="rayt", dir="/tmp")  # short: Ray's socket paths are length-limited
+    # Loopback only: with RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 Ray takes 127.0.0.1 as the node IP and binds
+    # its servers there (otherwise it resolves 127.0.0.1 to the external address and binds all interfaces).
+    env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_MODE": "disabled",
+           "RAY_USAGE_STATS_ENABLED": "0", "RAY_DEDUP_LOGS": "0"}
+    head = subprocess.Popen([ray, "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
+                             "--node-ip-address=127.0.0.1", "--include-dashboard=false", f"--temp-dir={temp_dir}",
+                             "--disable-usage-stats"], env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        b = tmp_path / "basic"  # the reference while the cluster starts: the same jobs, in this process
+        for v in ("classic", "tviw"):
+            assert J.run_job(C.compose([*QUICK, f"variant={v}"]), b / f"variant={v}")["complete"]
+        assert wait_port(port, 60), "the Ray head did not come up"
+        d = tmp_path / "ray"
+        args = ["-m", "variant=classic,tviw", *QUICK, "hydra/launcher=ray_cluster", f"hydra.sweep.dir={d}"]
+        p = subprocess.run([sys.executable, "-m", "pso_payload.run", *args], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=300, env={**env, "RAY_ADDRESS": f"127.0.0.1:{port}"})
+        assert p.returncode == 0, p.stderr[-3000:]
+        assert f"Connecting to existing Ray cluster at address: 127.0.0.1:{port}" in p.stdout + p.stderr
+        for name in ("variant=classic", "variant=tviw"):
+            assert manifest.check(d / name, (*tk.OUTPUTS, tk.RECORDING)) == []
+            assert tk.read_json(d / name / tk.SUMMARY)["config_hash"] == tk.read_json(b / name / tk.SUMMARY)["config_hash"]
+            assert "numba thread(s) (OMP_NUM_THREADS)" in (d / name / "pso_payload.log").read_text()  # 1 CPU a job
+            for f in tk.OUTPUTS:
+                assert (d / name / f).read_bytes() == (b / name / f).read_bytes(), (name, f)
+    finally:
+        # `ray stop` for this cluster only (`ray stop` ends every Ray process on the machine): SIGTERM to
+        # `ray start --block`, which stops the processes it started
+        head.terminate()
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+        deadline = time.monotonic() + 20
+        while (left := cluster_processes(head.pid, temp_dir)) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        for pid in left:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        shutil.rmtree(temp_dir, ignore_errors=True)
+    assert not left, f"cluster processes left behind: {left}"
