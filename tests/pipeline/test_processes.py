@@ -63,13 +63,24 @@ def snapshot(root: Path) -> dict:
     return {str(p): (p.stat().st_size, p.stat().st_mtime_ns) for p in root.rglob("*") if p.is_file()}
 
 
+LAUNCHERS = {
+    "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
+    "ray_local": ["hydra/launcher=ray_local", "hydra.launcher.ray.init.num_cpus=2"],
+}
+# Ray binds its servers to the loopback interface only with this (it then takes 127.0.0.1 as the node IP)
+RAY_LOOPBACK = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_MODE": "disabled", "RAY_USAGE_STATS_ENABLED": "0"}
+
+
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc (Linux)")
-def test_killed_joblib_driver_leaves_no_worker_and_no_job_that_looks_complete(tmp_path):
+@pytest.mark.parametrize("launcher", list(LAUNCHERS))
+def test_killed_driver_leaves_no_process_and_no_job_that_looks_complete(tmp_path, launcher):
+    if launcher == "ray_local":
+        pytest.importorskip("hydra_plugins.hydra_ray_launcher", reason="extra [ray] not installed")
     d = tmp_path / "sweep"
     names = [f"pso.iterations=40,pso.particles=40,seed={i}" for i in range(4)]  # long jobs: killed mid-job
     driver = subprocess.Popen([sys.executable, "-m", "pso_payload.run", "-m", "seed=0,1,2,3", *QUICK,
-                               "job.record=false", "pso.particles=40", "pso.iterations=40", "hydra/launcher=joblib",
-                               "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={d}"], cwd=tmp_path,
+                               "job.record=false", "pso.particles=40", "pso.iterations=40", *LAUNCHERS[launcher],
+                               f"hydra.sweep.dir={d}"], cwd=tmp_path, env={**os.environ, **RAY_LOOPBACK},
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 120
@@ -79,17 +90,19 @@ def test_killed_joblib_driver_leaves_no_worker_and_no_job_that_looks_complete(tm
                 break
             time.sleep(0.05)
         assert driver.poll() is None and all(holders), "the workers never started their jobs"
+        time.sleep(0.5)  # the reaper has seen the whole tree
         workers = descendants(driver.pid)
         held_by = {int(h.split()[1]) for h in holders}
         assert held_by <= workers and driver.pid not in held_by  # the jobs run in the workers, not in the driver
         os.kill(driver.pid, signal.SIGKILL)  # the driver only, not its process group
         driver.wait()
         t_kill = time.monotonic()
-        while any(alive(p) for p in workers) and time.monotonic() - t_kill < 10:
+        while any(alive(p) for p in workers) and time.monotonic() - t_kill < 15:
             time.sleep(0.05)
-        left = sorted(p for p in workers if alive(p))
+        left = {p: Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").strip()[:60] for p in workers
+                if alive(p)}
         assert not left, f"processes outlived the driver: {left}"
-        assert time.monotonic() - t_kill < 5
+        assert time.monotonic() - t_kill < 8  # worker watch: < 1 s; reaper (Ray's agents): poll 1 s + grace 3 s
         before = snapshot(d)
         time.sleep(1.0)
         assert snapshot(d) == before  # nobody writes after the driver died
@@ -101,6 +114,22 @@ def test_killed_joblib_driver_leaves_no_worker_and_no_job_that_looks_complete(tm
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(driver.pid, signal.SIGKILL)
+        for p in descendants(driver.pid) if driver.poll() is None else ():
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(p, signal.SIGKILL)
+
+
+def test_the_reaper_never_signals_a_reused_pid():
+    from pso_payload.pipeline import lifetime
+
+    p = subprocess.Popen(["sleep", "30"])
+    try:
+        start = lifetime.descendants(os.getpid())[p.pid]
+        assert lifetime.signal_same({p.pid: start + 1}, signal.SIGTERM) == 0 and alive(p.pid)  # another start time
+        assert lifetime.signal_same({p.pid: start}, signal.SIGTERM) == 1
+        assert p.wait(timeout=10) == -signal.SIGTERM
+    finally:
+        p.kill()
 
 
 # --------------------------------------------------------------------------- an existing Ray cluster
@@ -142,10 +171,8 @@ def test_ray_cluster_launcher_attaches_to_an_existing_cluster(tmp_path):
     ray = shutil.which("ray") or pytest.skip("no `ray` command")
     port = free_port()
     temp_dir = tempfile.mkdtemp(prefix="rayt", dir="/tmp")  # short: Ray's socket paths are length-limited
-    # Loopback only: with RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 Ray takes 127.0.0.1 as the node IP and binds
-    # its servers there (otherwise it resolves 127.0.0.1 to the external address and binds all interfaces).
-    env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_MODE": "disabled",
-           "RAY_USAGE_STATS_ENABLED": "0", "RAY_DEDUP_LOGS": "0"}
+    # loopback only (RAY_LOOPBACK; otherwise Ray resolves 127.0.0.1 to the external address and binds all interfaces)
+    env = {**os.environ, **RAY_LOOPBACK, "RAY_DEDUP_LOGS": "0"}
     head = subprocess.Popen([ray, "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
                              "--node-ip-address=127.0.0.1", "--include-dashboard=false", f"--temp-dir={temp_dir}",
                              "--disable-usage-stats"], env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,

@@ -10,7 +10,8 @@ So (conf/config.yaml):
 * ``hydra.output_subdir`` is null and the job writes ``.hydra/`` itself (:func:`save_hydra_files`,
   same three files, same content), where a failure is recorded like any other job failure;
 * :class:`DriverMark` (``hydra.callbacks``) marks the sweep's driver process in the environment
-  before any job is launched, so worker processes end with it (lifetime.py).
+  before any job is launched, so worker processes end with it, and starts the reaper that ends
+  what a killed driver leaves behind (lifetime.py).
 """
 
 from __future__ import annotations
@@ -80,3 +81,4 @@ class DriverMark(Callback):
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
         lifetime.mark_driver()
+        lifetime.start_reaper()  # ends what the driver leaves if it is killed (a local Ray cluster)

@@ -10,22 +10,34 @@ released by the kernel and its half-written job has no manifest, so resume redoe
 pid is compared, not the driver's pid, so pid reuse cannot fool it.
 
 Jobs in the driver itself (basic launcher) and jobs whose parent is not the driver (Ray workers,
-whose parent is the raylet; Slurm jobs, on other hosts) are not watched: Ray and Slurm manage
-their own workers (docs/pipeline.md, Reliability).
+whose parent is the raylet; Slurm jobs, on other hosts) are not watched by that thread. For what
+the driver starts indirectly (a local Ray cluster: GCS, raylet, workers, and Ray's DashboardAgent
+and RuntimeEnvAgent, which outlive a killed driver), the driver of a sweep also starts a *reaper*
+(:func:`start_reaper`, Linux): a small process in its own session that records the driver's
+descendants (pid and start time, so a reused pid is never hit) once a second and, when the driver
+is gone, sends SIGTERM, then SIGKILL after ``REAP_GRACE_S``, to those still alive.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import socket
+import subprocess
+import sys
 import threading
+import time
+from pathlib import Path
 
 DRIVER_ENV = "PSO_PAYLOAD_DRIVER"
 POLL_S = 0.25
 EXIT_CODE = 70
+REAP_POLL_S = 1.0
+REAP_GRACE_S = 3.0
 
 _armed = False
 _lock = threading.Lock()
+_reaper: subprocess.Popen | None = None  # held so it is not collected while it runs
 
 
 def mark_driver() -> None:
@@ -42,8 +54,6 @@ def driver_pid() -> int | None:
 
 
 def _watch(parent: int, poll: float) -> None:
-    import time
-
     while True:
         time.sleep(poll)
         if os.getppid() != parent:
@@ -66,3 +76,78 @@ def watch_parent(poll: float = POLL_S) -> bool:
         threading.Thread(target=_watch, args=(parent, poll), name="pso_payload-parent-watch", daemon=True).start()
         _armed = True
         return True
+
+
+# --------------------------------------------------------------------------- reaper (Linux /proc)
+
+
+def _stat(pid: int) -> tuple[int, int] | None:
+    """(ppid, start time in clock ticks) of a live, non-zombie process, else None."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = text[text.rindex(")") + 2:].split()
+    return None if fields[0] in ("Z", "X") else (int(fields[1]), int(fields[19]))
+
+
+def descendants(pid: int) -> dict[int, int]:
+    """pid -> start time of every live descendant of ``pid``."""
+    procs = {}
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit() and (st := _stat(int(p.name))) is not None:
+            procs[int(p.name)] = st
+    out: dict[int, int] = {}
+    frontier = {pid}
+    while frontier:
+        frontier = {q for q, (ppid, _) in procs.items() if ppid in frontier and q not in out}
+        out.update({q: procs[q][1] for q in frontier})
+    return out
+
+
+def signal_same(known: dict[int, int], sig: int) -> int:
+    """Send ``sig`` to every pid of ``known`` (pid -> start time) that is still that process; returns the count."""
+    hit = 0
+    for pid, start in known.items():
+        st = _stat(pid)
+        if st is not None and st[1] == start:  # the same process, not a reused pid
+            try:
+                os.kill(pid, sig)
+                hit += 1
+            except OSError:
+                pass
+    return hit
+
+
+def reap(driver: int, poll: float = REAP_POLL_S, grace: float = REAP_GRACE_S) -> int:
+    """Run in the reaper: follow ``driver`` (our parent); when it is gone end what it left; returns the count."""
+    known: dict[int, int] = {}
+    me = os.getpid()
+    while os.getppid() == driver:
+        known.update({p: t for p, t in descendants(driver).items() if p != me})
+        known = {p: t for p, t in known.items() if (st := _stat(p)) is not None and st[1] == t}
+        time.sleep(poll)
+    if not signal_same(known, signal.SIGTERM):
+        return 0
+    deadline = time.monotonic() + grace
+    while time.monotonic() < deadline and any((st := _stat(p)) is not None and st[1] == t for p, t in known.items()):
+        time.sleep(0.1)
+    signal_same(known, signal.SIGKILL)
+    return len(known)
+
+
+def start_reaper() -> subprocess.Popen | None:
+    """Start the reaper of this process (the sweep's driver) once; None where /proc is missing."""
+    global _reaper
+    if _reaper is not None or not Path("/proc/self/stat").exists():
+        return _reaper
+    _reaper = subprocess.Popen([sys.executable, "-m", __name__, "reap", str(os.getpid())], stdin=subprocess.DEVNULL,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+                               close_fds=True)
+    return _reaper
+
+
+if __name__ == "__main__":  # python -m pso_payload.pipeline.lifetime reap <driver pid>
+    if len(sys.argv) == 3 and sys.argv[1] == "reap" and sys.argv[2].isdigit():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C of the sweep is for the driver
+        reap(int(sys.argv[2]))
