@@ -2,10 +2,15 @@
 
     python pipelines/paper.py [--seeds 10] [--other-seeds 5] [--layouts paper,sparse,dense,static]
                               [--variants classic,tviw,sapso,de] [--workers 2]
+                              [--launcher joblib] [--override KEY=VALUE ...]
                               [--sweep-dir multirun/paper] [--out reports/paper] [--skip-sweep]
 
 Two Hydra sweeps with ``experiment=paper`` and the joblib launcher (``--workers`` processes, numba
-threads = cores // workers in each):
+threads = cores // workers in each), or any other ``--launcher`` (``hydra/launcher=<name>``, e.g.
+``ray_cluster`` to run on an existing Ray cluster at ``$RAY_ADDRESS``; ``--workers`` then does not
+apply). ``--override`` passes a Hydra override to both sweeps (repeatable), e.g.
+``--override hydra.launcher.ray.remote.num_cpus=2``. The sweep directories are passed as absolute
+paths, so workers on other machines write to the same place (it must be a shared file system):
 
 1. layout ``paper``: every variant x seeds 0 .. ``--seeds``-1, into ``<sweep-dir>/paper``;
 2. the other layouts of ``--layouts``: every variant x seeds 0 .. ``--other-seeds``-1, into
@@ -33,10 +38,12 @@ def run(cmd: list[str]) -> None:
     subprocess.run(cmd, cwd=ROOT, check=True)
 
 
-def sweep(sweep_dir: str, variants: str, layouts: list[str], seeds: int, workers: int) -> None:
+def sweep(sweep_dir: str, variants: str, layouts: list[str], seeds: int, workers: int, launcher: str = "joblib",
+          overrides: list[str] | None = None) -> None:
+    pool = [f"hydra.launcher.n_jobs={workers}"] if launcher == "joblib" else []
     run([sys.executable, "-m", "pso_payload.run", "-m", "experiment=paper", f"variant={variants}",
-         "layout=" + ",".join(layouts), "seed=" + ",".join(map(str, range(seeds))), "hydra/launcher=joblib",
-         f"hydra.launcher.n_jobs={workers}", f"hydra.sweep.dir={sweep_dir}", "job.progress=false"])
+         "layout=" + ",".join(layouts), "seed=" + ",".join(map(str, range(seeds))), f"hydra/launcher={launcher}",
+         *pool, f"hydra.sweep.dir={(ROOT / sweep_dir).resolve()}", "job.progress=false", *(overrides or [])])
 
 
 def main(argv=None) -> int:
@@ -46,6 +53,10 @@ def main(argv=None) -> int:
     ap.add_argument("--layouts", default="paper,sparse,dense,static", help="comma-separated layouts")
     ap.add_argument("--variants", default="classic,tviw,sapso,de", help="comma-separated variants")
     ap.add_argument("--workers", type=int, default=2, help="joblib workers")
+    ap.add_argument("--launcher", default="joblib", help="hydra/launcher option: joblib, basic, ray_local, ray_cluster, "
+                    "slurm, ...")
+    ap.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
+                    help="Hydra override passed to both sweeps (repeatable)")
     ap.add_argument("--sweep-dir", default="multirun/paper", help="root of the two sweep directories")
     ap.add_argument("--out", default="reports/paper", help="report directory")
     ap.add_argument("--skip-sweep", action="store_true", help="only rebuild the report from existing jobs")
@@ -58,11 +69,11 @@ def main(argv=None) -> int:
     times = {}
     if not a.skip_sweep:
         if "paper" in layouts and a.seeds > 0:
-            sweep(f"{a.sweep_dir}/paper", a.variants, ["paper"], a.seeds, a.workers)
+            sweep(f"{a.sweep_dir}/paper", a.variants, ["paper"], a.seeds, a.workers, a.launcher, a.override)
             times["sweep paper"] = time.perf_counter() - t0
         if others and a.other_seeds > 0:
             t = time.perf_counter()
-            sweep(f"{a.sweep_dir}/others", a.variants, others, a.other_seeds, a.workers)
+            sweep(f"{a.sweep_dir}/others", a.variants, others, a.other_seeds, a.workers, a.launcher, a.override)
             times["sweep " + ",".join(others)] = time.perf_counter() - t
     dirs = [d for d in dirs if (ROOT / d).is_dir()]
     if not dirs:
