@@ -116,7 +116,8 @@ def test_experiments():
 
 def test_launcher_configs_compose():
     for opt in options("hydra/launcher"):
-        plugin = {"slurm": "hydra_plugins.hydra_submitit_launcher", "ray_local": "hydra_plugins.hydra_ray_launcher"}
+        plugin = {"slurm": "hydra_plugins.hydra_submitit_launcher", "ray_local": "hydra_plugins.hydra_ray_launcher",
+                  "ray_cluster": "hydra_plugins.hydra_ray_launcher"}
         pytest.importorskip(plugin[opt], reason=f"hydra/launcher={opt} needs its extra")
         cfg = C.compose([f"hydra/launcher={opt}"], return_hydra_config=True)
         assert "_target_" in cfg.hydra.launcher

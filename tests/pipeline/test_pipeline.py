@@ -23,7 +23,7 @@ from pso_payload.pipeline import recording as rec
 from pso_payload.pipeline import tracking as tk
 
 QUICK = ["experiment=quick", "job.progress=false"]
-FILES = (tk.SUMMARY, tk.TRAJECTORY, tk.CONVERGENCE, tk.PARTICLES, tk.OBSTACLES, tk.RECORDING)
+FILES = (tk.SUMMARY, tk.TRAJECTORY, tk.CONVERGENCE, tk.PARTICLES, tk.OBSTACLES, tk.RECORDING, tk.MANIFEST)
 
 
 def run(args, cwd, env=None, timeout=300, module="pso_payload.run"):
@@ -193,14 +193,14 @@ def test_killed_sweep_resumes_without_redoing_or_losing_anything(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "pso_payload.run", *args], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     names = [f"pso.iterations=25,pso.particles=30,seed={i}" for i in range(3)]  # Hydra's override_dirname
-    first = d / names[0] / tk.SUMMARY
+    first = d / names[0] / tk.MANIFEST  # the completion marker
     deadline = time.monotonic() + 120
     while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(0.3)  # into the second job
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done = summaries(d)
+    done = {name: s for name, s in summaries(d).items() if (d / name / tk.MANIFEST).exists()}
     assert names[0] in done, "the first job did not finish before the kill"
     assert len(done) < 3, "the sweep finished before it could be interrupted; make the jobs longer"
     for job in d.iterdir():  # whatever exists under a final name is complete, never truncated

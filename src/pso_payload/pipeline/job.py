@@ -154,6 +154,7 @@ def _base_summary(cfg: DictConfig, spec: JobSpec | None, chash: str | None) -> d
 def _record_failure(out_dir: Path, summary: dict[str, Any]) -> None:
     """The failed summary into the job directory; if that fails too, a line in the sweep's failed_jobs.jsonl."""
     try:
+        (out_dir / tk.MANIFEST).unlink(missing_ok=True)  # an older manifest would not match this summary
         tk.write_json(out_dir / tk.SUMMARY, summary)
         return
     except OSError as exc:
