@@ -16,7 +16,8 @@ import pytest
 
 from pso_payload.optim.base import Budget
 from pso_payload.optim.registry import optimise
-from pso_payload.sim.closed_loop import make_fitness, simulate
+from pso_payload.sim.closed_loop import simulate
+from pso_payload.sim.fitness import make_fitness
 from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.settings import GAIN_BOUNDS, SimConfig
 

@@ -1,6 +1,6 @@
 # pso-payload pipeline: `python -m pso_payload.run` = the paper experiment (classic PSO, paper
 # layout, seed 0, 50 particles x 100 iterations). Every group file is merged into the typed
-# schema `pso_payload_schema` (src/pso_payload/config.py): unknown keys and wrong types fail.
+# schema `pso_payload_schema` (src/pso_payload/pipeline/schema.py): unknown keys and wrong types fail.
 defaults:
   - pso_payload_schema
   - variant: classic
@@ -10,6 +10,7 @@ defaults:
   - planner: default
   - pso: default
   - sim: default
+  - cost: safe
   - _self_
   - experiment: null  # after _self_: an experiment may override anything, hydra.* included
 

@@ -90,18 +90,21 @@ def test_parquet_read_back(sweep):
         assert col in traj.columns and units[col] == tk.unit_of(col)
 
 
-def test_payload_reaches_the_target(sweep):
-    """Every quick job here is known to settle; check one against the trajectory file itself."""
+def test_summary_agrees_with_the_trajectory_file(sweep):
+    """A quick job (18 flights) need not settle; its summary must describe the recorded flight."""
     d, _ = sweep
     job = d / "variant=classic"
     s = tk.read_json(job / tk.SUMMARY)
     traj = pd.read_parquet(job / tk.TRAJECTORY)
     target = np.array(s["target"])
     final = traj[["payload_x_m", "payload_y_m", "payload_z_m"]].to_numpy()[-1]
-    assert s["status"] == "reached" and s["settling_time_s"] is not None
-    assert np.linalg.norm(final - target) < 0.25
     assert traj["payload_err_norm_m"].iloc[0] > 70  # it started 76 m away
-    assert s["min_clearance_m"] > 0
+    assert np.linalg.norm(final - target) < 0.5 * traj["payload_err_norm_m"].iloc[0]  # and flew towards the target
+    assert s["min_clearance_m"] == pytest.approx(traj["clearance_m"].min(), abs=0.2)
+    if s["status"] == "reached":
+        assert s["settling_time_s"] is not None and np.linalg.norm(final - target) < 0.25
+    else:
+        assert s["settling_time_s"] is None
 
 
 def test_recording_of_a_job(sweep):

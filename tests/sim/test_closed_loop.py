@@ -4,14 +4,18 @@ import numba
 import numpy as np
 import pytest
 
-from pso_payload.sim.closed_loop import make_fitness, simulate
+from pso_payload.sim.closed_loop import simulate
+from pso_payload.sim.fitness import make_fitness
 from pso_payload.sim.control import paper_printed_control
 from pso_payload.sim.layouts import Scenario, make_layout
 from pso_payload.sim.obstacles import Obstacles, distances
+from pso_payload.sim.presets import paper_literal
 from pso_payload.sim.settings import COLLISION, DIVERGED, REACHED, STUCK, SimConfig
 
-GOOD = np.array([1.0, 1.0, 1.0, 0.2357, 0.2357, 0.2357])  # flies the paper layout (found by a grid sweep)
+GOOD = np.array([0.006, 0.046, 0.936, 0.229, 0.995, 0.652])  # flies `paper` with the defaults (a DE optimum)
+GOOD_LITERAL = np.array([1.0, 1.0, 1.0, 0.2357, 0.2357, 0.2357])  # flies `paper` in the paper-literal setting
 WEAK = np.array([0.001, 0.001, 0.001, 1.0, 1.0, 1.0])  # almost no repulsion: hits the first obstacle
+LITERAL = paper_literal()
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +27,8 @@ def test_default_presets_fly_the_payload_to_the_target_on_the_paper_layout(paper
     res = simulate(paper, GOOD[None], record=[0])
     assert res.status[0] == REACHED
     assert res.final_error[0] < 0.05  # metres from [45, 60, -10]
-    assert res.min_clearance[0] > 0
+    assert res.min_clearance[0] > SimConfig().collision_margin
+    assert res.max_swing[0] < SimConfig().swing_limit
     assert np.isfinite(res.settling_time[0])
     tr = res.trajectories[0]
     np.testing.assert_allclose(tr.payload_pos[0], paper.start, atol=1e-12)
@@ -36,8 +41,8 @@ def test_default_presets_fly_the_payload_to_the_target_on_the_paper_layout(paper
 
 
 def test_fitness_is_the_integral_of_t_times_the_payload_error(paper):
-    sim = SimConfig(record_every=1, early_stop=False, horizon=30.0)
-    res = simulate(paper, GOOD[None], sim=sim, record=[0])
+    setup = paper_literal(record_every=1, early_stop=False, horizon=30.0)  # cost = time: J alone
+    res = simulate(paper, GOOD_LITERAL[None], setup=setup, record=[0])
     tr = res.trajectories[0]
     e = np.linalg.norm(tr.payload_error, axis=1)
     # the recording holds steps 0..K-1; the kernel adds the last trapezoid up to T
@@ -51,7 +56,7 @@ def test_collision_ends_only_that_particle(paper):
     batch = simulate(paper, np.stack([WEAK, GOOD, WEAK]))
     assert list(batch.status) == [COLLISION, REACHED, COLLISION]
     assert batch.J[1] == alone.J[0]  # bitwise: particles never disturb each other
-    assert batch.min_clearance[0] < 0
+    assert batch.min_clearance[0] < SimConfig().collision_margin
     assert batch.J[0] > batch.J[1]
 
 
@@ -162,11 +167,11 @@ def test_record_index_out_of_range(paper):
 
 def test_collision_margin_makes_near_misses_collisions(paper):
     """sim.collision_margin inflates every body: a flight that skims obstacles becomes a collision."""
-    skim = np.array([0.001, 0.001, 0.884, 0.4545, 0.8132, 0.6553])  # PSO optimum: 6 mm clearance
-    res = simulate(paper, np.stack([skim, GOOD]))
+    skim = np.array([0.001, 0.001, 0.884, 0.4545, 0.8132, 0.6553])  # paper-literal PSO optimum: 6 mm clearance
+    res = simulate(paper, np.stack([skim, GOOD_LITERAL]), setup=LITERAL)
     assert res.status[0] == REACHED and 0 < res.min_clearance[0] < 0.05
     margin = 0.5 * (res.min_clearance[0] + res.min_clearance[1])
-    strict = simulate(paper, np.stack([skim, GOOD]), sim=SimConfig(collision_margin=margin))
+    strict = simulate(paper, np.stack([skim, GOOD_LITERAL]), setup=paper_literal(collision_margin=margin))
     assert list(strict.status) == [COLLISION, REACHED]
 
 

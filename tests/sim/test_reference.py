@@ -12,6 +12,7 @@ deliberate change of results needs new references (``python tests/sim/test_refer
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import sys
 from pathlib import Path
@@ -24,6 +25,7 @@ from pso_payload.sim.control import ControlParams, paper_printed_control
 from pso_payload.sim.layouts import Scenario, make_layout
 from pso_payload.sim.leader import LeaderParams
 from pso_payload.sim.obstacles import Obstacles
+from pso_payload.sim.presets import paper_literal
 from pso_payload.sim.plant import VehicleParams
 from pso_payload.sim.settings import REACHED, TIMEOUT, SimConfig
 
@@ -73,13 +75,24 @@ def cases():
 
 
 def literal(kwargs: dict) -> dict:
-    """The keyword arguments with every setting the reference commit did not have pinned to its value."""
+    """The keyword arguments completed with the paper-literal setting (sim.presets.paper_literal): a case's
+    SimConfig / LeaderParams are rebuilt on top of it, so only the fields the case names differ."""
+    base = paper_literal()
     out = dict(kwargs)
-    out.setdefault("vehicle", VehicleParams())
-    out.setdefault("control", ControlParams())
-    out.setdefault("planner", LeaderParams())
-    out.setdefault("sim", SimConfig())
+    out.setdefault("vehicle", base.vehicle)
+    out.setdefault("control", base.control)
+    out["cost"] = base.cost
+    out["planner"] = dataclasses.replace(base.planner, **_changed(out.get("planner"), LeaderParams()))
+    out["sim"] = dataclasses.replace(base.sim, **_changed(out.get("sim"), SimConfig()))
     return out
+
+
+def _changed(obj, default) -> dict:
+    """The fields of ``obj`` that differ from ``default`` (the case's own choices)."""
+    if obj is None:
+        return {}
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)
+            if getattr(obj, f.name) != getattr(default, f.name)}
 
 
 def flatten(name: str, res) -> dict[str, np.ndarray]:

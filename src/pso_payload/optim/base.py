@@ -15,7 +15,7 @@ per call made.
 Bounded evaluation (pruning). An optimiser may pass ``bound`` (N,) with a batch: it only needs a
 point's exact value if the value is <= its bound (e.g. a PSO particle's personal best). A fitness
 that supports this (attribute ``accepts_bound = True``) may stop early and return an
-:class:`Evaluation` whose ``exact`` mask is False where the value is only a lower bound known to
+:class:`Evaluation` (or any object with ``values`` and ``exact``) whose ``exact`` mask is False where the value is only a lower bound known to
 exceed the bound; the optimiser's decisions are then the same as with exact values. Lower bounds
 are recorded and flagged (``OptimResult.exact``), never used as exact values in a statistic.
 """
@@ -173,7 +173,7 @@ class Evaluator:
         else:
             out = self.fitness(x.copy())
         self.seconds += time.perf_counter() - t0
-        if isinstance(out, Evaluation):
+        if hasattr(out, "exact") and hasattr(out, "values"):  # an Evaluation, or any object of that shape
             raw, exact = np.asarray(out.values, dtype=float), np.asarray(out.exact, dtype=bool)
         else:
             raw = np.asarray(out, dtype=float)

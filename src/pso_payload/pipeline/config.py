@@ -27,6 +27,7 @@ from ..optim.base import Budget
 from ..optim.registry import config_fields, entry, make_config
 from ..sim.attitude_control import AttitudeControlParams
 from ..sim.control import ControlParams
+from ..sim.cost import CostConfig
 from ..sim.layouts import LayoutParams
 from ..sim.leader import LeaderParams
 from ..sim.plant import VehicleParams
@@ -55,6 +56,13 @@ class JobSpec:
     control: ControlParams
     planner: LeaderParams
     sim: SimConfig
+    cost: CostConfig
+
+    def setup(self):
+        """The flight settings as one sim.closed_loop.Setup."""
+        from ..sim.closed_loop import Setup
+
+        return Setup(self.vehicle, self.control, self.planner, self.sim, self.cost)
 
     def scenario(self):
         """Build the layout (may raise RuntimeError for an infeasible override)."""
@@ -132,11 +140,11 @@ def build(cfg: DictConfig) -> JobSpec:
     c = _plain(cfg)
     c.pop("hydra", None)
     _check_unknown(c, PipelineConf)
-    missing = [g for g in ("variant", "layout", "vehicle", "control", "planner", "pso", "sim") if g not in c]
+    missing = [g for g in ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost") if g not in c]
     if missing:
         raise ConfigError(f"config lacks group(s) {missing}; compose it from conf/config.yaml")
     v, p = c["variant"], c["pso"]
-    budget = _make("pso", Budget, {k: p[k] for k in ("particles", "iterations", "nan_policy")})
+    budget = _make("pso", Budget, {k: p[k] for k in ("particles", "iterations", "nan_policy", "pruning")})
     variant = v["name"]
     settings = {k: val for k, val in {**v, **p}.items() if k in config_fields(variant)}
     optimiser = _make("variant", entry(variant).config, settings, build=lambda **kw: make_config(variant, **kw))
@@ -147,6 +155,7 @@ def build(cfg: DictConfig) -> JobSpec:
         attitude=_make("control.attitude", AttitudeControlParams, _tuples(c["control"]["attitude"])))
     planner = _make("planner", LeaderParams, dict(c["planner"]))
     sim = _make("sim", SimConfig, _tuples(c["sim"]))
+    cost = _make("cost", CostConfig, dict(c["cost"]))
     lay = dict(c["layout"])
     name, layout_seed = lay.pop("name"), lay.pop("seed")
     overrides = {k: val for k, val in _tuples(lay).items() if val is not None}
@@ -160,7 +169,7 @@ def build(cfg: DictConfig) -> JobSpec:
         raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
     return JobSpec(variant=optimiser.variant, seed=seed, layout=name, layout_seed=layout_seed,
                    layout_overrides=overrides, optimiser=optimiser, budget=budget, vehicle=vehicle, control=control,
-                   planner=planner, sim=sim)
+                   planner=planner, sim=sim, cost=cost)
 
 
 def config_hash(cfg: DictConfig) -> str:

@@ -188,11 +188,12 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     from tqdm import tqdm
 
     from ..optim.registry import optimise
-    from ..sim.closed_loop import make_fitness, simulate
+    from ..sim.closed_loop import simulate
+    from ..sim.fitness import make_fitness
     from ..sim.settings import GAIN_BOUNDS, GAIN_NAMES, STATUS
 
     scenario = spec.scenario()
-    fitness = make_fitness(scenario, spec.vehicle, spec.control, spec.planner, spec.sim)
+    fitness = make_fitness(scenario, setup=spec.setup())
     bounds = np.array([GAIN_BOUNDS] * len(GAIN_NAMES), dtype=np.float64)
     K = spec.budget.iterations
     every = max(1, K // 10)
@@ -214,7 +215,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     t_opt = time.perf_counter()
 
     best = np.asarray(result.best_position, dtype=np.float64)
-    final = simulate(scenario, best[None, :], spec.vehicle, spec.control, spec.planner, spec.sim, record=[0])
+    final = simulate(scenario, best[None, :], setup=spec.setup(), record=[0])
     traj = final.trajectories[0]
     t_replay = time.perf_counter()
 

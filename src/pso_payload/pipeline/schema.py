@@ -25,8 +25,9 @@ from ..optim.base import NAN_POLICIES, Budget
 from ..optim.pso import BOUNDARIES, TVIW_SCHEDULES, PSOConfig
 from ..optim.registry import REGISTRY, VARIANTS
 from ..sim.attitude_control import SCALINGS, AttitudeControlParams
+from ..sim.cost import COST_KINDS, CostConfig
 from ..sim.layouts import LAYOUTS, LayoutParams
-from ..sim.leader import LeaderParams
+from ..sim.leader import FEEDBACK, LeaderParams
 from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
 from ..sim.settings import DISTURBANCES, SimConfig
@@ -35,7 +36,7 @@ SCHEMA_NAME = "pso_payload_schema"
 # The shipped configs: src/pso_payload/conf is a symlink to the repository's conf/ (package data
 # in a wheel, where it becomes a real directory); an absolute path works from any cwd.
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "experiment")
+GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost", "experiment")
 
 
 class ConfigError(ValueError):
@@ -54,6 +55,8 @@ Boundary = _enum("Boundary", BOUNDARIES)
 NanPolicy = _enum("NanPolicy", NAN_POLICIES)
 Scaling = _enum("Scaling", SCALINGS)
 Disturbance = _enum("Disturbance", DISTURBANCES)
+CostKind = _enum("CostKind", COST_KINDS)
+Feedback = _enum("Feedback", FEEDBACK)
 
 
 # --------------------------------------------------------------------------- schema
@@ -64,7 +67,8 @@ Disturbance = _enum("Disturbance", DISTURBANCES)
 # choices become enums.
 
 _CHOICES = {"variant": VariantName, "tviw_schedule": TviwSchedule, "boundary": Boundary,
-            "nan_policy": NanPolicy, "scaling": Scaling, "disturbance": Disturbance}
+            "nan_policy": NanPolicy, "scaling": Scaling, "disturbance": Disturbance, "kind": CostKind,
+            "feedback": Feedback}
 
 
 def _oc_type(t):
@@ -126,7 +130,7 @@ def _fields_of(cls, only, exclude, rename, optional, seen: set) -> list:
     return specs
 
 
-PSO_GROUP_FIELDS = ("particles", "iterations", "v_max_fraction", "boundary", "nan_policy")
+PSO_GROUP_FIELDS = ("particles", "iterations", "v_max_fraction", "boundary", "nan_policy", "pruning")
 OPTIMISER_CONFIGS = tuple(dict.fromkeys(e.config for e in REGISTRY.values()))
 # variant.*: the variant's name and the settings of every optimiser (each takes its own, see
 # optim.registry.make_config)
@@ -147,6 +151,7 @@ PositionConf = _schema("PositionConf", PositionControlParams)
 AttitudeConf = _schema("AttitudeConf", AttitudeControlParams)
 PlannerConf = _schema("PlannerConf", LeaderParams)
 SimConf = _schema("SimConf", SimConfig)
+CostConf = _schema("CostConf", CostConfig)
 
 
 @dataclass
@@ -176,6 +181,7 @@ class PipelineConf:
     planner: PlannerConf = field(default_factory=PlannerConf)
     pso: PSOConf = field(default_factory=PSOConf)
     sim: SimConf = field(default_factory=SimConf)
+    cost: CostConf = field(default_factory=CostConf)
     seed: int = 0  # optimiser seed (numpy Generator); the obstacle layout has its own (layout.seed)
     job: JobConf = field(default_factory=JobConf)
 

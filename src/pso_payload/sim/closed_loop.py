@@ -1,9 +1,10 @@
-"""Closed-loop simulation API: fly a batch of IAPF gain vectors on a scenario (paper §III-§IV).
+"""Closed-loop simulation API: fly gain vectors on scenarios (paper §III-§IV).
 
-:func:`simulate` validates the gains, builds the kernel's named records once and runs
-``kernel.fly_batch`` (one parallel numba call over the swarm); :func:`make_fitness` wraps it as
-the optimisers' batched fitness (N, 6) -> (N,). Recorded flights come back as
-:class:`Trajectory` (SI units).
+:func:`simulate` validates the gains, packs the scenarios (:func:`pack`: obstacles, start, target,
+initial state, disturbances) and builds the kernel's named records once, then runs
+``kernel.fly_batch``: one parallel numba call over scenarios x particles. :class:`Setup` bundles
+everything a flight reads besides the gains and the scenario. Recorded flights come back as
+:class:`Trajectory` (SI units). The optimisers' fitness (one or many scenarios) is fitness.py.
 """
 
 from __future__ import annotations
@@ -14,13 +15,77 @@ import numpy as np
 
 from . import plant as _plant
 from .control import ControlParams
+from .cost import CostConfig
 from .kernel import FLIGHT_DTYPE, fly_batch, record_dtype
 from .layouts import Scenario
 from .leader import LeaderParams
-from .obstacles import Obstacles
-from .plant import VehicleParams
+from .obstacles import OBSTACLE_DTYPE, Obstacles
+from .plant import VehicleParams, hanging_state
 from .records import kernel_params
 from .settings import GAIN_BOUNDS, GAIN_NAMES, STATUS, SimConfig, disturbance_series
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Vehicle, controllers, planner, simulation and cost settings of a flight (defaults: the dataclasses')."""
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    control: ControlParams = field(default_factory=ControlParams)
+    planner: LeaderParams = field(default_factory=LeaderParams)
+    sim: SimConfig = field(default_factory=SimConfig)
+    cost: CostConfig = field(default_factory=CostConfig)
+
+    def params(self) -> np.ndarray:
+        """The kernel's nested named record (records.kernel_params)."""
+        return kernel_params(self.vehicle, self.control, self.planner, self.sim, self.cost)
+
+
+@dataclass(frozen=True)
+class Packed:
+    """Scenarios as the kernel reads them (S scenarios): built once, flown many times."""
+
+    scenarios: tuple
+    obstacles: np.ndarray  # (S, K_max) OBSTACLE_DTYPE
+    n_obstacles: np.ndarray  # (S,) int64
+    start: np.ndarray  # (S, 3) [m]
+    target: np.ndarray  # (S, 3) [m]
+    init: np.ndarray  # (S, 18 + 6n) initial plant states
+    dist: np.ndarray  # (S, T, 6) [F_dis, tau_dis] per step (T = 1: constant)
+
+    @property
+    def size(self) -> int:
+        return len(self.scenarios)
+
+
+def pack(scenarios, setup: Setup) -> Packed:
+    """Pack one Scenario or a sequence of them for ``setup`` (its vehicle and disturbance settings)."""
+    scenarios = (scenarios,) if isinstance(scenarios, Scenario) else tuple(scenarios)
+    if not scenarios or not all(isinstance(s, Scenario) for s in scenarios):
+        raise ValueError("scenarios must be a Scenario or a non-empty sequence of Scenarios")
+    veh, sim = setup.vehicle, setup.sim
+    S = len(scenarios)
+    kmax = max(s.obstacles.n for s in scenarios)
+    obs = np.zeros((S, max(kmax, 1)), dtype=OBSTACLE_DTYPE)
+    n_obs = np.zeros(S, dtype=np.int64)
+    init = np.zeros((S, _plant.state_size(veh.n)))
+    series = []
+    for j, sc in enumerate(scenarios):
+        n_obs[j] = sc.obstacles.n
+        obs[j, : sc.obstacles.n] = sc.obstacles.packed()
+        if sc.initial_state is None:
+            init[j] = hanging_state(veh, np.asarray(sc.start, np.float64) - np.array([0.0, 0.0, veh.cable_length]))
+        elif sc.initial_state.size != init.shape[1]:
+            raise ValueError(f"scenario {sc.name!r}: initial_state has size {sc.initial_state.size}, the vehicle "
+                             f"({veh.n} links) needs {init.shape[1]}")
+        else:
+            init[j] = sc.initial_state
+        series.append(disturbance_series(sim, sc.disturbance_seed))
+    T = max(len(d) for d in series)
+    dist = np.stack([np.repeat(d, T, axis=0) if len(d) == 1 else d for d in series]) if T > 1 else np.stack(series)
+    return Packed(scenarios=scenarios, obstacles=obs, n_obstacles=n_obs,
+                  start=np.array([s.start for s in scenarios], dtype=np.float64),
+                  target=np.array([s.target for s in scenarios], dtype=np.float64), init=init,
+                  dist=np.ascontiguousarray(dist, dtype=np.float64))
 
 
 @dataclass
@@ -85,9 +150,12 @@ class Trajectory:
 
 @dataclass
 class BatchResult:
-    """Per-particle outcome of :func:`simulate`; arrays of shape (N,)."""
+    """Per-flight outcome of :func:`simulate`; arrays of shape (N,) (one scenario) or (S, N)."""
 
-    J: np.ndarray  # fitness, eq (24) (penalised for failures)
+    FIELDS = ("J", "status", "t_end", "min_clearance", "settling_time", "max_swing", "final_error", "max_tilt",
+              "path_length", "barrier")
+
+    J: np.ndarray  # fitness, eq (24) (+ barrier for cost=safe; penalised for failures; lower bound if pruned)
     status: np.ndarray  # int codes into STATUS
     t_end: np.ndarray  # [s] time the flight ended (early stop / failure / horizon)
     min_clearance: np.ndarray  # [m], capped at sim.clearance_cap
@@ -96,11 +164,12 @@ class BatchResult:
     final_error: np.ndarray  # [m]
     max_tilt: np.ndarray  # [rad]
     path_length: np.ndarray  # payload path length [m]
-    trajectories: dict[int, Trajectory] = field(default_factory=dict)
+    barrier: np.ndarray  # int b(clearance) dt [s] (cost=safe)
+    trajectories: dict = field(default_factory=dict)  # particle i (one scenario) or (scenario j, particle i)
 
     @property
     def status_names(self) -> list[str]:
-        return [STATUS[int(s)] for s in self.status]
+        return [STATUS[int(s)] for s in np.ravel(self.status)]
 
 
 def check_gains(gains, bounds=GAIN_BOUNDS) -> np.ndarray:
@@ -120,35 +189,46 @@ def check_gains(gains, bounds=GAIN_BOUNDS) -> np.ndarray:
     return np.ascontiguousarray(g)
 
 
-def simulate(scenario: Scenario, gains, vehicle: VehicleParams | None = None, control: ControlParams | None = None,
+def simulate(scenario, gains, vehicle: VehicleParams | None = None, control: ControlParams | None = None,
              planner: LeaderParams | None = None, sim: SimConfig | None = None, record=(),
-             gain_bounds=GAIN_BOUNDS) -> BatchResult:
-    """Fly every gain vector of ``gains`` (N, 6) on ``scenario``; record the particles in ``record``."""
-    vehicle = vehicle or VehicleParams()
-    control = control or ControlParams()
-    planner = planner or LeaderParams()
-    sim = sim or SimConfig()
+             gain_bounds=GAIN_BOUNDS, cost: CostConfig | None = None, bound=None, setup: Setup | None = None,
+             packed: Packed | None = None) -> BatchResult:
+    """Fly every gain vector of ``gains`` (N, 6) on ``scenario`` (one Scenario: results of shape (N,);
+    a sequence of S: shape (S, N)); record the particles in ``record`` (on every scenario).
+
+    ``bound``: per-flight pruning bounds, broadcast to (S, N) (None = inf, never pruned). ``setup``
+    replaces the separate settings; ``packed`` (from :func:`pack`) skips packing the scenarios again.
+    """
+    setup = setup or Setup(vehicle or VehicleParams(), control or ControlParams(), planner or LeaderParams(),
+                           sim or SimConfig(), cost or CostConfig())
+    packed = packed or pack(scenario, setup)
+    single = isinstance(scenario, Scenario) or scenario is None and packed.size == 1
     g = check_gains(gains, gain_bounds)
-    N = g.shape[0]
-    record = [int(i) for i in record]
+    N, S = g.shape[0], packed.size
+    record = list(dict.fromkeys(int(i) for i in record))
     for i in record:
         if not 0 <= i < N:
             raise ValueError(f"record indices must be in [0, {N}), got {i}")
-    slot = np.full(N, -1, dtype=np.int64)
-    for j, i in enumerate(dict.fromkeys(record)):
-        slot[i] = j
-    nrec_rows = sim.steps // sim.record_every + 2
-    rec = np.zeros((max(1, len(set(record))), nrec_rows if record else 0), dtype=record_dtype(vehicle.n))
-    out = np.zeros(N, dtype=FLIGHT_DTYPE)
-    params = kernel_params(vehicle, control, planner, sim)
-    fly_batch(g, params, scenario.obstacles.packed(), np.asarray(scenario.start, np.float64),
-              np.asarray(scenario.target, np.float64), disturbance_series(sim), slot, rec, out)
-    res = BatchResult(J=out["J"].copy(), status=out["status"].copy(), t_end=out["t_end"].copy(),
-                      min_clearance=out["min_clearance"].copy(), settling_time=out["settling_time"].copy(),
-                      max_swing=out["max_swing"].copy(), final_error=out["final_error"].copy(),
-                      max_tilt=out["max_tilt"].copy(), path_length=out["path_length"].copy())
-    for i in dict.fromkeys(record):
-        res.trajectories[i] = _trajectory(rec[slot[i], : int(out["n_rec"][i])], vehicle, scenario)
+    slot = np.full((S, N), -1, dtype=np.int64)
+    for j in range(S):
+        for r, i in enumerate(record):
+            slot[j, i] = j * len(record) + r
+    rows = setup.sim.steps // setup.sim.record_stride + 2
+    rec = np.zeros((max(1, S * len(record)), rows if record else 0), dtype=record_dtype(setup.vehicle.n))
+    out = np.zeros((S, N), dtype=FLIGHT_DTYPE)
+    b = np.broadcast_to(np.inf if bound is None else np.asarray(bound, dtype=np.float64), (S, N)).copy()
+    if np.any(np.isnan(b)):
+        raise ValueError("bound must not be NaN (inf = no pruning)")
+    fly_batch(g, setup.params(), packed.obstacles, packed.n_obstacles, packed.start, packed.target, packed.init,
+              packed.dist, b, slot, rec, out)
+    res = BatchResult(**{name: out[name].copy() for name in BatchResult.FIELDS})
+    for j in range(S):
+        for i in record:
+            tr = _trajectory(rec[slot[j, i], : int(out["n_rec"][j, i])], setup.vehicle, packed.scenarios[j])
+            res.trajectories[i if single else (j, i)] = tr
+    if single:
+        for name in BatchResult.FIELDS:
+            setattr(res, name, getattr(res, name)[0])
     return res
 
 
@@ -167,16 +247,3 @@ def _trajectory(rows: np.ndarray, vehicle: VehicleParams, scenario: Scenario) ->
         clearance=rows["clearance"].copy(), target=np.asarray(scenario.target, float).copy(),
         cable_length=vehicle.cable_length, obstacles=scenario.obstacles,
     )
-
-
-def make_fitness(scenario: Scenario, vehicle: VehicleParams | None = None, control: ControlParams | None = None,
-                 planner: LeaderParams | None = None, sim: SimConfig | None = None, gain_bounds=GAIN_BOUNDS):
-    """Batch fitness for the optimisers: (N, 6) gains -> (N,) J. Keeps the last BatchResult."""
-
-    def fitness(gains: np.ndarray) -> np.ndarray:
-        res = simulate(scenario, gains, vehicle, control, planner, sim, gain_bounds=gain_bounds)
-        fitness.last = res
-        return res.J
-
-    fitness.last = None
-    return fitness

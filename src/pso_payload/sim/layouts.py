@@ -58,6 +58,8 @@ class Scenario:
     seed: int | None = None
     margin: float = 2.0
     cable_length: float = 0.75
+    initial_state: np.ndarray | None = None  # plant state at t = 0 (plant.slices); None = hanging at rest
+    disturbance_seed: int | None = None  # gusts of this scenario; None = sim.disturbance_seed
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _check_point(self.start, "Scenario.start"))
@@ -69,6 +71,12 @@ class Scenario:
             raise ValueError(f"Scenario.margin must be a finite value >= 0 [m], got {self.margin}")
         if not (np.isfinite(self.cable_length) and self.cable_length >= 0):
             raise ValueError(f"Scenario.cable_length must be a finite value >= 0 [m], got {self.cable_length}")
+        if self.initial_state is not None:
+            s = np.array(self.initial_state, dtype=np.float64)
+            if s.ndim != 1 or (s.size - 18) % 6 or s.size < 24 or not np.all(np.isfinite(s)):
+                raise ValueError(f"Scenario.initial_state must be a finite plant state of size 18 + 6n, got shape {s.shape}")
+            s.setflags(write=False)
+            object.__setattr__(self, "initial_state", s)
         pts = _key_points(self.start, self.target, self.cable_length)
         d = distances(self.obstacles, 0.0, np.array(list(pts.values())))  # (4, K)
         for i, (label, p) in enumerate(pts.items()):

@@ -25,6 +25,7 @@ from numba import njit
 from .obstacles import distances, lower_bound, signed_distance
 
 N_EXPONENTS = (0.0, 0.5, 1.0, 2.0)
+FEEDBACK = ("leader", "vehicle")
 
 
 @dataclass(frozen=True)
@@ -34,14 +35,17 @@ class LeaderParams:
     rho0: float = 5.0  # obstacle influence distance rho_0 [m]
     n_exp: float = 1.0  # goal-distance exponent n, one of 0, 0.5, 1, 2
     damping: float = 1.0  # leader damping c [1/s]; 0 = eq (19) as printed
-    v_max: float = 2.0  # leader speed limit [m/s]; inf = none
-    a_max: float = 2.0  # leader acceleration limit [m/s^2]; inf = none
+    v_max: float = 3.0  # leader speed limit [m/s]; inf = none (paper_literal: 2; docs/model.md, leader limits)
+    a_max: float = 3.36  # leader acceleration limit [m/s^2] = limits.leader_acceleration_limit (paper_literal: 2)
     rho_min: float = 0.05  # floor on rho in the 1/rho terms [m] (keeps the force finite inside)
     stuck_speed: float = 0.02  # leader slower than this ... [m/s]
     stuck_time: float = 5.0  # ... for this long [s] ...
     stuck_radius: float = 1.0  # ... while farther than this from the target [m] = stuck
+    feedback: str = "vehicle"  # field at the payload estimated from the vehicle (r_q + L e3), or at the leader (paper_literal)
 
     def __post_init__(self) -> None:
+        if self.feedback not in FEEDBACK:
+            raise ValueError(f"planner.feedback must be one of {FEEDBACK}, got {self.feedback!r}")
         if self.n_exp not in N_EXPONENTS:
             raise ValueError(f"planner.n_exp must be one of {N_EXPONENTS}, got {self.n_exp!r}")
         for name in ("rho0", "rho_min", "v_max", "a_max", "stuck_time", "stuck_radius"):

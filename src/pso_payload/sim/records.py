@@ -3,8 +3,8 @@
 The kernels never index packed parameter arrays by position: they read ``veh.link_lengths[i]``,
 ``sim.settle_radius``, ``pos.lam[0]``. Each record is a numpy structured scalar (numba types it
 as a ``Record`` with named, typed fields; structured arrays, unlike tuples holding arrays, also
-pass into ``prange`` loops). :func:`kernel_params` nests the five of them into one record
-(``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``). The derived
+pass into ``prange`` loops). :func:`kernel_params` nests the six of them into one record
+(``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``, ``p.cost``). The derived
 quantities (total mass, cable length, thrust limit) are computed here exactly as the kernel
 used to (left-to-right sums), so results stay bitwise identical.
 """
@@ -58,6 +58,13 @@ LEADER_DTYPE = np.dtype([  # leader.LeaderParams
     ("stuck_speed", F8),  # [m/s]
     ("stuck_time", F8),  # [s]
     ("stuck_radius", F8),  # [m]
+    ("feedback", I8),  # where the field is evaluated: 0 the leader, 1 the payload estimated from the vehicle
+], align=True)
+
+COST_DTYPE = np.dtype([  # cost.CostConfig
+    ("kind", I8),  # 0 time (eq 24), 1 safe (+ clearance barrier)
+    ("band", F8),  # [m]
+    ("weight", F8),  # [m s]
 ], align=True)
 
 SIM_DTYPE = np.dtype([  # settings.SimConfig
@@ -72,15 +79,18 @@ SIM_DTYPE = np.dtype([  # settings.SimConfig
     ("clearance_cap", F8),  # [m]
     ("penalty_scale", F8),
     ("collision_margin", F8),  # [m]
-    ("record_every", I8),
+    ("swing_limit", F8),  # [rad]
+    ("ground_tolerance", F8),  # [m]
+    ("record_every", I8),  # the stride actually used (SimConfig.record_stride)
     ("early_stop", B1),
+    ("ground", B1),
 ], align=True)
 
 
 def params_dtype(n: int) -> np.dtype:
     """The nested record of everything a flight reads besides the gains and the scenario."""
     return np.dtype([("vehicle", vehicle_dtype(n)), ("position", POSITION_DTYPE), ("attitude", ATTITUDE_DTYPE),
-                     ("leader", LEADER_DTYPE), ("sim", SIM_DTYPE)], align=True)
+                     ("leader", LEADER_DTYPE), ("sim", SIM_DTYPE), ("cost", COST_DTYPE)], align=True)
 
 
 def _fill(rec, values: dict) -> None:
@@ -118,19 +128,32 @@ def attitude_record(a) -> np.void:
 
 def leader_record(p) -> np.void:
     rec = np.zeros((), dtype=LEADER_DTYPE)
-    _fill(rec, {name: getattr(p, name) for name in LEADER_DTYPE.names})
+    _fill(rec, {name: getattr(p, name) for name in LEADER_DTYPE.names if name != "feedback"})
+    rec["feedback"] = FEEDBACK_CODES[p.feedback]
+    return rec[()]
+
+
+FEEDBACK_CODES = {"leader": 0, "vehicle": 1}
+COST_CODES = {"time": 0, "safe": 1}
+
+
+def cost_record(c) -> np.void:
+    rec = np.zeros((), dtype=COST_DTYPE)
+    _fill(rec, dict(kind=COST_CODES[c.kind], band=c.band, weight=c.weight))
     return rec[()]
 
 
 def sim_record(s) -> np.void:
     rec = np.zeros((), dtype=SIM_DTYPE)
-    _fill(rec, {name: getattr(s, name) for name in SIM_DTYPE.names})
+    _fill(rec, {name: getattr(s, name) for name in SIM_DTYPE.names if name != "record_every"})
+    rec["record_every"] = s.record_stride
     return rec[()]
 
 
-def kernel_params(vehicle, control, planner, sim) -> np.ndarray:
+def kernel_params(vehicle, control, planner, sim, cost) -> np.ndarray:
     """(1,) array of :func:`params_dtype` from the dataclasses (kernels read element 0)."""
     out = np.zeros(1, dtype=params_dtype(vehicle.n))
+    out[0]["cost"] = cost_record(cost)
     out[0]["vehicle"] = vehicle_record(vehicle)
     out[0]["position"] = position_record(control.position)
     out[0]["attitude"] = attitude_record(control.attitude)

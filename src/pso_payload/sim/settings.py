@@ -33,8 +33,8 @@ class SimConfig:
     dt: float = 0.01  # step [s]: J within 0.3 % of dt = 1 ms on the paper layout (docs/model.md)
     horizon: float = 80.0  # [s]
     early_stop: bool = True  # stop a particle once settled (J completed analytically)
-    stop_radius: float = 0.05  # settled for early stop: |e| below this [m] ...
-    stop_speed: float = 0.05  # ... payload speed below this [m/s] ...
+    stop_radius: float = 0.01  # settled for early stop: |e| below this [m] ... (paper_literal: 0.05)
+    stop_speed: float = 0.01  # ... payload speed below this [m/s] ... (paper_literal: 0.05)
     stop_hold: float = 2.0  # ... for this long [s]
     settle_radius: float = 0.25  # settling time: last time |e| > this [m]
     tilt_limit: float = 1.2  # diverged beyond this tilt [rad]
@@ -48,7 +48,11 @@ class SimConfig:
     gust_tau: float = 2.0  # gust correlation time [s]
     disturbance_seed: int = 0  # the same gusts for every particle (common random numbers)
     record_every: int = 4  # recorded trajectories keep every k-th step
-    collision_margin: float = 0.0  # a clearance below this counts as a collision [m] (paper: 0)
+    collision_margin: float = 0.5  # a clearance below this counts as a collision [m] (paper_literal: 0)
+    swing_limit: float = 0.7  # a swing angle beyond this fails the flight (status swing) [rad] (paper_literal: inf)
+    ground: bool = True  # the ground z = 0 is a surface the vehicle must not cross (collision) (paper_literal: false)
+    ground_tolerance: float = 1e-3  # ... deeper than this below it [m]
+    max_record_rows: int = 20000  # a recorded flight keeps at most this many rows (record_every is raised)
 
     def __post_init__(self) -> None:
         if not isinstance(self.dt, (int, float)) or not (0 < self.dt <= DT_MAX):
@@ -73,10 +77,16 @@ class SimConfig:
             object.__setattr__(self, name, tuple(float(x) for x in v))
         if not isinstance(self.record_every, int) or self.record_every < 1:
             raise ValueError(f"sim.record_every must be an integer >= 1, got {self.record_every!r}")
+        check_safety_fields(self)
 
     @property
     def steps(self) -> int:
         return int(round(self.horizon / self.dt))
+
+    @property
+    def record_stride(self) -> int:
+        """Steps between recorded rows: record_every, raised so a flight has at most max_record_rows rows."""
+        return max(self.record_every, -(-(self.steps + 1) // self.max_record_rows))
 
     def record(self):
         """The named record the numba kernels read (records.SIM_DTYPE)."""
@@ -85,8 +95,23 @@ class SimConfig:
         return sim_record(self)
 
 
-def disturbance_series(sim: SimConfig) -> np.ndarray:
-    """(S, 6) rows [F_dis, tau_dis] per step; S = 1 for none/constant. Seeded OU gusts."""
+def check_safety_fields(sim: SimConfig) -> None:
+    """Swing limit, ground and recording bound (ValueError naming the key)."""
+    lim = sim.swing_limit
+    if isinstance(lim, bool) or not isinstance(lim, (int, float)) or not (0 < lim <= math.pi or lim == math.inf):
+        raise ValueError(f"sim.swing_limit must be in (0, pi] rad or inf (no limit), got {lim!r}")
+    if not isinstance(sim.ground, bool):
+        raise ValueError(f"sim.ground must be true or false, got {sim.ground!r}")
+    if isinstance(sim.ground_tolerance, bool) or not isinstance(sim.ground_tolerance, (int, float)) or not (
+            math.isfinite(sim.ground_tolerance) and sim.ground_tolerance >= 0):
+        raise ValueError(f"sim.ground_tolerance must be a finite number >= 0 [m], got {sim.ground_tolerance!r}")
+    if isinstance(sim.max_record_rows, bool) or not isinstance(sim.max_record_rows, int) or sim.max_record_rows < 2:
+        raise ValueError(f"sim.max_record_rows must be an integer >= 2, got {sim.max_record_rows!r}")
+
+
+def disturbance_series(sim: SimConfig, seed: int | None = None) -> np.ndarray:
+    """(S, 6) rows [F_dis, tau_dis] per step; S = 1 for none/constant. OU gusts seeded by ``seed``
+    (None: sim.disturbance_seed)."""
     base = np.array([*sim.force_dis, *sim.torque_dis], dtype=np.float64)
     if sim.disturbance == "none":
         return np.zeros((1, 6))
@@ -94,7 +119,7 @@ def disturbance_series(sim: SimConfig) -> np.ndarray:
         return base[None, :]
     from scipy.signal import lfilter  # imported here: scipy.signal is slow to import
 
-    rng = np.random.default_rng(sim.disturbance_seed)
+    rng = np.random.default_rng(sim.disturbance_seed if seed is None else seed)
     a = math.exp(-sim.dt / sim.gust_tau)
     noise = rng.standard_normal((sim.steps, 3)) * sim.gust_std * math.sqrt(1 - a * a)
     noise[0] = 0.0  # calm at t = 0

@@ -1,0 +1,18 @@
+# @package _global_
+# The paper's experiment taken literally, as this project first rebuilt it (sim/presets.py:
+# paper_literal): no collision margin, no swing limit, no ground, the paper's J alone, the leader at
+# 2 m/s and 2 m/s^2 with the IAPF evaluated at the leader, early stop at 5 cm / 5 cm/s.
+# `python -m pso_payload.run experiment=paper_literal` reproduces the previous reports/paper
+# numbers (bitwise for the same gains: tests/sim/test_reference.py). Command-line values win.
+defaults:
+  - override /cost: time
+sim:
+  collision_margin: 0.0
+  swing_limit: .inf
+  ground: false
+  stop_radius: 0.05
+  stop_speed: 0.05
+planner:
+  v_max: 2.0
+  a_max: 2.0
+  feedback: leader

@@ -1,0 +1,201 @@
+"""The named steps of a closed-loop flight (numba), each with its equations (paper §III-§IV).
+
+kernel.fly calls them in order every step of dt: fitness (``trapezoid``, eqs 24-25) and flight
+metrics (``payload_position``, ``swing_and_tilt``, ``clearance``, ``below_ground``) on the current
+state -> ``advance_leader`` (IAPF eqs 14-18, leader eq 19) -> ``control.control_step`` (eqs
+27-31, 44-46) -> ``plant.rk4_step`` (eqs 1-3) -> termination (``diverged``, ``stuck_timer``,
+``payload_speed`` for the early stop).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .leader import iapf_force, leader_step
+from .obstacles import lower_bound, segment_distance, signed_distance
+
+
+@njit(cache=True)
+def payload_position(s, veh):
+    """Payload (last link mass) position x + sum_i l_i q_i [m]."""
+    x = s[0]
+    y = s[1]
+    z = s[2]
+    lengths = veh.link_lengths
+    for i in range(veh.n):
+        li = lengths[i]
+        x += li * s[6 + 3 * i]
+        y += li * s[7 + 3 * i]
+        z += li * s[8 + 3 * i]
+    return x, y, z
+
+
+@njit(cache=True)
+def payload_speed(s, veh):
+    """|v + sum_i l_i omega_i x q_i| [m/s] from the plant velocities."""
+    n = veh.n
+    vx_ = s[3]
+    vy_ = s[4]
+    vz_ = s[5]
+    lengths = veh.link_lengths
+    for i in range(n):
+        li = lengths[i]
+        wx, wy, wz = s[6 + 3 * n + 3 * i], s[7 + 3 * n + 3 * i], s[8 + 3 * n + 3 * i]
+        qx, qy, qz = s[6 + 3 * i], s[7 + 3 * i], s[8 + 3 * i]
+        vx_ += li * (wy * qz - wz * qy)
+        vy_ += li * (wz * qx - wx * qz)
+        vz_ += li * (wx * qy - wy * qx)
+    return math.sqrt(vx_ * vx_ + vy_ * vy_ + vz_ * vz_)
+
+
+@njit(cache=True)
+def swing_and_tilt(s, px, py, pz, iR):
+    """Swing (quadrotor->payload from the vertical) and tilt (body z from the vertical) [rad]."""
+    dx = px - s[0]
+    dy = py - s[1]
+    dz = pz - s[2]
+    sw = math.atan2(math.sqrt(dx * dx + dy * dy), dz)
+    tl = math.acos(min(1.0, max(-1.0, s[iR + 8])))
+    return sw, tl
+
+
+@njit(cache=True)
+def clearance(obs, t, s, veh, cutoff, broad):
+    """Clearance [m] of the vehicle now, up to ``cutoff``: min(cutoff, quadrotor sphere, payload sphere,
+    every cable segment) over the obstacles.
+
+    Obstacles whose bounding-circle bound cannot come below the (shrinking) cutoff nor reach the
+    cable (farther than ``broad`` from the quadrotor) are skipped; segments are searched only where
+    the 1-Lipschitz bound from their end points allows a new minimum. With ``cutoff`` = the running
+    minimum this returns the new running minimum.
+    """
+    n = veh.n
+    body_r = veh.body_radius
+    pay_r = veh.payload_radius
+    lengths = veh.link_lengths
+    clear = cutoff
+    for j in range(obs.shape[0]):
+        lb = lower_bound(obs, j, t, s[0], s[1])
+        if lb - body_r >= clear and lb >= broad:
+            continue
+        dq, _, _, _ = signed_distance(obs, j, t, s[0], s[1], s[2])
+        if dq - body_r < clear:
+            clear = dq - body_r
+        if dq < broad:
+            ax_, ay_, az_, da = s[0], s[1], s[2], dq
+            for i in range(n):
+                li = lengths[i]
+                bx_ = ax_ + li * s[6 + 3 * i]
+                by_ = ay_ + li * s[7 + 3 * i]
+                bz_ = az_ + li * s[8 + 3 * i]
+                db, _, _, _ = signed_distance(obs, j, t, bx_, by_, bz_)
+                if i == n - 1 and db - pay_r < clear:
+                    clear = db - pay_r
+                if min(da, db) - 0.5 * li < clear:
+                    dseg = segment_distance(obs, j, t, ax_, ay_, az_, bx_, by_, bz_)
+                    if dseg < clear:
+                        clear = dseg
+                ax_, ay_, az_, da = bx_, by_, bz_, db
+    return clear
+
+
+@njit(cache=True)
+def barrier(d, margin, band):
+    """Clearance barrier in [0, 1]: ((margin + band - d) / band)^2 inside the band above the margin, else 0."""
+    if d >= margin + band:
+        return 0.0
+    u = (margin + band - d) / band
+    return u * u if u < 1.0 else 1.0
+
+
+@njit(cache=True)
+def below_ground(s, veh, tolerance):
+    """True if the quadrotor sphere or a link mass is deeper than ``tolerance`` below the ground z = 0
+    (z down; the cable between two points above the ground is above it)."""
+    if s[2] + veh.body_radius > tolerance:
+        return True
+    z = s[2]
+    lengths = veh.link_lengths
+    for i in range(veh.n):
+        z += lengths[i] * s[8 + 3 * i]
+        if z > tolerance:
+            return True
+    return False
+
+
+@njit(cache=True)
+def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, cable_length):
+    """IAPF force (eqs 14-18), then one leader step (eq 19 with damping and limits).
+
+    The field is evaluated at the leader (``lp.feedback`` = 0) or at the payload position estimated
+    from the vehicle, r_q + L e3 (1, the paper's r_l with the sign for e3 down). Returns the leader
+    state at the start of the step and its effective acceleration (the controller's reference and
+    feed-forward).
+    """
+    if lp.feedback == 1:
+        qx, qy, qz = s[0], s[1], s[2] + cable_length
+    else:
+        qx, qy, qz = lead[0], lead[1], lead[2]
+    Fx, Fy, Fz = iapf_force(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp)
+    lx, ly, lz, lvx, lvy, lvz = lead[0], lead[1], lead[2], lead[3], lead[4], lead[5]
+    F[0] = Fx
+    F[1] = Fy
+    F[2] = Fz
+    lax, lay, laz = leader_step(lead, F, lp, dt)
+    return lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
+
+
+@njit(cache=True)
+def record_step(r, t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear):
+    """Write one recorded row (record_dtype)."""
+    r.t = t
+    st = r.state
+    for j in range(s.shape[0]):
+        st[j] = s[j]
+    ld = r.leader
+    ld[0] = lx
+    ld[1] = ly
+    ld[2] = lz
+    ld[3] = lvx
+    ld[4] = lvy
+    ld[5] = lvz
+    r.thrust = f
+    tq = r.torque
+    tq[0] = tx
+    tq[1] = ty
+    tq[2] = tz
+    ad = r.attitude_des
+    ad[0] = phi_d
+    ad[1] = theta_d
+    r.clearance = clear
+
+
+@njit(cache=True)
+def diverged(s, sim, iR, cos_tilt):
+    """Non-finite state, |x| beyond the position limit, or tilt beyond the tilt limit."""
+    for j in range(s.shape[0]):
+        if not math.isfinite(s[j]):
+            return True
+    lim = sim.position_limit
+    return abs(s[0]) > lim or abs(s[1]) > lim or abs(s[2]) > lim or s[iR + 8] < cos_tilt
+
+
+@njit(cache=True)
+def stuck_timer(lead, target, lp, slow, dt):
+    """Time [s] the leader has been slower than stuck_speed while farther than stuck_radius from the target."""
+    lsp = math.sqrt(lead[3] ** 2 + lead[4] ** 2 + lead[5] ** 2)
+    ld = math.sqrt((lead[0] - target[0]) ** 2 + (lead[1] - target[1]) ** 2 + (lead[2] - target[2]) ** 2)
+    if lsp < lp.stuck_speed and ld > lp.stuck_radius:
+        return slow + dt
+    return 0.0
+
+
+@njit(cache=True)
+def trapezoid(J, dt, t, prev_e, e):
+    """Eq (24) by the trapezoidal rule: J + int_{t-dt}^{t} t' |e| dt'."""
+    return J + 0.5 * dt * ((t - dt) * prev_e + t * e)
+
+
