@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from pso_payload.sim.closed_loop import simulate
-from pso_payload.sim.control import ControlParams, paper_printed_control
+from pso_payload.sim.control import paper_printed_control
 from pso_payload.sim.layouts import Scenario, make_layout
 from pso_payload.sim.leader import LeaderParams
 from pso_payload.sim.obstacles import Obstacles
