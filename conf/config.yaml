@@ -11,6 +11,7 @@ defaults:
   - pso: default
   - sim: default
   - cost: safe
+  - scenario: single
   - _self_
   - experiment: null  # after _self_: an experiment may override anything, hydra.* included
 

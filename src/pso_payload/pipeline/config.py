@@ -32,6 +32,7 @@ from ..sim.layouts import LayoutParams
 from ..sim.leader import LeaderParams
 from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
+from ..sim.scenarios import ScenarioConfig
 from ..sim.settings import SimConfig
 from .schema import (  # noqa: F401  (CONF_DIR, GROUPS, check_overrides: the config API in one place)
     CONF_DIR, GROUPS, PSO_GROUP_FIELDS, ConfigError, PipelineConf, check_overrides, schema_child, schema_fields,
@@ -57,6 +58,7 @@ class JobSpec:
     planner: LeaderParams
     sim: SimConfig
     cost: CostConfig
+    scenario_config: ScenarioConfig
 
     def setup(self):
         """The flight settings as one sim.closed_loop.Setup."""
@@ -69,6 +71,13 @@ class JobSpec:
         from ..sim.layouts import make_layout
 
         return make_layout(self.layout, seed=self.layout_seed, **self.layout_overrides)
+
+    def training_scenarios(self) -> list:
+        """The job's K training scenarios (sim.scenarios.training; K = 1, fixed: the layout itself)."""
+        from ..sim.scenarios import training
+
+        return training(self.layout, self.seed, self.scenario_config, self.vehicle, self.layout_seed,
+                        self.layout_overrides)
 
 
 _FIRST_WORD = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)")
@@ -140,7 +149,8 @@ def build(cfg: DictConfig) -> JobSpec:
     c = _plain(cfg)
     c.pop("hydra", None)
     _check_unknown(c, PipelineConf)
-    missing = [g for g in ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost") if g not in c]
+    missing = [g for g in ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost", "scenario")
+               if g not in c]
     if missing:
         raise ConfigError(f"config lacks group(s) {missing}; compose it from conf/config.yaml")
     v, p = c["variant"], c["pso"]
@@ -156,6 +166,7 @@ def build(cfg: DictConfig) -> JobSpec:
     planner = _make("planner", LeaderParams, dict(c["planner"]))
     sim = _make("sim", SimConfig, _tuples(c["sim"]))
     cost = _make("cost", CostConfig, dict(c["cost"]))
+    scenario_config = _make("scenario", ScenarioConfig, dict(c["scenario"]))
     lay = dict(c["layout"])
     name, layout_seed = lay.pop("name"), lay.pop("seed")
     overrides = {k: val for k, val in _tuples(lay).items() if val is not None}
@@ -169,7 +180,7 @@ def build(cfg: DictConfig) -> JobSpec:
         raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
     return JobSpec(variant=optimiser.variant, seed=seed, layout=name, layout_seed=layout_seed,
                    layout_overrides=overrides, optimiser=optimiser, budget=budget, vehicle=vehicle, control=control,
-                   planner=planner, sim=sim, cost=cost)
+                   planner=planner, sim=sim, cost=cost, scenario_config=scenario_config)
 
 
 def config_hash(cfg: DictConfig) -> str:

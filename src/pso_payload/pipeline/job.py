@@ -188,12 +188,15 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     from tqdm import tqdm
 
     from ..optim.registry import optimise
+    from ..sim.assess import assess
     from ..sim.closed_loop import simulate
     from ..sim.fitness import make_fitness
     from ..sim.settings import GAIN_BOUNDS, GAIN_NAMES, STATUS
 
-    scenario = spec.scenario()
-    fitness = make_fitness(scenario, setup=spec.setup())
+    scenarios = spec.training_scenarios()
+    scenario = scenarios[0]  # recorded and described below; the objective is over all of them
+    sc_cfg = spec.scenario_config
+    fitness = make_fitness(scenarios, setup=spec.setup(), aggregate=sc_cfg.aggregate, alpha=sc_cfg.alpha)
     bounds = np.array([GAIN_BOUNDS] * len(GAIN_NAMES), dtype=np.float64)
     K = spec.budget.iterations
     every = max(1, K // 10)
@@ -217,6 +220,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     best = np.asarray(result.best_position, dtype=np.float64)
     final = simulate(scenario, best[None, :], setup=spec.setup(), record=[0])
     traj = final.trajectories[0]
+    assessment = assess(best, scenarios, spec.setup(), sc_cfg.aggregate, sc_cfg.alpha)
     t_replay = time.perf_counter()
 
     meta = {"config_hash": chash, "variant": spec.variant, "seed": str(spec.seed), "layout": spec.layout}
@@ -250,6 +254,8 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         max_tilt_rad=float(final.max_tilt[0]), t_end_s=float(final.t_end[0]), nan_count=int(result.nan_count),
         optimise_time_s=t_opt - t_start, replay_time_s=t_replay - t_opt, parquet_time_s=t_parquet,
         recording_time_s=t_rrd, dt_s=spec.sim.dt, horizon_s=spec.sim.horizon, overrides=list(overrides or []),
+        pruned_evaluations=int(np.sum(~result.exact)), cost=spec.cost.kind, train_scenarios=len(scenarios),
+        **assessment,
     )
     summary["wall_time_s"] = time.perf_counter() - t_start
     tk.write_json(out_dir / tk.SUMMARY, summary)  # last: the completion marker

@@ -30,13 +30,14 @@ from ..sim.layouts import LAYOUTS, LayoutParams
 from ..sim.leader import FEEDBACK, LeaderParams
 from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
+from ..sim.scenarios import AGGREGATES, DISTRIBUTIONS, ScenarioConfig
 from ..sim.settings import DISTURBANCES, SimConfig
 
 SCHEMA_NAME = "pso_payload_schema"
 # The shipped configs: src/pso_payload/conf is a symlink to the repository's conf/ (package data
 # in a wheel, where it becomes a real directory); an absolute path works from any cwd.
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost", "experiment")
+GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost", "scenario", "experiment")
 
 
 class ConfigError(ValueError):
@@ -56,6 +57,8 @@ NanPolicy = _enum("NanPolicy", NAN_POLICIES)
 Scaling = _enum("Scaling", SCALINGS)
 Disturbance = _enum("Disturbance", DISTURBANCES)
 CostKind = _enum("CostKind", COST_KINDS)
+Distribution = _enum("Distribution", DISTRIBUTIONS)
+Aggregate = _enum("Aggregate", AGGREGATES)
 Feedback = _enum("Feedback", FEEDBACK)
 
 
@@ -68,7 +71,7 @@ Feedback = _enum("Feedback", FEEDBACK)
 
 _CHOICES = {"variant": VariantName, "tviw_schedule": TviwSchedule, "boundary": Boundary,
             "nan_policy": NanPolicy, "scaling": Scaling, "disturbance": Disturbance, "kind": CostKind,
-            "feedback": Feedback}
+            "feedback": Feedback, "distribution": Distribution, "aggregate": Aggregate}
 
 
 def _oc_type(t):
@@ -152,6 +155,7 @@ AttitudeConf = _schema("AttitudeConf", AttitudeControlParams)
 PlannerConf = _schema("PlannerConf", LeaderParams)
 SimConf = _schema("SimConf", SimConfig)
 CostConf = _schema("CostConf", CostConfig)
+ScenarioConf = _schema("ScenarioConf", ScenarioConfig)
 
 
 @dataclass
@@ -182,6 +186,7 @@ class PipelineConf:
     pso: PSOConf = field(default_factory=PSOConf)
     sim: SimConf = field(default_factory=SimConf)
     cost: CostConf = field(default_factory=CostConf)
+    scenario: ScenarioConf = field(default_factory=ScenarioConf)
     seed: int = 0  # optimiser seed (numpy Generator); the obstacle layout has its own (layout.seed)
     job: JobConf = field(default_factory=JobConf)
 

@@ -1,0 +1,60 @@
+"""What a job reports about its best gains beyond J (docs/model.md, numerical error and speed floor).
+
+* ``J_ref``: the same objective flown at ``REFERENCE_DT`` = 1 ms without early stop (the error of
+  the production J comes from the 10 ms step, first order through the controller's sampling and
+  the leader's Euler step, and from the early-stop tail); ``J_rel_error`` = |J - J_ref| / J_ref.
+  A difference between two optimisers smaller than this is within numerical error.
+* ``J_time`` and ``barrier_s``: J split into the paper's eq (24) and the clearance barrier
+  integral (cost=safe: J = J_time + weight x barrier).
+* ``J_floor`` and ``floor_share``: the J of the ideal straight flight at the leader's limits
+  (limits.speed_floor_J) and its share of J_time: the part of J no gain can remove.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .closed_loop import Setup, simulate
+from .fitness import aggregate_costs
+from .limits import speed_floor_J
+
+REFERENCE_DT = 1e-3  # [s]
+
+
+def reference_setup(setup: Setup, dt: float = REFERENCE_DT) -> Setup:
+    """The setup at step ``dt`` without early stop (and without recording rows beyond the bound)."""
+    return dataclasses.replace(setup, sim=dataclasses.replace(setup.sim, dt=dt, early_stop=False))
+
+
+def objective(res, n_scenarios: int, aggregate: str, alpha: float) -> float:
+    J = np.atleast_2d(res.J)
+    return float(J[0, 0] if n_scenarios == 1 else aggregate_costs(J, aggregate, alpha)[0])
+
+
+def assess(gains, scenarios, setup: Setup, aggregate: str = "mean", alpha: float = 0.8) -> dict:
+    """Summary numbers of ``gains`` (6,) on the training ``scenarios`` (see the module docstring)."""
+    g = np.asarray(gains, dtype=np.float64)[None, :]
+    scenarios = list(scenarios)
+    k = len(scenarios)
+    prod = simulate(scenarios, g, setup=setup)
+    ref = simulate(scenarios, g, setup=reference_setup(setup))
+    J, J_ref = objective(prod, k, aggregate, alpha), objective(ref, k, aggregate, alpha)
+    weight = setup.cost.weight if setup.cost.kind == "safe" else 0.0
+    J_time = np.atleast_2d(prod.J)[:, 0] - weight * np.atleast_2d(prod.barrier)[:, 0]
+    first = scenarios[0]
+    floor = speed_floor_J(float(np.linalg.norm(np.asarray(first.target) - np.asarray(first.start))),
+                          setup.planner.v_max, setup.planner.a_max, setup.sim.horizon)
+    out = {
+        "objective": J, "J_ref": J_ref, "J_rel_error": abs(J - J_ref) / abs(J_ref) if J_ref else float("nan"),
+        "reference_dt_s": REFERENCE_DT, "J_time": float(J_time[0]), "barrier_s": float(np.atleast_2d(prod.barrier)[0, 0]),
+        "J_floor": floor, "floor_share": floor / float(J_time[0]) if J_time[0] > 0 else float("nan"),
+    }
+    if k > 1:
+        from .settings import STATUS
+
+        out["train_J"] = [float(x) for x in np.atleast_2d(prod.J)[:, 0]]
+        out["train_status"] = [STATUS[int(s)] for s in np.atleast_2d(prod.status)[:, 0]]
+        out["train_seeds"] = [s.seed for s in scenarios]
+    return out
