@@ -10,7 +10,7 @@ from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.plant import VehicleParams, slices
 from pso_payload.sim.plant_reference import point_positions
 from pso_payload.sim.scenarios import (
-    HELD_OUT_BASE, ScenarioConfig, ScenarioError, draw, held_out, held_out_seeds, training, training_seeds,
+    HELD_OUT_BASE, SWING_LIFT, ScenarioConfig, ScenarioError, draw, held_out, held_out_seeds, training, training_seeds,
 )
 
 V = VehicleParams()
@@ -53,13 +53,13 @@ def test_initial_state_noise_has_the_stated_distribution():
     cfg = ScenarioConfig(distribution="fixed", train=2, position_noise=0.3, attitude_noise=0.05, swing_noise=0.2)
     scs = held_out("paper", cfg, V, m=300)
     sl = slices(V.n)
-    offs = np.array([s.start[:2] for s in scs])
-    np.testing.assert_allclose(offs.std(axis=0), 0.3, rtol=0.15)
-    assert np.all(np.array([s.start[2] for s in scs]) == 0.0)
+    quads = np.array([s.initial_state[:3] for s in scs])
+    np.testing.assert_allclose(quads[:, :2].std(axis=0), 0.3, rtol=0.15)  # the start offset
+    np.testing.assert_allclose(quads[:, 2], -V.cable_length - SWING_LIFT)  # lifted so the payload can swing
     for s in scs[:20]:
         pts = point_positions(V, s.initial_state)
-        np.testing.assert_allclose(pts[-1], s.start, atol=1e-12)  # the payload is at the (offset) start
-        assert np.all(pts[:, 2] <= 1e-12)  # nothing below the ground
+        np.testing.assert_allclose(pts[-1], s.start, atol=1e-12)  # Scenario.start is where the payload is
+        assert np.all(pts[1:, 2] < -SWING_LIFT + 1e-12)  # the whole cable hangs above the lift
         R = s.initial_state[sl["R"]].reshape(3, 3)
         np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
     roll = np.array([np.arctan2(s.initial_state[sl["R"]][7], s.initial_state[sl["R"]][8]) for s in scs])
@@ -69,11 +69,12 @@ def test_initial_state_noise_has_the_stated_distribution():
 
 
 def test_noisy_scenarios_fly(tmp_path):
-    scs = training("paper", 1, NOISY, V)
+    scs = training("paper", 1, dataclasses.replace(NOISY, distribution="fixed"), V)
     g = np.array([[0.006, 0.046, 0.936, 0.229, 0.995, 0.652]])
     setup = Setup(sim=dataclasses.replace(Setup().sim, horizon=20.0))
     r = simulate(scs, g, setup=setup)
     assert r.J.shape == (4, 1) and np.all(np.isfinite(r.J))
+    assert np.all(r.t_end[:, 0] > 5.0)  # a noisy start is no immediate failure (the ground, the swing limit)
     quiet = simulate(make_layout("paper"), g, setup=setup)
     assert not np.allclose(r.J[:, 0], quiet.J[0])
 

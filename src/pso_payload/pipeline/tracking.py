@@ -137,6 +137,11 @@ def _table(columns: dict[str, np.ndarray], metadata: dict[str, Any] | None = Non
     return pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta or None))
 
 
+def table(columns: dict[str, np.ndarray], metadata: dict[str, Any] | None = None, units: bool = False) -> pa.Table:
+    """An Arrow table of ``columns`` with JSON metadata; ``units``: the SI unit of each column from its suffix."""
+    return _table(columns, metadata, units)
+
+
 # --------------------------------------------------------------------------- tables
 
 

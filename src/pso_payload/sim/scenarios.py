@@ -8,8 +8,9 @@ redrawn as in §IV: uniform in [0.001, 0.5] m/s, uniform heading), the gusts (it
 
 * position: the payload starts offset by (N(0, s_p^2), N(0, s_p^2), 0) from the layout's start [m];
 * attitude: roll and pitch N(0, s_a^2) [rad] (yaw 0);
-* cable swing: every link tilted from the vertical by |N(0, s_s^2)| [rad] towards a uniform azimuth,
-  the quadrotor placed so that the payload is at the (offset) start, all at rest.
+* cable swing: every link tilted from the vertical by |N(0, s_s^2)| [rad] towards a uniform azimuth
+  from the quadrotor's hover point above the (offset) start, lifted by SWING_LIFT so that the
+  swinging payload clears the ground (a payload resting on the ground cannot swing), all at rest.
 
 ``distribution = fixed`` keeps the named layout's own field (its fixed ``layout.seed``) and draws
 only the noise; ``family`` draws the field too. Splits: held-out seeds are HELD_OUT_BASE + m
@@ -33,6 +34,7 @@ TRAINING_STREAM = 20_251_213  # mixes the job seed into its own stream (not the 
 DISTRIBUTIONS = ("fixed", "family")
 AGGREGATES = ("mean", "cvar", "worst")
 START_MARGIN = 1.0  # a drawn (noisy) start or the target must be this far from every obstacle [m]
+SWING_LIFT = 0.2  # with swing noise the vehicle starts this much higher [m]
 
 
 class ScenarioError(ValueError):
@@ -95,7 +97,10 @@ def initial_state(vehicle, start, rng: np.random.Generator, cfg: ScenarioConfig)
     tilt = np.abs(rng.normal(0.0, cfg.swing_noise, n)) if cfg.swing_noise > 0 else np.zeros(n)
     azimuth = rng.uniform(0.0, 2 * math.pi, n)
     q = np.column_stack([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), np.cos(tilt)])
-    quad = start - np.sum(np.asarray(vehicle.link_lengths)[:, None] * q, axis=0)
+    quad = start - np.array([0.0, 0.0, vehicle.cable_length])
+    if cfg.swing_noise > 0:
+        quad[2] -= SWING_LIFT
+    start = quad + np.sum(np.asarray(vehicle.link_lengths)[:, None] * q, axis=0)  # where the payload is
     s = hanging_state(vehicle, quad)
     sl = slices(n)
     s[sl["q"]] = q.ravel()

@@ -1,0 +1,180 @@
+"""Held-out evaluation stage: ``python -m pso_payload.evaluate SWEEP_DIR ... [--scenarios M] [--record]``.
+
+For every complete job under the given directories: rebuild its configuration (``.hydra/config.yaml``),
+draw the M held-out scenarios of its layout family (sim/scenarios.py: seeds HELD_OUT_BASE + m,
+never used for training; distribution ``family`` with the job's noise settings, or as given) and fly
+its best gains on all of them in one parallel kernel call, next to the references: the hand-set
+gains (:data:`HAND_SET`, docs/model.md) and the paper's printed SAPSO gains. Writes into the job
+directory, atomically: ``evaluation.parquet`` (one row per scenario and gain vector: scenario
+seed, who, J, status, min clearance, settling time, max swing, final error) and ``evaluation.json``
+(the statistics of :func:`statistics` per gain vector, the settings, the table's SHA-256). With
+``--record``, ``heldout.rrd``: the job's held-out flights, one entity path per scenario.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import tracking as tk
+
+EVALUATION = "evaluation.parquet"
+EVALUATION_SUMMARY = "evaluation.json"
+HELDOUT_RECORDING = "heldout.rrd"
+# equal gains, the best of a coarse grid (pipelines/handset_grid.py; docs/model.md): fewest failures
+HAND_SET = (0.6, 0.6, 0.6, 0.05, 0.05, 0.05)
+PAPER_SAPSO = (0.0649, 0.0646, 0.065, 0.0122, 0.0121, 0.0123)  # §IV, SAPSO
+Z95 = 1.959963984540054
+
+
+def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k / n (95 % by default); (nan, nan) for n = 0."""
+    if n <= 0:
+        return math.nan, math.nan
+    p = k / n
+    den = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    lo, hi = max(0.0, centre - half), min(1.0, centre + half)
+    # the exact interval contains k / n; keep it so against round-off at k = 0 and k = n
+    return (0.0 if k == 0 else min(lo, p)), (1.0 if k == n else max(hi, p))
+
+
+def statistics(J, status, clearance=None) -> dict:
+    """Held-out statistics of one gain vector: median and IQR of J, collision probability and success rate
+    (reached: at the target, no failure) with 95 % Wilson intervals."""
+    J = np.asarray(J, dtype=np.float64)
+    status = np.asarray(status).astype(str)
+    n = int(J.size)
+    coll = int(np.sum(status == "collision"))
+    ok = int(np.sum(status == "reached"))
+    q25, q50, q75 = (np.percentile(J, [25, 50, 75]) if n else (math.nan,) * 3)
+    out = {"n": n, "J_median": float(q50), "J_q25": float(q25), "J_q75": float(q75),
+           "collision_probability": coll / n if n else math.nan, "collision_ci95": list(wilson(coll, n)),
+           "success_rate": ok / n if n else math.nan, "success_ci95": list(wilson(ok, n)),
+           "statuses": {s: int(c) for s, c in zip(*np.unique(status, return_counts=True))}}
+    if clearance is not None and n:
+        out["min_clearance_m_median"] = float(np.median(clearance))
+    return out
+
+
+def complete_jobs(roots) -> list[Path]:
+    """Job directories under ``roots`` whose summary.json says complete."""
+    found = []
+    for root in map(Path, roots):
+        if not root.is_dir():
+            raise FileNotFoundError(f"no such directory: {root}")
+        for p in sorted(root.rglob(tk.SUMMARY)):
+            if any(part.startswith(tk.TMP_PREFIX) for part in p.parts):
+                continue
+            try:
+                s = tk.read_json(p)
+            except (OSError, ValueError):
+                continue
+            if isinstance(s, dict) and s.get("complete") is True and isinstance(s.get("gains"), dict):
+                found.append(p.parent)
+    return found
+
+
+def job_spec(job: Path):
+    """The job's validated JobSpec, from its resolved Hydra config."""
+    from omegaconf import OmegaConf
+
+    from .config import build
+
+    cfg = job / ".hydra" / "config.yaml"
+    if not cfg.is_file():
+        raise FileNotFoundError(f"{job}: no .hydra/config.yaml (the evaluation needs the job's resolved config)")
+    return build(OmegaConf.load(cfg))
+
+
+def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", record: bool = False) -> dict:
+    """Fly the job's best gains and the references on its M held-out scenarios; write the job's evaluation files."""
+    import dataclasses
+
+    from ..sim.closed_loop import simulate
+    from ..sim.scenarios import held_out
+    from ..sim.settings import GAIN_NAMES, STATUS
+
+    t0 = time.perf_counter()
+    spec = job_spec(job)
+    summary = tk.read_json(job / tk.SUMMARY)
+    gains = np.array([summary["gains"][g] for g in GAIN_NAMES], dtype=np.float64)
+    cfg = dataclasses.replace(spec.scenario_config, distribution=distribution)
+    m = int(m or cfg.held_out)
+    scenarios = held_out(spec.layout, cfg, spec.vehicle, m, spec.layout_seed, spec.layout_overrides)
+    who = ("tuned", "hand_set", "paper_sapso")
+    G = np.array([gains, HAND_SET, PAPER_SAPSO], dtype=np.float64)
+    res = simulate(scenarios, G, setup=spec.setup(), record=[0] if record else ())
+    status = np.array([[STATUS[int(s)] for s in row] for row in np.atleast_2d(res.status)])
+    seeds = np.array([s.seed for s in scenarios], dtype=np.int64)
+    cols = {"scenario_seed": np.repeat(seeds, len(who)), "gains": np.tile(np.array(who, dtype=object), m)}
+    for name, unit in (("J", ""), ("min_clearance", "_m"), ("settling_time", "_s"), ("max_swing", "_rad"),
+                       ("final_error", "_m"), ("t_end", "_s")):
+        cols[name + unit] = np.asarray(getattr(res, name), dtype=np.float64).reshape(-1)
+    cols["status"] = status.reshape(-1).astype(object)
+    table = tk.table(cols, {"job": str(job.name), "distribution": distribution}, units=True)
+    tk.write_table(job / EVALUATION, table)
+    digest = hashlib.sha256((job / EVALUATION).read_bytes()).hexdigest()
+    out = {"job": str(job), "variant": summary.get("variant"), "seed": summary.get("seed"),
+           "layout": summary.get("layout"), "train_scenarios": summary.get("train_scenarios", 1),
+           "scenario": dataclasses.asdict(spec.scenario_config), "distribution": distribution, "held_out": m,
+           "held_out_seeds": [int(seeds[0]), int(seeds[-1])], "train_J": summary.get("objective", summary.get("J")),
+           "evaluation_sha256": digest}
+    for i, w in enumerate(who):
+        out[w] = statistics(res.J[:, i], status[:, i], res.min_clearance[:, i])
+    if record:
+        from .heldout_recording import write_heldout_recording
+
+        write_heldout_recording(job / HELDOUT_RECORDING, scenarios, [res.trajectories[(j, 0)] for j in range(m)],
+                                [status[j, 0] for j in range(m)], title=f"held-out flights of {job.name}")
+    out["wall_time_s"] = time.perf_counter() - t0
+    tk.write_json(job / EVALUATION_SUMMARY, out)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m pso_payload.evaluate", description=__doc__.split("\n\n")[0])
+    ap.add_argument("dirs", nargs="+", help="sweep or job directories")
+    ap.add_argument("--scenarios", type=int, default=None, help="M held-out scenarios (default: scenario.held_out)")
+    ap.add_argument("--distribution", choices=("family", "fixed"), default="family",
+                    help="family: new obstacle fields (default); fixed: the job's own field with new noise")
+    ap.add_argument("--record", action="store_true", help="also write heldout.rrd per job")
+    a = ap.parse_args(argv)
+    if a.scenarios is not None and not 1 <= a.scenarios <= 10_000:
+        print(f"pso_payload.evaluate: --scenarios must be in [1, 10000], got {a.scenarios}", file=sys.stderr)
+        return 2
+    try:
+        jobs = complete_jobs(a.dirs)
+    except FileNotFoundError as exc:
+        print(f"pso_payload.evaluate: {exc}", file=sys.stderr)
+        return 2
+    if not jobs:
+        print(f"pso_payload.evaluate: no complete job under {', '.join(a.dirs)}", file=sys.stderr)
+        return 1
+    failed = 0
+    for job in jobs:
+        try:
+            out = evaluate_job(job, a.scenarios, a.distribution, a.record)
+        except Exception as exc:  # noqa: BLE001 (one bad job must not stop the others)
+            failed += 1
+            print(f"evaluate {job}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+            continue
+        t = out["tuned"]
+        lo, hi = t["collision_ci95"]
+        print(f"evaluate {job}: {out['held_out']} held-out scenarios, median J {t['J_median']:.1f}, collision "
+              f"probability {t['collision_probability']:.2f} [{lo:.2f}, {hi:.2f}], success {t['success_rate']:.2f} "
+              f"({out['wall_time_s']:.1f} s)")
+    print(f"{len(jobs) - failed} of {len(jobs)} job(s) evaluated" + (f", {failed} failed" if failed else ""))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,94 @@
+"""Held-out evaluation stage (pipeline/evaluate.py): statistics, the table against a direct re-flight, CLI."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pso_payload.pipeline import evaluate as ev
+from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline.recording import verify_recording
+from pso_payload.sim.closed_loop import simulate
+from pso_payload.sim.scenarios import HELD_OUT_BASE, held_out, training_seeds
+from pso_payload.sim.settings import GAIN_NAMES
+
+
+def test_wilson_interval_known_values():
+    # reference values (Wilson 1927 score interval, z = 1.96)
+    lo, hi = ev.wilson(5, 20)
+    assert lo == pytest.approx(0.1119, abs=1e-4) and hi == pytest.approx(0.4687, abs=1e-4)
+    lo, hi = ev.wilson(0, 20)
+    assert lo == 0.0 and hi == pytest.approx(0.1611, abs=1e-4)
+    lo, hi = ev.wilson(100, 100)
+    assert hi == 1.0 and lo == pytest.approx(0.9630, abs=1e-4)
+    assert all(np.isnan(ev.wilson(0, 0)))
+    for k in range(0, 31):  # the interval contains the point estimate and narrows with n
+        lo, hi = ev.wilson(k, 30)
+        assert lo <= k / 30 <= hi
+    assert np.diff(ev.wilson(30, 100)) > np.diff(ev.wilson(300, 1000))
+
+
+def test_statistics_on_synthetic_data():
+    J = np.arange(1.0, 11.0)
+    status = ["reached"] * 6 + ["collision"] * 3 + ["timeout"]
+    s = ev.statistics(J, status, clearance=np.linspace(0.5, 1.4, 10))
+    assert s["n"] == 10 and s["J_median"] == 5.5 and s["J_q25"] == 3.25 and s["J_q75"] == 7.75
+    assert s["collision_probability"] == 0.3 and s["success_rate"] == 0.6
+    assert s["collision_ci95"] == list(ev.wilson(3, 10)) and s["success_ci95"] == list(ev.wilson(6, 10))
+    assert s["statuses"] == {"collision": 3, "reached": 6, "timeout": 1}
+    assert s["min_clearance_m_median"] == pytest.approx(0.95)
+
+
+@pytest.fixture(scope="module")
+def robust_job(tmp_path_factory):
+    d = tmp_path_factory.mktemp("robust") / "job"
+    p = subprocess.run([sys.executable, "-m", "pso_payload.run", "experiment=quick", "scenario=robust",
+                        "scenario.train=2", "job.progress=false", "job.record=false", f"hydra.run.dir={d}"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return d
+
+
+def test_evaluation_table_equals_a_direct_reflight(robust_job):
+    out = ev.evaluate_job(robust_job, m=4, record=True)
+    table = pd.read_parquet(robust_job / ev.EVALUATION)
+    summary = tk.read_json(robust_job / tk.SUMMARY)
+    spec = ev.job_spec(robust_job)
+    assert summary["train_scenarios"] == 2 and out["held_out"] == 4
+    import dataclasses
+
+    scenarios = held_out(spec.layout, dataclasses.replace(spec.scenario_config, distribution="family"), spec.vehicle, 4)
+    seeds = [s.seed for s in scenarios]
+    assert seeds == list(range(HELD_OUT_BASE, HELD_OUT_BASE + 4))
+    assert not set(seeds) & set(training_seeds(spec.seed, 2).tolist())  # held-out != training
+    gains = np.array([[summary["gains"][g] for g in GAIN_NAMES]])
+    direct = simulate(scenarios, gains, setup=spec.setup())
+    tuned = table[table.gains == "tuned"].sort_values("scenario_seed")
+    np.testing.assert_array_equal(tuned["scenario_seed"], seeds)
+    np.testing.assert_array_equal(tuned["J"], direct.J[:, 0])
+    np.testing.assert_array_equal(tuned["min_clearance_m"], direct.min_clearance[:, 0])
+    assert list(tuned["status"]) == [s for s in np.array(direct.status_names).reshape(4, 1)[:, 0]]
+    assert set(table.gains) == {"tuned", "hand_set", "paper_sapso"} and len(table) == 12
+    saved = json.loads((robust_job / ev.EVALUATION_SUMMARY).read_text())
+    assert saved["tuned"]["J_median"] == pytest.approx(float(np.median(direct.J[:, 0])))
+    import hashlib
+
+    assert saved["evaluation_sha256"] == hashlib.sha256((robust_job / ev.EVALUATION).read_bytes()).hexdigest()
+    ok, text = verify_recording(robust_job / ev.HELDOUT_RECORDING)
+    assert ok, text
+
+
+def test_cli(robust_job, tmp_path):
+    p = subprocess.run([sys.executable, "-m", "pso_payload.evaluate", str(robust_job), "--scenarios", "3"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert "3 held-out scenarios" in p.stdout and "collision probability" in p.stdout
+    bad = subprocess.run([sys.executable, "-m", "pso_payload.evaluate", str(robust_job), "--scenarios", "0"],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--scenarios must be in [1, 10000]" in bad.stderr
+    empty = subprocess.run([sys.executable, "-m", "pso_payload.evaluate", str(tmp_path)], capture_output=True,
+                           text=True, timeout=60)
+    assert empty.returncode == 1 and "no complete job" in empty.stderr
