@@ -20,8 +20,12 @@ def paper():
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_variant_improves_J_and_its_best_gains_fly_to_the_target(paper, variant):
     fit = make_fitness(paper)
-    res = optimise(variant, fit, BOUNDS, Budget(particles=12, iterations=8), np.random.default_rng(3))
-    assert res.evaluations == 96
+    budget = Budget(particles=12, iterations=8)
+    if variant == "ngopt":  # NGOpt picks MetaModel below ~1000 evaluations here (docs/model.md §7): CMA-ES at 1008
+        pytest.importorskip("nevergrad")
+        budget = Budget(particles=12, iterations=84)
+    res = optimise(variant, fit, BOUNDS, budget, np.random.default_rng(3))
+    assert res.evaluations == budget.evaluations
     assert res.gbest[-1] < res.gbest[0]  # improved over the first iteration
     assert np.all(np.diff(res.gbest) <= 0)
     assert np.all((res.best_position >= 0.001) & (res.best_position <= 1.0))

@@ -16,7 +16,7 @@ from pso_payload.optim.base import Budget, Evaluation
 from pso_payload.optim.registry import optimise
 
 BOX = np.array([[0.001, 1.0]] * 6)
-PRUNING = ("classic", "tviw", "sapso", "de")
+PRUNING = ("classic", "tviw", "sapso", "de", "random", "lhs")
 
 
 def rugged(x):

@@ -5,6 +5,7 @@ found from any cwd and from a wheel."""
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import os
 import shutil
 import subprocess
@@ -71,6 +72,10 @@ def test_defaults_are_the_paper_experiment():
 @pytest.mark.parametrize("group", [g for g in GROUPS if g != "experiment"])
 def test_every_group_option_composes_and_builds(group):
     for opt in options(group):
+        if (group, opt) == ("variant", "ngopt") and importlib.util.find_spec("nevergrad") is None:
+            with pytest.raises(C.ConfigError, match=r"pso-payload\[nevergrad\]"):  # the extra is not installed
+                C.build(C.compose([f"{group}={opt}"]))
+            continue
         spec = C.build(C.compose([f"{group}={opt}"]))
         if group == "variant":
             assert spec.variant == opt and spec.optimiser.variant == opt
@@ -133,7 +138,9 @@ def test_schema_mirrors_the_module_dataclasses():
     assert names(S.AttitudeConf) == names(AttitudeControlParams)
     assert names(S.LayoutConf) == names(LayoutParams) | {"name", "seed", "start", "target"}
     optimisers = set().union(*(names(e.config) for e in REGISTRY.values()))
-    assert names(S.PSOConf) | names(S.VariantConf) == ((optimisers | names(Budget)) - {"variant"}) | {"name"}
+    # Budget.pruning is not a config key: config.build always prunes (it does not change the optimisers' decisions)
+    budget = names(Budget) - {"pruning"}
+    assert names(S.PSOConf) | names(S.VariantConf) == ((optimisers | budget) - {"variant"}) | {"name"}
 
 
 # --------------------------------------------------------------------------- failures

@@ -16,7 +16,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from . import de, pso
+from . import cmaes, de, ngopt, pso, sampling
 from .base import Budget, Callback, Fitness, OptimResult, check_bounds
 
 
@@ -30,13 +30,21 @@ class Entry(NamedTuple):
     label: str  # for figures and tables
     in_paper: bool
     check_budget: Callable[[Any, Budget], None] = _any_budget  # ValueError if the budget cannot work
+    # True: the trajectory does not depend on the total budget, so a run of K iterations is bitwise the
+    # first K iterations of any longer run with the same seed (tests/optim/test_prefix.py); the budget
+    # study then reads shorter budgets off one long run's convergence history
+    budget_prefix: bool = False
 
 
 REGISTRY: dict[str, Entry] = {
-    "classic": Entry(pso.PSOConfig, pso.run, "classic PSO", True),
-    "tviw": Entry(pso.PSOConfig, pso.run, "PSO-TVIW", True),
-    "sapso": Entry(pso.PSOConfig, pso.run, "SAPSO", True),
-    "de": Entry(de.DEConfig, de.run, "DE (baseline)", False, de.check_budget),
+    "classic": Entry(pso.PSOConfig, pso.run, "classic PSO", True, budget_prefix=True),
+    "tviw": Entry(pso.PSOConfig, pso.run, "PSO-TVIW", True),  # the w schedule spans the run
+    "sapso": Entry(pso.PSOConfig, pso.run, "SAPSO", True, budget_prefix=True),
+    "de": Entry(de.DEConfig, de.run, "DE (baseline)", False, de.check_budget, budget_prefix=True),
+    "cmaes": Entry(cmaes.CMAESConfig, cmaes.run, "CMA-ES (baseline)", False, cmaes.check_budget, budget_prefix=True),
+    "random": Entry(sampling.RandomConfig, sampling.run_random, "random search (baseline)", False, budget_prefix=True),
+    "lhs": Entry(sampling.LHSConfig, sampling.run_lhs, "Latin hypercube (baseline)", False),  # one design per budget
+    "ngopt": Entry(ngopt.NGOptConfig, ngopt.run, "NGOpt (baseline)", False, ngopt.check_budget),  # chooses by budget
 }
 VARIANTS = tuple(REGISTRY)
 
