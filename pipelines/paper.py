@@ -1,7 +1,7 @@
 """Paper pipeline: the paper's sweep (§IV budget, 50 particles x 100 iterations), then reports/paper/.
 
     python pipelines/paper.py [--seeds 10] [--other-seeds 5] [--layouts paper,sparse,dense,static]
-                              [--variants classic,tviw,sapso,de] [--workers 2]
+                              [--variants classic,tviw,sapso,de,cmaes,lhs] [--workers 2]
                               [--sweep-dir multirun/paper] [--out reports/paper] [--skip-sweep]
 
 Two Hydra sweeps with ``experiment=paper`` and the joblib launcher (``--workers`` processes, numba
@@ -44,7 +44,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=10, help="seeds on the paper layout (0 .. N-1)")
     ap.add_argument("--other-seeds", type=int, default=5, help="seeds on every other layout")
     ap.add_argument("--layouts", default="paper,sparse,dense,static", help="comma-separated layouts")
-    ap.add_argument("--variants", default="classic,tviw,sapso,de", help="comma-separated variants")
+    ap.add_argument("--variants", default="classic,tviw,sapso,de,cmaes,lhs",
+                    help="comma-separated variants (the paper's three, then the baselines DE, CMA-ES, LHS)")
     ap.add_argument("--workers", type=int, default=2, help="joblib workers")
     ap.add_argument("--sweep-dir", default="multirun/paper", help="root of the two sweep directories")
     ap.add_argument("--out", default="reports/paper", help="report directory")

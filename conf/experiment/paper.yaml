@@ -11,6 +11,6 @@ hydra:
     dir: multirun/paper
   sweeper:
     params:
-      variant: classic,tviw,sapso,de
+      variant: classic,tviw,sapso,de,cmaes,lhs  # the paper's three, then baselines not in the paper
       seed: 0,1,2,3,4,5,6,7,8,9
       layout: paper

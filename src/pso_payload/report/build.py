@@ -35,7 +35,7 @@ import pandas as pd
 from .. import __version__
 from .figures import fig3, fig4, fig_errors
 from .inputs import (  # noqa: F401  (file names and errors re-exported for callers)
-    CONVERGENCE, GAINS, GRAZE_M, LABEL, OBSTACLES, ORDER, PAPER_GAINS, SETTLE_BAND_M, SUMMARY, TRAJECTORY, Inputs, Job,
+    CONVERGENCE, GAINS, GRAZE_M, IN_PAPER, LABEL, OBSTACLES, ORDER, PAPER_GAINS, SETTLE_BAND_M, SUMMARY, TRAJECTORY, Inputs, Job,
     ReportInputError, rel_path, discover, layouts_of, load, variants_of,
 )
 from .text import narrative_gains, narrative_layout, narrative_stats
@@ -100,6 +100,12 @@ def _write(inp: Inputs, out: Path) -> dict:
         md += ["**Budget:** " + "; ".join(f"{p} particles x {i} iterations, dt {d} s, horizon {h} s ({n} jobs)"
                                           for (p, i, d, h), n in budget.items())
                + (" **(mixed budgets: the comparison mixes different settings)**" if len(budget) > 1 else "") + ".", ""]
+        present = variants_of(df)
+        ours = [LABEL.get(v, v) for v in present if v in IN_PAPER]
+        base = [LABEL.get(v, v) for v in present if v not in IN_PAPER]
+        md += ["**Variants:** " + "; ".join(([", ".join(ours) + " (the paper's)"] if ours else []) + (
+            [", ".join(base) + " (baselines, **not in the paper**; dashed lines in the figures)"] if base else []))
+               + ".", ""]
     kinds = pd.Series([r["kind"] for r in inp.not_used]).value_counts().to_dict()
     md += [f"**Jobs:** {len(df)} used; " + (", ".join(f"{n} {k}" for k, n in kinds.items()) or "none failed or missing")
            + " (listed under *Jobs not used*).", ""]

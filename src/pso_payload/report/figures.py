@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .inputs import COLOR, LABEL, SETTLE_BAND_M, Job
+from .inputs import COLOR, LABEL, LINESTYLE, SETTLE_BAND_M, Job
 
 
 # --------------------------------------------------------------------------- figures
@@ -49,7 +49,7 @@ def fig3(out: Path, stem: str, layout: str, groups: dict[str, list[Job]]) -> dic
         it = np.arange(c.shape[1])
         med = np.nanmedian(c, axis=0)
         finals[var] = float(med[-1])
-        style = dict(color=COLOR.get(var), ls="--" if var == "de" else "-")
+        style = dict(color=COLOR.get(var), ls=LINESTYLE.get(var, "-"))
         ax.plot(it, med, label=f"{LABEL.get(var, var)} (n = {c.shape[0]})", **style)
         bx.plot(it, np.maximum(med - j_star, floor), **style)
         lo_hi += [med.min(), med.max()]
@@ -111,7 +111,7 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
         for k, (var, j) in enumerate(reps.items()):  # widest first, so overlapping paths stay visible
             tr = j.trajectory
             ax.plot(tr[f"{who}_x_m"], tr[f"{who}_y_m"], color=COLOR.get(var), lw=max(4.0 - 0.9 * k, 1.0), zorder=3,
-                    ls="--" if var == "de" else "-", label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})")
+                    ls=LINESTYLE.get(var, "-"), label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})")
         if start and target:
             ax.plot(*start[:2], "ks", ms=7, zorder=4, label="start")
             ax.plot(*target[:2], "r*", ms=13, zorder=4, label="target")
@@ -141,7 +141,7 @@ def fig_errors(out: Path, stem: str, layout: str, reps: dict[str, Job], who: str
         settle[var] = {}
         for ax, a in zip(axes, "xyz"):
             e = tr[f"{who}_err_{a}_m"].to_numpy()
-            ax.plot(t, e, color=COLOR.get(var), ls="--" if var == "de" else "-",
+            ax.plot(t, e, color=COLOR.get(var), ls=LINESTYLE.get(var, "-"),
                     label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})")
             outside = np.flatnonzero(np.abs(e) > SETTLE_BAND_M)
             if not outside.size:

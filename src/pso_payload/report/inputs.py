@@ -18,7 +18,11 @@ from ..pipeline.tracking import CONVERGENCE, OBSTACLES, SUMMARY, TRAJECTORY  # n
 from ..pipeline.tracking import GAIN_COLUMNS as GAINS  # noqa: F401  (used by the other report modules)
 
 LABEL = {name: e.label for name, e in REGISTRY.items()}
-COLOR = {"classic": "tab:blue", "tviw": "tab:orange", "sapso": "tab:green", "de": "tab:gray"}
+COLOR = {"classic": "tab:blue", "tviw": "tab:orange", "sapso": "tab:green", "de": "tab:gray", "cmaes": "tab:red",
+         "random": "tab:brown", "lhs": "tab:purple", "ngopt": "tab:olive"}
+# the paper's variants solid, the baselines (not in the paper) dashed, in every figure
+LINESTYLE = {name: "-" if e.in_paper else "--" for name, e in REGISTRY.items()}
+IN_PAPER = tuple(name for name, e in REGISTRY.items() if e.in_paper)
 # §IV of the paper; its "k_m = diag([0.0649, 0646, 065])" for SAPSO is read as 0.0646, 0.065.
 PAPER_GAINS = {
     "sapso": (0.0649, 0.0646, 0.065, 0.0122, 0.0121, 0.0123),

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from . import stats as rs
-from .inputs import GAINS, GRAZE_M, LABEL, ORDER, PAPER_GAINS, SETTLE_BAND_M
+from .inputs import GAINS, GRAZE_M, IN_PAPER, LABEL, ORDER, PAPER_GAINS, SETTLE_BAND_M
 
 
 def _names(vs) -> str:
@@ -45,22 +45,26 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
                      + (f", and SAPSO {'is' if min(pso, key=fin.get) == 'sapso' else 'is not'} the lowest"
                         if "sapso" in pso else "") + f" ({'matches' if higher else 'does not match'} the paper). "
                      + (f"Paired over seeds (final J of the best gains): {tail}." if tail else ""))
-    if "de" in fin and pso:
+    baselines = [v for v in fin if v not in IN_PAPER]
+    if baselines and pso:
         best_pso = min(pso, key=fin.get)
-        lines.append(f"  The DE baseline (not in the paper) ends at {fin['de']:.1f}, "
-                     f"{'below' if fin['de'] < fin[best_pso] else 'above'} the best PSO variant "
-                     f"({LABEL[best_pso]}, {fin[best_pso]:.1f}); {_stat_phrase(stats, layout, 'J', 'de', best_pso)}.")
+        lines.append(f"  Baselines (not in the paper) against the best PSO variant ({LABEL[best_pso]}, "
+                     f"{fin[best_pso]:.1f}): " + "; ".join(
+                         f"{LABEL.get(v, v)} ends at {fin[v]:.1f}, {'below' if fin[v] < fin[best_pso] else 'above'} it, "
+                         f"{_stat_phrase(stats, layout, 'J', v, best_pso)}" for v in baselines) + ".")
     r = res.set_index("variant")
     grazing = int((df_lay["min_clearance_m"] < GRAZE_M).sum())
     clear = {v: r.loc[v, "min_clearance_m_median"] for v in r.index}
     ferr = {v: r.loc[v, "final_error_m_median"] for v in r.index}
-    if "sapso" in clear and len(clear) > 1:
-        closest = min(clear, key=clear.get)
+    paper_clear = {v: clear[v] for v in clear if v in IN_PAPER}  # the paper's claim is about its variants
+    if "sapso" in paper_clear and len(paper_clear) > 1:
+        closest = min(paper_clear, key=paper_clear.get)
         lines.append("* **Fig. 4.** The paper says SAPSO's path passes closer to the obstacles and ends nearer the "
                      "target. Median minimum clearance: " + ", ".join(f"{LABEL.get(v, v)} {clear[v]:.3g} m" for v in clear)
-                     + f"; SAPSO {'is' if closest == 'sapso' else 'is not'} the closest. Median final payload error: "
-                     + ", ".join(f"{LABEL.get(v, v)} {ferr[v]:.3g} m" for v in ferr)
-                     + f"; SAPSO {'is' if min(ferr, key=ferr.get) == 'sapso' else 'is not'} the smallest. "
+                     + f"; SAPSO {'is' if closest == 'sapso' else 'is not'} the closest of the paper's variants. Median "
+                     "final payload error: " + ", ".join(f"{LABEL.get(v, v)} {ferr[v]:.3g} m" for v in ferr)
+                     + f"; SAPSO {'is' if min(paper_clear, key=ferr.get) == 'sapso' else 'is not'} the smallest of "
+                     "the paper's variants. "
                      + f"{grazing} of {len(df_lay)} final flights pass within {GRAZE_M * 100:.0f} cm of an obstacle"
                      + (" (J = int t |e| dt rewards reaching the target early, not clearance)." if grazing else "."))
     for fig, settle, what in (("Fig. 5", s5, "payload"), ("Fig. 6", s6, "quadrotor")):

@@ -1,0 +1,145 @@
+"""Budget study pipeline: every optimiser at 500 to 20,000 evaluations on `paper` and `dense`, then reports/budget/.
+
+    python pipelines/budget.py [--seeds 10] [--layouts paper,dense] [--budgets 500,1000,2000,5000,10000,20000]
+                               [--particles 50] [--variants classic,tviw,sapso,de,cmaes,random,lhs,ngopt]
+                               [--experiment paper] [--workers 2] [--sweep-dir multirun/budget]
+                               [--out reports/budget] [--best-known FILE] [--paper-budget 5000]
+                               [--skip-sweep] [--dry-run]
+
+Hydra sweeps of ``python -m pso_payload.run`` (``experiment=paper`` settings, joblib launcher,
+``job.record=false``: the study needs no recording), one job directory per override set:
+
+1. ``<sweep-dir>/prefix``: the variants whose run does not depend on the total budget
+   (``Entry.budget_prefix``: classic, SAPSO, DE, CMA-ES, random search) once, at the largest
+   budget; the report reads the smaller budgets off their convergence history (bitwise the
+   shorter runs, tests/optim/test_prefix.py);
+2. ``<sweep-dir>/budgets``: PSO-TVIW and LHS at every budget (``pso.iterations`` swept);
+3. ``<sweep-dir>/ngopt``: NGOpt at every budget where its choice runs with the installed
+   nevergrad/numpy (``optim.ngopt.choice_for``; with nevergrad 1.0.12 and numpy 2.4: 5,000,
+   10,000, 20,000 at 50 particles); skipped if nevergrad is not installed;
+
+then ``python -m pso_payload.report.budget <the sweeps> --out reports/budget``. A budget is
+``particles x iterations``, so every budget must be a multiple of ``--particles``. Resumable:
+rerunning skips every complete job of the same config (more seeds run only the new ones). The
+cost in evaluations is printed first (``--dry-run``: only that).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from pso_payload.optim.base import Budget
+from pso_payload.optim.registry import entry
+from pso_payload.sim.settings import GAIN_NAMES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+VARIANTS = "classic,tviw,sapso,de,cmaes,random,lhs,ngopt"
+BUDGETS = "500,1000,2000,5000,10000,20000"
+
+
+def run(cmd: list[str]) -> None:
+    print("+", " ".join(cmd), flush=True)
+    subprocess.run(cmd, cwd=ROOT, check=True)
+
+
+def sweep(sweep_dir: str, variants: list[str], layouts: list[str], seeds: int, iterations: list[int], a) -> None:
+    run([sys.executable, "-m", "pso_payload.run", "-m", f"experiment={a.experiment}", "variant=" + ",".join(variants),
+         "layout=" + ",".join(layouts), "seed=" + ",".join(map(str, range(seeds))), f"pso.particles={a.particles}",
+         "pso.iterations=" + ",".join(map(str, iterations)), "hydra/launcher=joblib",
+         f"hydra.launcher.n_jobs={a.workers}", f"hydra.sweep.dir={sweep_dir}", "job.progress=false",
+         "job.record=false"])
+
+
+def plan(a) -> tuple[dict[str, tuple[list[str], list[int]]], list[str]]:
+    """Sweep name -> (variants, iterations), and notes on what was left out."""
+    variants = [v for v in a.variants.split(",") if v]
+    for v in variants:
+        entry(v)  # ValueError naming the allowed variants
+    iters = [b // a.particles for b in a.budgets]
+    prefix = [v for v in variants if entry(v).budget_prefix]
+    per_budget = [v for v in variants if not entry(v).budget_prefix and v != "ngopt"]
+    sweeps, notes = {}, []
+    if prefix:
+        sweeps["prefix"] = (prefix, [max(iters)])
+    if per_budget:
+        sweeps["budgets"] = (per_budget, iters)
+    if "ngopt" in variants:
+        if importlib.util.find_spec("nevergrad") is None:
+            notes.append("ngopt left out: nevergrad is not installed (pip install 'pso-payload[nevergrad]')")
+        else:
+            from pso_payload.optim.ngopt import choice_for
+
+            ok = []
+            for k in iters:
+                choice, reason = choice_for(len(GAIN_NAMES), Budget(a.particles, k))
+                if reason:
+                    notes.append(f"ngopt left out at {a.particles * k} evaluations: NGOpt chooses {choice!r}, which "
+                                 "fails with this nevergrad/numpy (docs/model.md §7)")
+                else:
+                    ok.append(k)
+            if ok:
+                sweeps["ngopt"] = (["ngopt"], ok)
+    return sweeps, notes
+
+
+def cost(sweeps, layouts, seeds, particles) -> int:
+    return sum(len(vs) * sum(iters) * particles * len(layouts) * seeds for vs, iters in sweeps.values())
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1 on every layout")
+    ap.add_argument("--layouts", default="paper,dense", help="comma-separated layouts (dense: the multimodal one)")
+    ap.add_argument("--budgets", default=BUDGETS, help="comma-separated evaluation budgets")
+    ap.add_argument("--particles", type=int, default=50, help="batch size (pso.particles); budgets are multiples")
+    ap.add_argument("--variants", default=VARIANTS, help="comma-separated variants")
+    ap.add_argument("--experiment", default="paper", help="experiment config whose settings the jobs use")
+    ap.add_argument("--workers", type=int, default=2, help="joblib workers")
+    ap.add_argument("--sweep-dir", default="multirun/budget", help="root of the sweep directories")
+    ap.add_argument("--out", default="reports/budget", help="report directory")
+    ap.add_argument("--best-known", help="JSON file {layout: best known J} for the success criterion")
+    ap.add_argument("--paper-budget", type=int, default=5000, help="the README picks an optimiser at this and 4x it")
+    ap.add_argument("--skip-sweep", action="store_true", help="only rebuild the report from existing jobs")
+    ap.add_argument("--dry-run", action="store_true", help="print the plan and its cost, run nothing")
+    a = ap.parse_args(argv)
+    a.budgets = sorted({int(b) for b in a.budgets.split(",") if b})
+    bad = [b for b in a.budgets if b < a.particles or b % a.particles]
+    if bad or a.seeds < 1:
+        ap.error(f"--budgets must be multiples of --particles={a.particles} (got {bad}) and --seeds >= 1")
+    layouts = [x for x in a.layouts.split(",") if x]
+    sweeps, notes = plan(a)
+    for name, (vs, iters) in sweeps.items():
+        print(f"sweep {name}: {','.join(vs)} x iterations {','.join(map(str, iters))} x {len(layouts)} layout(s) x "
+              f"{a.seeds} seed(s) = {len(vs) * len(iters) * len(layouts) * a.seeds} jobs")
+    for n in notes:
+        print("note:", n)
+    total = cost(sweeps, layouts, a.seeds, a.particles)
+    print(f"budget study: {total:,} evaluations (closed-loop flights) in the optimisers, plus one re-flight per job")
+    if a.dry_run:
+        return 0
+    t0 = time.perf_counter()
+    dirs = [f"{a.sweep_dir}/{name}" for name in sweeps]
+    if not a.skip_sweep:
+        for name, (vs, iters) in sweeps.items():
+            sweep(f"{a.sweep_dir}/{name}", vs, layouts, a.seeds, iters, a)
+    dirs = [d for d in dirs if (ROOT / d).is_dir()]
+    if not dirs:
+        print(f"budget pipeline: no sweep directory under {a.sweep_dir}", file=sys.stderr)
+        return 2
+    t1 = time.perf_counter()
+    run([sys.executable, "-m", "pso_payload.report.budget", *dirs, "--out", a.out,
+         "--budgets", ",".join(map(str, a.budgets)), "--paper-budget", str(a.paper_budget),
+         *(["--best-known", a.best_known] if a.best_known else [])])
+    t2 = time.perf_counter()
+    print(f"budget pipeline: sweeps {(t1 - t0) / 60:.1f} min, report {t2 - t1:.0f} s -> {a.out}/README.md")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

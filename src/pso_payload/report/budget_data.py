@@ -1,0 +1,144 @@
+"""Budget study, the numbers: jobs -> best J per (layout, variant, seed, budget) -> success rates.
+
+Only what the jobs wrote is read (``summary.json``, ``convergence.parquet``). Definitions (best J at a
+budget, prefixes of longer jobs, success, Wilson intervals): report/budget.py.
+"""
+
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from ..optim.registry import REGISTRY
+from .inputs import CONVERGENCE, SUMMARY, ReportInputError, layouts_of, read_parquet, read_summary, rel_path
+from .inputs import variants_of
+
+PAPER_BUDGET = 5000
+TOLERANCE = 1e-3  # success: J <= J* + 0.1 % |J*|
+TARGETS = (0.5, 0.9)
+CONFIDENCE = 0.95
+
+
+def wilson(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Wilson score interval of k successes in n trials (NaN, NaN for n = 0)."""
+    if n == 0:
+        return math.nan, math.nan
+    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def find_jobs(roots) -> tuple[list[dict], list[dict]]:
+    """(complete jobs with their gbest curve, not-used list) under ``roots``; unreadable files raise."""
+    jobs, not_used = [], []
+    for root in map(Path, roots):
+        if not root.is_dir():
+            raise ReportInputError(f"{root}: no such directory")
+        for path in sorted(root.rglob(SUMMARY)):
+            if any(part.startswith(".tmp-") for part in path.parts):
+                continue
+            s = read_summary(path)
+            row = {k: s.get(k) for k in ("layout", "variant", "seed", "particles", "iterations")}
+            row["path"] = rel_path(path.parent)
+            if s.get("complete") is not True:
+                not_used.append({**row, "reason": str(s.get("error") or "complete = false")})
+            elif not (path.parent / CONVERGENCE).is_file():
+                not_used.append({**row, "reason": f"missing {CONVERGENCE}"})
+            else:
+                conv = read_parquet(path.parent / CONVERGENCE, ["iteration", "gbest"]).sort_values("iteration")
+                jobs.append({**row, "seed": int(s["seed"]), "particles": int(s["particles"]),
+                             "iterations": int(s["iterations"]), "gbest": conv["gbest"].to_numpy(float),
+                             "git_commit": s.get("git_commit")})
+    if not jobs and not not_used:
+        raise ReportInputError(f"no job summary under {', '.join(map(str, roots))}")
+    return jobs, not_used
+
+
+def best_at_budgets(jobs: list[dict], budgets, not_used: list[dict] | None = None) -> pd.DataFrame:
+    """One row per (layout, variant, seed, evaluations) of the study: the best J after that many evaluations."""
+    rows = {}
+    for j in sorted(jobs, key=lambda j: j["path"]):
+        own = j["particles"] * j["iterations"]
+        prefix = REGISTRY[j["variant"]].budget_prefix if j["variant"] in REGISTRY else False
+        for b in budgets:
+            if b == own:
+                value, source, rank = j["gbest"][-1], "own job", 0
+            elif prefix and b < own and b % j["particles"] == 0:
+                k = min(b // j["particles"], len(j["gbest"])) - 1  # a run that stopped early keeps its best
+                value, source, rank = j["gbest"][k], f"prefix of a {own}-evaluation job", 1
+            else:
+                continue
+            key = (j["layout"], j["variant"], j["seed"], b)
+            if key in rows and rows[key]["rank"] <= rank:
+                if rows[key]["rank"] == rank and not_used is not None:
+                    not_used.append({"layout": j["layout"], "variant": j["variant"], "seed": j["seed"],
+                                     "particles": j["particles"], "iterations": j["iterations"], "path": j["path"],
+                                     "reason": f"duplicate for {b} evaluations (used {rows[key]['path']})"})
+                continue
+            rows[key] = {"layout": j["layout"], "variant": j["variant"], "seed": j["seed"], "evaluations": b,
+                         "J": float(value), "source": source, "rank": rank, "path": j["path"],
+                         "calls_made": len(j["gbest"]), "calls_budget": j["iterations"]}
+    df = pd.DataFrame(list(rows.values()))
+    return df.drop(columns="rank") if len(df) else df
+
+
+def best_known(df: pd.DataFrame, path: str | None) -> tuple[dict[str, float], str]:
+    """J* per layout and where it comes from."""
+    if path:
+        try:
+            ref = {str(k): float(v) for k, v in json.loads(Path(path).read_text()).items()}
+        except (OSError, ValueError, TypeError, AttributeError) as exc:
+            raise ReportInputError(f"{path}: not a JSON object {{layout: J}} ({exc})") from None
+        missing = sorted(set(df["layout"]) - set(ref))
+        if missing:
+            raise ReportInputError(f"{path}: no best known J for layout(s) {missing}")
+        return ref, f"the reference optima in `{path}`"
+    return {lay: float(g["J"].min()) for lay, g in df.groupby("layout")}, "the best J of any run in this study"
+
+
+def summarise(df: pd.DataFrame, jstar: dict[str, float], tolerance: float = TOLERANCE) -> pd.DataFrame:
+    """Per (layout, variant, evaluations): n, median/IQR of J, successes, rate and its Wilson interval."""
+    rows = []
+    for lay in layouts_of(df):
+        for var in variants_of(df[df.layout == lay]):
+            sub = df[(df.layout == lay) & (df.variant == var)]
+            for b, g in sorted(sub.groupby("evaluations"), key=lambda t: t[0]):
+                J = g["J"].to_numpy(float)
+                ok = J <= jstar[lay] + tolerance * abs(jstar[lay])
+                lo, hi = wilson(int(ok.sum()), len(J))
+                rows.append({"layout": lay, "variant": var, "evaluations": int(b), "n": len(J),
+                             "J_median": float(np.median(J)), "J_q25": float(np.percentile(J, 25)),
+                             "J_q75": float(np.percentile(J, 75)), "J_best": float(J.min()), "J_star": jstar[lay],
+                             "successes": int(ok.sum()), "success_rate": float(ok.mean()), "wilson_low": lo,
+                             "wilson_high": hi, "stopped_early": int((g["calls_made"] < g["calls_budget"]).sum()),
+                             "from_prefix": int((g["source"] != "own job").sum())})
+    return pd.DataFrame(rows)
+
+
+def evaluations_needed(res: pd.DataFrame, targets=TARGETS) -> pd.DataFrame:
+    """Smallest study budget at which each (layout, variant) reaches each target success rate (NaN: none)."""
+    rows = []
+    for (lay, var), g in res.groupby(["layout", "variant"], sort=False):
+        g = g.sort_values("evaluations")
+        row = {"layout": lay, "variant": var}
+        for t in targets:
+            hit = g[g.success_rate >= t]
+            row[f"evaluations_for_{t:g}"] = float(hit["evaluations"].iloc[0]) if len(hit) else math.nan
+        row["max_evaluations"] = int(g["evaluations"].max())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+
+
+def interval(r) -> str:
+    """``k/n = p % [low, high]`` of a row with successes, n, success_rate, wilson_low, wilson_high."""
+    return f"{r.successes}/{r.n} = {100 * r.success_rate:.0f} % [{100 * r.wilson_low:.0f}, {100 * r.wilson_high:.0f}]"

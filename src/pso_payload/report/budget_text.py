@@ -1,0 +1,141 @@
+"""Budget study report, README text generated from the numbers (report/budget.py builds the numbers)."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from .. import __version__
+from .budget_data import interval, wilson
+from .inputs import IN_PAPER, LABEL, variants_of
+
+
+def _lab(v: str) -> str:
+    """The label, marked where the variant is not in the paper."""
+    label = LABEL.get(v, v)
+    if v in IN_PAPER:
+        return label
+    return label.replace("(baseline)", "(baseline, not in the paper)") if "(baseline)" in label else f"{label} (not in the paper)"
+
+
+def _ranked(g: pd.DataFrame) -> pd.DataFrame:
+    """Highest success rate first, then the lower median J."""
+    return g.sort_values(["success_rate", "J_median"], ascending=[False, True])
+
+
+def _separable(a, b) -> bool:
+    return a.wilson_low > b.wilson_high
+
+
+def _verdict(r: list) -> tuple[str, list]:
+    """Sentence on whether the first of a ranking is separated from the rest, and the ones it is not."""
+    if len(r) < 2:
+        return "", []
+    best, name = r[0], LABEL.get(r[0].variant, r[0].variant)
+    tied = [x for x in r[1:] if not _separable(best, x)]
+    if not tied:
+        return f" {name}'s interval lies above every other's.", []
+    return (f" {name} ranks first, but its interval overlaps those of "
+            f"{', '.join(LABEL.get(x.variant, x.variant) for x in tied)}: with {best.n} runs the study does not "
+            "separate them.", tied)
+
+
+def _ranking(r: list) -> str:
+    return "; ".join(f"{_lab(x.variant)} {interval(x)}, median J {x.J_median:.1f}" for x in r) + "."
+
+
+def pick_at(res: pd.DataFrame, budget: int) -> list[str]:
+    """The README's answer for one budget: the ranking per layout, pooled over layouts, and the pick."""
+    at = res[res.evaluations == budget]
+    if at.empty:
+        return [f"* **{budget:,} evaluations:** not in this study."]
+    lines = [f"* **{budget:,} evaluations**"]
+    final = []
+    for lay, g in at.groupby("layout", sort=False):
+        final = list(_ranked(g).itertuples())
+        lines.append(f"  * `{lay}`: {_ranking(final)}{_verdict(final)[0]}")
+    layouts = sorted(set(at.layout))
+    if len(layouts) > 1:
+        pooled = []
+        for var, g in at.groupby("variant", sort=False):
+            if set(g.layout) != set(layouts):
+                continue  # pooled only over variants run on every layout
+            k, n = int(g.successes.sum()), int(g.n.sum())
+            lo, hi = wilson(k, n)
+            pooled.append({"variant": var, "successes": k, "n": n, "success_rate": k / n, "wilson_low": lo,
+                           "wilson_high": hi, "J_median": float(g.J_median.mean())})
+        final = list(_ranked(pd.DataFrame(pooled)).itertuples()) if pooled else []
+        if final:
+            lines.append(f"  * pooled over {', '.join(f'`{x}`' for x in layouts)} (median J: mean over layouts): "
+                         f"{_ranking(final)}{_verdict(final)[0]}")
+    if final:
+        best, (_, tied) = final[0], _verdict(final)
+        name = LABEL.get(best.variant, best.variant)
+        if best.successes == 0:
+            lines.append(f"  * **At {budget:,} evaluations no optimiser reached J* in any run**; the lowest median J "
+                         f"is {name}'s.")
+        else:
+            lines.append(f"  * **Pick at {budget:,}: {name}**" + (
+                f" (or {', '.join(LABEL.get(x.variant, x.variant) for x in tied)}: the data do not tell them apart)"
+                if tied else "") + ".")
+    return lines
+
+
+def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, figs, tables, roots,
+           paper_budget: int) -> str:
+    budgets = sorted(set(res.evaluations))
+    commits = pd.Series([j.get("git_commit") for j in jobs]).value_counts(dropna=False)
+    md = ["# Budget study: best J and success rate against evaluations", "",
+          f"Built by `python -m pso_payload.report.budget {' '.join(roots)} --out ...` from the jobs' files only "
+          f"(summary.json, convergence.parquet; no flight rerun), pso-payload {__version__}. Jobs from commit(s): "
+          + "; ".join(f"`{c}` ({n})" for c, n in commits.items()) + ("" if len(commits) == 1 else
+                                                                     " **(mixed code versions)**") + ".", "",
+          f"**Budgets:** {', '.join(f'{b:,}' for b in budgets)} evaluations (closed-loop flights). **Runs:** "
+          f"{len(jobs)} jobs give {len(df)} (layout, variant, seed, budget) values; {int(res.from_prefix.sum())} of "
+          "them are prefixes of longer jobs: for classic PSO, SAPSO, DE, CMA-ES and random search the run does not "
+          "depend on the total budget, so a job of B evaluations is bitwise the first B evaluations of a longer one "
+          "(tests/optim/test_prefix.py); PSO-TVIW (its inertia schedule spans the run), LHS (one design of the whole "
+          "budget) and NGOpt (it chooses its algorithm from the budget) have one job per budget.", "",
+          f"**Success** = best J within {100 * tolerance:g} % of the layout's best known J*, taken from {source}: "
+          + ", ".join(f"`{lay}` J* = {v:.2f}" for lay, v in jstar.items()) + ". Intervals: 95 % Wilson score "
+          "intervals. Baselines not in the paper are marked so, and dashed in the figures.", ""]
+    gaps = []
+    for (lay, var), g in res.groupby(["layout", "variant"], sort=False):
+        missing = [b for b in budgets if b not in set(g.evaluations)]
+        if missing:
+            gaps.append(f"{LABEL.get(var, var)} on `{lay}` has no run at {', '.join(f'{b:,}' for b in missing)}")
+    if gaps:
+        md += ["**Missing budgets:** " + "; ".join(gaps) + " (NGOpt runs only where its choice works here: below "
+               "5,000 evaluations with 50 workers it picks MetaModel, which fails with nevergrad 1.0.12 on numpy >= "
+               "2.4; see docs/model.md §7).", ""]
+    early = res[(res.stopped_early > 0) & (res.evaluations == res.evaluations.max())]
+    if len(early):
+        md += ["**Stopped early** (the optimiser's own termination, the rest of the budget unused): "
+               + "; ".join(f"{LABEL.get(r.variant, r.variant)} on `{r.layout}` in {r.stopped_early} of {r.n} runs"
+                           for r in early.itertuples()) + ".", ""]
+    md += ["## Which optimiser to pick", "",
+           f"Ranked by success rate (then median J) at the paper's budget ({paper_budget:,} evaluations) and at 4x it; "
+           "where 95 % intervals overlap, the pick names every optimiser the data cannot tell apart:", "",
+           *pick_at(res, paper_budget), *pick_at(res, 4 * paper_budget), ""]
+    md += ["## Evaluations needed", "", "Smallest budget of the study at which the success rate reaches "
+           + " and ".join(f"{100 * t:g} %" for t in targets) + ":", "", tables["evaluations_needed"], ""]
+    for t in targets:
+        col = f"evaluations_for_{t:g}"
+        for lay, g in need.groupby("layout", sort=False):
+            ok = g[g[col].apply(math.isfinite)].sort_values(col)
+            md.append(f"* `{lay}`, {100 * t:g} %: " + (", ".join(f"{LABEL.get(r.variant, r.variant)} {r[col]:,.0f}"
+                                                               for _, r in ok.iterrows()) or "no optimiser")
+                      + (f"; never within the study: {', '.join(LABEL.get(v, v) for v in g[~g.variant.isin(ok.variant)].variant)}"
+                         if len(ok) < len(g) else "") + ".")
+    md += [""]
+    for stem in figs:
+        lay = stem[len("budget_"):]
+        cap = (f"Layout `{lay}`: (a) median best J over seeds against evaluations, (b) success rate with its 95 % "
+               "Wilson band; one line per optimiser (" + ", ".join(_lab(v) for v in variants_of(res[res.layout == lay]))
+               + ").")
+        md += [f"## Layout `{lay}`", "", f"![{cap}]({stem}.png)", "", f"*{cap}* ([PDF]({stem}.pdf))", ""]
+    md += ["## Tables", "", "### budget_results", "", "([CSV](budget_results.csv))", "", tables["budget_results"], "",
+           "### runs", "", f"Every value used: [runs.csv](runs.csv) ({len(df)} rows).", "",
+           "### not_used", "", tables["not_used"] if not_used else "(none)", ""]
+    return "\n".join(md)
