@@ -1,0 +1,197 @@
+"""Budget study (issue 10 item 3): the numbers on synthetic jobs, and pipelines/budget.py end to end at a
+tiny budget (experiment=quick: 6 particles, budgets 6 and 24 evaluations, 2 seeds, classic + CMA-ES read
+as prefixes of one long job, LHS with one job per budget)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pso_payload.optim.base import Budget
+from pso_payload.optim.registry import make_config, optimise
+from pso_payload.pipeline import config as C
+from pso_payload.report import budget as B
+from pso_payload.report.budget_text import pick_at
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def job(variant, seed, curve, particles=10, iterations=None, layout="paper", path=None):
+    curve = np.asarray(curve, float)
+    return {"layout": layout, "variant": variant, "seed": seed, "particles": particles,
+            "iterations": iterations or len(curve), "gbest": curve, "path": path or f"{variant}-{seed}-{len(curve)}",
+            "git_commit": "abc"}
+
+
+# --------------------------------------------------------------------------- numbers on synthetic jobs
+
+
+def test_prefix_variants_give_every_smaller_budget_and_others_only_their_own():
+    jobs = [job("classic", 0, [9, 8, 7, 6]), job("tviw", 0, [9, 8, 7, 5]), job("tviw", 0, [9, 4], path="short"),
+            job("cmaes", 0, [9, 3], iterations=4)]  # CMA-ES stopped early after 2 of 4 calls
+    df = B.best_at_budgets(jobs, [10, 20, 40]).set_index(["variant", "evaluations"])
+    assert df.loc[("classic", 10), "J"] == 9 and df.loc[("classic", 20), "J"] == 8 and df.loc[("classic", 40), "J"] == 6
+    assert df.loc[("classic", 20), "source"] == "prefix of a 40-evaluation job"
+    assert df.loc[("tviw", 20), "J"] == 4 and df.loc[("tviw", 40), "J"] == 5 and ("tviw", 10) not in df.index
+    assert df.loc[("cmaes", 40), "J"] == 3 and df.loc[("cmaes", 20), "J"] == 3 and df.loc[("cmaes", 10), "J"] == 9
+    assert df.loc[("cmaes", 40), "calls_made"] == 2 < df.loc[("cmaes", 40), "calls_budget"]
+
+
+def test_an_own_job_wins_over_a_prefix_and_duplicates_are_listed():
+    nu = []
+    jobs = [job("classic", 0, [9, 8, 7, 6]), job("classic", 0, [9, 5], path="own"),
+            job("classic", 0, [9, 5], path="own-again")]
+    df = B.best_at_budgets(jobs, [20, 40], nu).set_index("evaluations")
+    assert df.loc[20, "source"] == "own job" and df.loc[20, "path"] == "own"
+    assert len(nu) == 1 and nu[0]["path"] == "own-again" and "duplicate" in nu[0]["reason"]
+
+
+def test_success_rate_wilson_interval_and_evaluations_needed():
+    rows = [{"layout": "paper", "variant": v, "seed": s, "evaluations": b, "J": J, "source": "own job", "path": "",
+             "calls_made": 1, "calls_budget": 1}
+            for v, b, Js in (("classic", 10, [100.0, 100.05, 101, 102]), ("classic", 20, [100.0, 100.09, 100.1, 100.2]),
+                             ("lhs", 10, [103, 104, 105, 106]), ("lhs", 20, [100.01, 103, 104, 105]))
+            for s, J in enumerate(Js)]
+    df = pd.DataFrame(rows)
+    jstar, source = B.best_known(df, None)
+    assert jstar == {"paper": 100.0} and "best J of any run" in source
+    res = B.summarise(df, jstar).set_index(["variant", "evaluations"])
+    assert res.loc[("classic", 10), "successes"] == 2  # 100 and 100.05 are within 0.1 % of 100; 101 is not
+    assert res.loc[("classic", 20), "successes"] == 3 and res.loc[("lhs", 20), "successes"] == 1
+    k, n, z = 3, 4, 1.959963984540054
+    p = k / n
+    centre, half = (p + z * z / (2 * n)) / (1 + z * z / n), z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    assert res.loc[("classic", 20), "wilson_low"] == pytest.approx(centre - half, rel=1e-9)
+    assert res.loc[("classic", 20), "wilson_high"] == pytest.approx(centre + half, rel=1e-9)
+    assert res.loc[("classic", 10), "J_median"] == pytest.approx(100.525)
+    need = B.evaluations_needed(res.reset_index(), targets=(0.5, 0.75)).set_index("variant")
+    assert need.loc["classic", "evaluations_for_0.5"] == 10 and need.loc["classic", "evaluations_for_0.75"] == 20
+    assert math.isnan(need.loc["lhs", "evaluations_for_0.5"])
+
+
+def test_best_known_file_is_used_and_checked(tmp_path):
+    df = pd.DataFrame({"layout": ["paper", "dense"], "J": [5.0, 6.0]})
+    f = tmp_path / "ref.json"
+    f.write_text(json.dumps({"paper": 4.0, "dense": 5.5}))
+    jstar, source = B.best_known(df, str(f))
+    assert jstar == {"paper": 4.0, "dense": 5.5} and "ref.json" in source
+    f.write_text(json.dumps({"paper": 4.0}))
+    with pytest.raises(B.ReportInputError, match="dense"):
+        B.best_known(df, str(f))
+
+
+def _res(rates: dict[str, tuple[int, int]], layout="paper", budget=5000):
+    rows = []
+    for v, (k, n) in rates.items():
+        lo, hi = B.wilson(k, n)
+        rows.append({"layout": layout, "variant": v, "evaluations": budget, "n": n, "successes": k,
+                     "success_rate": k / n, "wilson_low": lo, "wilson_high": hi, "J_median": 1.0 + (n - k),
+                     "J_star": 1.0})
+    return pd.DataFrame(rows)
+
+
+def test_the_pick_names_a_winner_only_when_its_interval_is_above_the_others():
+    clear = "\n".join(pick_at(_res({"cmaes": (20, 20), "classic": (0, 20)}), 5000))
+    assert "**Pick at 5,000: CMA-ES (baseline)**." in clear and "lies above every other's" in clear
+    assert "CMA-ES (baseline, not in the paper) 20/20 = 100 % [84, 100]" in clear
+    close = "\n".join(pick_at(_res({"cmaes": (6, 10), "classic": (4, 10)}), 5000))
+    assert "(or classic PSO: the data do not tell them apart)" in close and "does not separate them" in close
+    both = pd.concat([_res({"cmaes": (6, 10), "classic": (1, 10)}), _res({"cmaes": (4, 10), "classic": (0, 10)}, "dense")])
+    pooled = "\n".join(pick_at(both, 5000))
+    assert "pooled over `dense`, `paper`" in pooled and "10/20 = 50 %" in pooled
+    assert "no optimiser reached J* in any run" in "\n".join(pick_at(_res({"lhs": (0, 10)}), 5000)) and "not in this study" in pick_at(both, 20000)[0]
+
+
+def test_ngopt_budgets_follow_its_choice():
+    pytest.importorskip("nevergrad")
+    from pso_payload.optim.ngopt import metamodel_works
+
+    spec = importlib.util.spec_from_file_location("budget_pipeline", ROOT / "pipelines" / "budget.py")
+    pipe = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(pipe)
+    args = pipe.argparse.Namespace(variants="classic,tviw,ngopt", particles=50,
+                                   budgets=[500, 1000, 2000, 5000, 10000, 20000])
+    sweeps, notes = pipe.plan(args)
+    assert sweeps["prefix"] == (["classic"], [400]) and sweeps["budgets"] == (["tviw"], [10, 20, 40, 100, 200, 400])
+    assert sweeps["ngopt"][1] == ([10, 20, 40, 100, 200, 400] if metamodel_works() else [100, 200, 400])
+    # the cost printed by the pipeline: classic 20,000 + TVIW 38,500 + NGOpt (35,000 here) per layout and seed
+    assert pipe.cost(sweeps, ["paper", "dense"], 10, 50) == 20 * (20000 + 38500 + 50 * sum(sweeps["ngopt"][1]))
+
+
+# --------------------------------------------------------------------------- end to end
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("budget")
+    cmd = [sys.executable, str(ROOT / "pipelines" / "budget.py"), "--experiment", "quick", "--particles", "6",
+           "--budgets", "6,24", "--paper-budget", "6", "--seeds", "2", "--layouts", "paper",
+           "--variants", "classic,cmaes,lhs", "--workers", "1", "--sweep-dir", str(root / "sweeps"),
+           "--out", str(root / "report")]
+    p = subprocess.run(cmd, cwd=root, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    return root, p.stdout
+
+
+def test_pipeline_prints_its_cost_and_writes_the_report(study):
+    root, out = study
+    assert "budget study: 156 evaluations" in out  # ((classic + CMA-ES) x 24 + LHS x (6 + 24)) x 2 seeds
+    rep = root / "report"
+    for name in ("README.md", "budget_paper.png", "budget_paper.pdf", "budget_results.csv", "evaluations_needed.md",
+                 "runs.csv", "not_used.csv"):
+        assert (rep / name).is_file(), name
+    assert sorted(p.name for p in (root / "sweeps").iterdir()) == ["budgets", "prefix"]
+    summaries = [json.loads(p.read_text()) for p in (root / "sweeps").rglob("summary.json")]
+    assert len(summaries) == 8 and all(s["complete"] for s in summaries)
+    assert {(s["variant"], s["iterations"]) for s in summaries} == {("classic", 4), ("cmaes", 4), ("lhs", 1), ("lhs", 4)}
+
+
+def test_the_prefix_value_is_the_short_job_bitwise(study):
+    root, _ = study
+    runs = pd.read_csv(root / "report" / "runs.csv")
+    row = runs[(runs.variant == "classic") & (runs.seed == 0) & (runs.evaluations == 6)].iloc[0]
+    assert row.source == "prefix of a 24-evaluation job"
+    spec = C.build(C.compose(["experiment=quick", "variant=classic", "pso.iterations=1", "seed=0"]))
+    from pso_payload.sim.closed_loop import make_fitness
+    from pso_payload.sim.settings import GAIN_BOUNDS
+
+    fit = make_fitness(spec.scenario(), spec.vehicle, spec.control, spec.planner, spec.sim)
+    short = optimise(make_config("classic"), fit, np.array([GAIN_BOUNDS] * 6), Budget(6, 1), np.random.default_rng(0))
+    assert float(row.J) == short.best_fitness  # the CSV keeps full precision
+
+
+def test_report_numbers_equal_the_job_files_and_the_readme_answers(study):
+    root, _ = study
+    runs = pd.read_csv(root / "report" / "runs.csv")
+    res = pd.read_csv(root / "report" / "budget_results.csv")
+    assert len(runs) == 12 and set(runs.evaluations) == {6, 24}
+    jstar = runs.J.min()
+    for (v, b), g in runs.groupby(["variant", "evaluations"]):
+        r = res[(res.variant == v) & (res.evaluations == b)].iloc[0]
+        assert r.J_median == pytest.approx(g.J.median(), rel=1e-12) and r.n == 2
+        assert r.successes == int((g.J <= jstar * 1.001).sum())
+    readme = (root / "report" / "README.md").read_text()
+    assert "best J of any run in this study" in readme and "## Which optimiser to pick" in readme
+    assert "* **6 evaluations**" in readme and "* **24 evaluations**" in readme
+    assert "CMA-ES (baseline, not in the paper)" in readme and "budget_paper.png" in readme
+
+
+def test_report_with_a_best_known_file(study, tmp_path):
+    root, _ = study
+    ref = tmp_path / "best.json"
+    ref.write_text(json.dumps({"paper": 1.0}))  # far below every run: nothing succeeds
+    out = tmp_path / "rep"
+    assert B.main([str(root / "sweeps"), "--out", str(out), "--budgets", "6,24", "--best-known", str(ref),
+                   "--paper-budget", "6"]) == 0
+    res = pd.read_csv(out / "budget_results.csv")
+    assert (res.successes == 0).all() and (res.J_star == 1.0).all()
+    assert "reference optima in" in (out / "README.md").read_text()
+    assert B.main([str(tmp_path / "nothing"), "--out", str(out)]) == 2
