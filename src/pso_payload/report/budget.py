@@ -4,7 +4,7 @@ Reads only the jobs' ``summary.json`` and ``convergence.parquet`` (never reruns 
 writes, into ``--out`` (built in a temporary directory and renamed into place):
 
 * ``budget_<layout>.png/.pdf``: (a) median best J and (b) success rate against evaluations, one
-  line per optimiser (the paper's variants solid, baselines dashed), 95 % Wilson band on (b);
+  line per optimiser (the paper's variants solid, baselines dashed), 95 % Wilson intervals on (b);
 * tables ``budget_results`` (layout, variant, evaluations: n, median and IQR of the best J,
   successes, rate, Wilson interval, where the numbers come from) and ``evaluations_needed``
   (the smallest study budget at which a variant's success rate reaches each ``--target``);
@@ -56,22 +56,27 @@ def figure(out: Path, layout: str, res: pd.DataFrame, tolerance: float, paper_bu
     stem = f"budget_{layout}"
     sub = res[res.layout == layout]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.4))
-    for var in variants_of(sub):
+    names = variants_of(sub)
+    for i, var in enumerate(names):
         g = sub[sub.variant == var].sort_values("evaluations")
         style = dict(color=COLOR.get(var), ls=LINESTYLE.get(var, "-"), marker="o", ms=3)
         ax.plot(g.evaluations, g.J_median, label=f"{LABEL.get(var, var)} (n = {g.n.max()})", **style)
-        bx.plot(g.evaluations, g.success_rate, **style)
-        bx.fill_between(g.evaluations, g.wilson_low, g.wilson_high, color=COLOR.get(var), alpha=0.12, lw=0)
+        x = g.evaluations * 1.04 ** (i - (len(names) - 1) / 2)  # side by side, so the intervals stay readable
+        bx.errorbar(x, g.success_rate, yerr=[g.success_rate - g.wilson_low, g.wilson_high - g.success_rate],
+                    capsize=2, elinewidth=0.8, **style)
+    ticks = sorted(set(sub.evaluations))
     jstar = float(sub.J_star.iloc[0])
     ax.axhline(jstar, color="k", lw=0.6, ls=":")
     for a in (ax, bx):
         a.set_xscale("log")
+        a.set_xticks(ticks, [f"{t:,}" for t in ticks])
+        a.minorticks_off()
         a.axvline(paper_budget, color="0.5", lw=0.6, ls=":")
         a.set_xlabel("evaluations (closed-loop flights)")
         a.grid(alpha=0.3)
     ax.set(ylabel="median best J", title=f"(a) median best J (dotted: J* = {jstar:.1f})")
     bx.set(ylabel="success rate", ylim=(-0.03, 1.03),
-           title=f"(b) share of runs within {100 * tolerance:g} % of J* (95 % Wilson band)")
+           title=f"(b) share of runs within {100 * tolerance:g} % of J* (95 % Wilson intervals)")
     ax.legend(fontsize=8)
     fig.suptitle(f"Budget study, layout '{layout}' (dotted vertical: the paper's {paper_budget} evaluations)")
     fig.tight_layout()

@@ -132,7 +132,7 @@ def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, fig
     for stem in figs:
         lay = stem[len("budget_"):]
         cap = (f"Layout `{lay}`: (a) median best J over seeds against evaluations, (b) success rate with its 95 % "
-               "Wilson band; one line per optimiser (" + ", ".join(_lab(v) for v in variants_of(res[res.layout == lay]))
+               "Wilson interval; one line per optimiser (" + ", ".join(_lab(v) for v in variants_of(res[res.layout == lay]))
                + ").")
         md += [f"## Layout `{lay}`", "", f"![{cap}]({stem}.png)", "", f"*{cap}* ([PDF]({stem}.pdf))", ""]
     md += ["## Tables", "", "### budget_results", "", "([CSV](budget_results.csv))", "", tables["budget_results"], "",
