@@ -138,9 +138,8 @@ def test_schema_mirrors_the_module_dataclasses():
     assert names(S.AttitudeConf) == names(AttitudeControlParams)
     assert names(S.LayoutConf) == names(LayoutParams) | {"name", "seed", "start", "target"}
     optimisers = set().union(*(names(e.config) for e in REGISTRY.values()))
-    # Budget.pruning is not a config key: config.build always prunes (it does not change the optimisers' decisions)
-    budget = names(Budget) - {"pruning"}
-    assert names(S.PSOConf) | names(S.VariantConf) == ((optimisers | budget) - {"variant"}) | {"name"}
+    assert names(S.PSOConf) | names(S.VariantConf) == ((optimisers | names(Budget)) - {"variant"}) | {"name"}
+    assert C.build(C.compose(["pso.pruning=false"])).budget.pruning is False  # pso.pruning switches pruning
 
 
 # --------------------------------------------------------------------------- failures

@@ -160,10 +160,10 @@ def test_the_prefix_value_is_the_short_job_bitwise(study):
     row = runs[(runs.variant == "classic") & (runs.seed == 0) & (runs.evaluations == 6)].iloc[0]
     assert row.source == "prefix of a 24-evaluation job"
     spec = C.build(C.compose(["experiment=quick", "variant=classic", "pso.iterations=1", "seed=0"]))
-    from pso_payload.sim.closed_loop import make_fitness
+    from pso_payload.sim.fitness import make_fitness
     from pso_payload.sim.settings import GAIN_BOUNDS
 
-    fit = make_fitness(spec.scenario(), spec.vehicle, spec.control, spec.planner, spec.sim)
+    fit = make_fitness(spec.scenario(), setup=spec.setup())
     short = optimise(make_config("classic"), fit, np.array([GAIN_BOUNDS] * 6), Budget(6, 1), np.random.default_rng(0))
     assert float(row.J) == short.best_fitness  # the CSV keeps full precision
 
