@@ -87,9 +87,11 @@ def wall_scenario():
 
 
 def test_leader_in_a_local_minimum_is_reported_stuck():
-    res = simulate(wall_scenario(), np.array([[1.0, 1.0, 1.0, 0.05, 0.05, 0.05]]))
+    """A leader that stops in front of a wall (the field at the leader, as the paper-literal planner has it)."""
+    setup = paper_literal()
+    res = simulate(wall_scenario(), np.array([[1.0, 1.0, 1.0, 0.05, 0.05, 0.05]]), setup=setup)
     assert res.status[0] == STUCK
-    assert res.t_end[0] < SimConfig().horizon
+    assert res.t_end[0] < setup.sim.horizon
 
 
 def test_kernel_clearance_matches_numpy_geometry(paper):

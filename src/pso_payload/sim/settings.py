@@ -31,7 +31,7 @@ class SimConfig:
     """Integration, horizon, termination and penalty settings (SI units)."""
 
     dt: float = 0.01  # step [s]: J within 0.3 % of dt = 1 ms on the paper layout (docs/model.md)
-    horizon: float = 80.0  # [s]
+    horizon: float = 60.0  # [s] (2.2x the 26.7 s straight flight at the leader's limits; paper_literal: 80)
     early_stop: bool = True  # stop a particle once settled (J completed analytically)
     stop_radius: float = 0.01  # settled for early stop: |e| below this [m] ... (paper_literal: 0.05)
     stop_speed: float = 0.01  # ... payload speed below this [m/s] ... (paper_literal: 0.05)
