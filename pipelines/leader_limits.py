@@ -1,6 +1,6 @@
 """Leader-limit study: how the leader's speed limit decides what J measures, then reports/leader_limits/.
 
-    python pipelines/leader_limits.py [--speeds 1,2,3,4,5] [--seeds 2] [--workers 2]
+    python pipelines/leader_limits.py [--speeds 2,2.5,3,4,5] [--seeds 2] [--workers 2]
                                       [--sweep-dir multirun/leader_limits] [--out reports/leader_limits]
 
 For every leader speed limit ``planner.v_max`` (the acceleration limit stays the vehicle-derived
@@ -36,8 +36,9 @@ def rows(sweep: Path) -> list[dict]:
         s = json.loads(p.read_text())
         if not isinstance(s, dict) or s.get("complete") is not True:
             continue
-        cfg = (p.parent / ".hydra" / "config.yaml").read_text()
-        v = float(next(line.split(":")[1] for line in cfg.splitlines() if line.strip().startswith("v_max:")))
+        from omegaconf import OmegaConf
+
+        v = float(OmegaConf.load(p.parent / ".hydra" / "config.yaml").planner.v_max)
         out.append({"v_max": v, "seed": s["seed"], "J": s.get("objective", s["J"]), "J_time": s.get("J_time"),
                     "J_floor": s.get("J_floor"), "floor_share": s.get("floor_share"), "status": s["status"],
                     "max_swing_deg": np.degrees(s["max_swing_rad"]), "min_clearance_m": s["min_clearance_m"],
@@ -75,7 +76,7 @@ def report(out: Path, data: list[dict], command: str) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--speeds", default="1,2,3,4,5")
+    ap.add_argument("--speeds", default="2,2.5,3,4,5", help="leader speed limits [m/s] (the 60 s horizon needs >= 1.5)")
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--sweep-dir", default="multirun/leader_limits")
