@@ -9,6 +9,10 @@ with the default safety-aware settings but no swing limit (``sim.swing_limit=3.1
 the optimum needs is measured rather than refused. The report gives, per speed: the best J, the
 J of the ideal straight flight at the limits (the speed floor) and its share of J, the optimum's
 swing, clearance, settling time and status. docs/model.md explains the default (3 m/s) from it.
+
+A second sweep compares the planner's evaluation point (``planner.feedback``: the field at the
+payload estimated from the vehicle, the paper's description and the default, or at the virtual
+leader) at the default limits, with the same DE budget and seeds.
 """
 
 from __future__ import annotations
@@ -46,7 +50,21 @@ def rows(sweep: Path) -> list[dict]:
     return sorted(out, key=lambda r: (r["v_max"], r["seed"]))
 
 
-def report(out: Path, data: list[dict], command: str) -> None:
+def feedback_rows(sweep: Path) -> list[dict]:
+    from omegaconf import OmegaConf
+
+    out = []
+    for p in sorted(sweep.rglob("summary.json")):
+        s = json.loads(p.read_text())
+        if isinstance(s, dict) and s.get("complete") is True:
+            fb = str(OmegaConf.load(p.parent / ".hydra" / "config.yaml").planner.feedback)
+            out.append({"feedback": fb, "seed": s["seed"], "J": s.get("objective", s["J"]), "status": s["status"],
+                        "min_clearance_m": s["min_clearance_m"], "max_swing_deg": np.degrees(s["max_swing_rad"]),
+                        "settling_time_s": s["settling_time_s"]})
+    return out
+
+
+def report(out: Path, data: list[dict], command: str, feedback: list[dict]) -> None:
     import pandas as pd
 
     out.mkdir(parents=True, exist_ok=True)
@@ -71,6 +89,19 @@ def report(out: Path, data: list[dict], command: str) -> None:
               + (f"The fastest limit whose optimum swings no more than the tolerated {np.degrees(SWING_TOLERATED):.0f} "
                  f"deg (sim.swing_limit) is {fastest:g} m/s." if fastest is not None else
                  f"No optimum stays within the tolerated {np.degrees(SWING_TOLERATED):.0f} deg of swing."), ""]
+    if feedback:
+        fb = pd.DataFrame(feedback)
+        fb.to_csv(out / "planner_feedback.csv", index=False)
+        lines += ["## Planner evaluation point", "", "DE on `paper`, default settings (swing limit on), per seed:", "",
+                  "| planner.feedback | seed | J | status | min clearance [m] | max swing [deg] | settling [s] |",
+                  "|---|---|---|---|---|---|---|"]
+        for r in fb.sort_values(["feedback", "seed"]).itertuples():
+            lines.append(f"| {r.feedback} | {r.seed} | {r.J:.0f} | {r.status} | {r.min_clearance_m:.3g} | "
+                         f"{r.max_swing_deg:.1f} | {r.settling_time_s:.1f} |")
+        med = fb.groupby("feedback").J.median()
+        if {"leader", "vehicle"} <= set(med.index):
+            lines += ["", f"Median best J: vehicle feedback {med['vehicle']:.0f}, leader feedback {med['leader']:.0f} "
+                      f"({100 * (med['vehicle'] - med['leader']) / med['leader']:+.1f} %).", ""]
     (out / "README.md").write_text("\n".join(lines))
 
 
@@ -89,12 +120,18 @@ def main(argv=None) -> int:
              "seed=" + ",".join(map(str, range(a.seeds))), "pso.particles=50", "pso.iterations=40",
              "sim.swing_limit=3.14", "job.record=false", "job.progress=false", "hydra/launcher=joblib",
              f"hydra.launcher.n_jobs={a.workers}", f"hydra.sweep.dir={sweep}"])
+        run([sys.executable, "-m", "pso_payload.run", "-m", "variant=de", "layout=paper", "planner.feedback=leader,vehicle",
+             "seed=" + ",".join(map(str, range(a.seeds))), "pso.particles=50", "pso.iterations=40", "job.record=false",
+             "job.progress=false", "hydra/launcher=joblib", f"hydra.launcher.n_jobs={a.workers}",
+             f"hydra.sweep.dir={sweep}_feedback"])
     data = rows(sweep)
     if not data:
         print(f"leader-limit study: no complete job under {sweep}", file=sys.stderr)
         return 1
+    fb_dir = sweep.parent / f"{sweep.name}_feedback"
     report(ROOT / a.out if not Path(a.out).is_absolute() else Path(a.out), data,
-           " ".join(["python pipelines/leader_limits.py", *(sys.argv[1:] if argv is None else argv)]))
+           " ".join(["python pipelines/leader_limits.py", *(sys.argv[1:] if argv is None else argv)]),
+           feedback_rows(fb_dir) if fb_dir.is_dir() else [])
     print(f"leader-limit study: {len(data)} jobs -> {a.out}/README.md")
     return 0
 
