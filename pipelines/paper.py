@@ -1,6 +1,6 @@
 """Paper pipeline: the paper's sweep (§IV budget, 50 particles x 100 iterations), then reports/paper/.
 
-    python pipelines/paper.py [--seeds 10] [--other-seeds 5] [--layouts paper,sparse,dense,static]
+    python pipelines/paper.py [--seeds 20] [--other-seeds 10] [--layouts paper,sparse,dense,static]
                               [--variants classic,tviw,sapso,de,cmaes,lhs] [--workers 2]
                               [--sweep-dir multirun/paper] [--out reports/paper] [--skip-sweep]
 
@@ -41,8 +41,8 @@ def sweep(sweep_dir: str, variants: str, layouts: list[str], seeds: int, workers
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", type=int, default=10, help="seeds on the paper layout (0 .. N-1)")
-    ap.add_argument("--other-seeds", type=int, default=5, help="seeds on every other layout")
+    ap.add_argument("--seeds", type=int, default=20, help="seeds on the paper layout (0 .. N-1)")
+    ap.add_argument("--other-seeds", type=int, default=10, help="seeds on every other layout")
     ap.add_argument("--layouts", default="paper,sparse,dense,static", help="comma-separated layouts")
     ap.add_argument("--variants", default="classic,tviw,sapso,de,cmaes,lhs",
                     help="comma-separated variants (the paper's three, then the baselines DE, CMA-ES, LHS)")

@@ -12,5 +12,5 @@ hydra:
   sweeper:
     params:
       variant: classic,tviw,sapso,de,cmaes,lhs  # the paper's three, then baselines not in the paper
-      seed: 0,1,2,3,4,5,6,7,8,9
+      seed: 0,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19  # 20 seeds: power (docs/model.md)
       layout: paper
