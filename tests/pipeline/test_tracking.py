@@ -19,7 +19,7 @@ from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.obstacles import Obstacles
 from pso_payload.sim.settings import SimConfig
 
-GOOD_GAINS = np.array([[0.184, 0.963, 0.801, 0.482, 0.814, 0.603]])  # fly the paper layout to the target
+GOOD_GAINS = np.array([[0.006, 0.046, 0.936, 0.229, 0.995, 0.652]])  # fly the paper layout to the target (defaults)
 
 
 @pytest.fixture(scope="module")

@@ -28,10 +28,12 @@ from ..optim.base import Budget
 from ..optim.registry import config_fields, entry, make_config
 from ..sim.attitude_control import AttitudeControlParams
 from ..sim.control import ControlParams
+from ..sim.cost import CostConfig
 from ..sim.layouts import LayoutParams
 from ..sim.leader import LeaderParams
 from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
+from ..sim.scenarios import ScenarioConfig
 from ..sim.settings import SimConfig
 from .schema import (  # noqa: F401  (CONF_DIR, GROUPS, check_overrides: the config API in one place)
     CONF_DIR, GROUPS, PSO_GROUP_FIELDS, ConfigError, PipelineConf, check_overrides, schema_child, schema_fields,
@@ -56,12 +58,27 @@ class JobSpec:
     control: ControlParams
     planner: LeaderParams
     sim: SimConfig
+    cost: CostConfig
+    scenario_config: ScenarioConfig
+
+    def setup(self):
+        """The flight settings as one sim.closed_loop.Setup."""
+        from ..sim.closed_loop import Setup
+
+        return Setup(self.vehicle, self.control, self.planner, self.sim, self.cost)
 
     def scenario(self):
         """Build the layout (may raise RuntimeError for an infeasible override)."""
         from ..sim.layouts import make_layout
 
         return make_layout(self.layout, seed=self.layout_seed, **self.layout_overrides)
+
+    def training_scenarios(self) -> list:
+        """The job's K training scenarios (sim.scenarios.training; K = 1, fixed: the layout itself)."""
+        from ..sim.scenarios import training
+
+        return training(self.layout, self.seed, self.scenario_config, self.vehicle, self.layout_seed,
+                        self.layout_overrides)
 
 
 _FIRST_WORD = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)")
@@ -133,11 +150,12 @@ def build(cfg: DictConfig) -> JobSpec:
     c = _plain(cfg)
     c.pop("hydra", None)
     _check_unknown(c, PipelineConf)
-    missing = [g for g in ("variant", "layout", "vehicle", "control", "planner", "pso", "sim") if g not in c]
+    missing = [g for g in ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost", "scenario")
+               if g not in c]
     if missing:
         raise ConfigError(f"config lacks group(s) {missing}; compose it from conf/config.yaml")
     v, p = c["variant"], c["pso"]
-    budget = _make("pso", Budget, {k: p[k] for k in ("particles", "iterations", "nan_policy")})
+    budget = _make("pso", Budget, {k: p[k] for k in ("particles", "iterations", "nan_policy", "pruning")})
     variant = v["name"]
     settings = {k: val for k, val in {**v, **p}.items() if k in config_fields(variant)}
     optimiser = _make("variant", entry(variant).config, settings, build=lambda **kw: make_config(variant, **kw))
@@ -148,6 +166,8 @@ def build(cfg: DictConfig) -> JobSpec:
         attitude=_make("control.attitude", AttitudeControlParams, _tuples(c["control"]["attitude"])))
     planner = _make("planner", LeaderParams, dict(c["planner"]))
     sim = _make("sim", SimConfig, _tuples(c["sim"]))
+    cost = _make("cost", CostConfig, dict(c["cost"]))
+    scenario_config = _make("scenario", ScenarioConfig, dict(c["scenario"]))
     lay = dict(c["layout"])
     name, layout_seed = lay.pop("name"), lay.pop("seed")
     overrides = {k: val for k, val in _tuples(lay).items() if val is not None}
@@ -162,7 +182,7 @@ def build(cfg: DictConfig) -> JobSpec:
         _check_seed("layout.seed", layout_seed)
     spec = JobSpec(variant=optimiser.variant, seed=seed, layout=name, layout_seed=layout_seed,
                    layout_overrides=overrides, optimiser=optimiser, budget=budget, vehicle=vehicle, control=control,
-                   planner=planner, sim=sim)
+                   planner=planner, sim=sim, cost=cost, scenario_config=scenario_config)
     check_mission(spec)
     check_cost(spec, (c.get("job") or {}).get("max_flight_steps", MAX_FLIGHT_STEPS))
     return spec

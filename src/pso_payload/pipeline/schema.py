@@ -25,17 +25,19 @@ from ..optim.base import NAN_POLICIES, Budget
 from ..optim.pso import BOUNDARIES, TVIW_SCHEDULES, PSOConfig
 from ..optim.registry import REGISTRY, VARIANTS
 from ..sim.attitude_control import SCALINGS, AttitudeControlParams
+from ..sim.cost import COST_KINDS, CostConfig
 from ..sim.layouts import LAYOUTS, LayoutParams
-from ..sim.leader import LeaderParams
+from ..sim.leader import FEEDBACK, LeaderParams
 from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
+from ..sim.scenarios import AGGREGATES, DISTRIBUTIONS, ScenarioConfig
 from ..sim.settings import DISTURBANCES, SimConfig
 
 SCHEMA_NAME = "pso_payload_schema"
 # The shipped configs: src/pso_payload/conf is a symlink to the repository's conf/ (package data
 # in a wheel, where it becomes a real directory); an absolute path works from any cwd.
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "experiment")
+GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost", "scenario", "experiment")
 
 
 class ConfigError(ValueError):
@@ -54,6 +56,10 @@ Boundary = _enum("Boundary", BOUNDARIES)
 NanPolicy = _enum("NanPolicy", NAN_POLICIES)
 Scaling = _enum("Scaling", SCALINGS)
 Disturbance = _enum("Disturbance", DISTURBANCES)
+CostKind = _enum("CostKind", COST_KINDS)
+Distribution = _enum("Distribution", DISTRIBUTIONS)
+Aggregate = _enum("Aggregate", AGGREGATES)
+Feedback = _enum("Feedback", FEEDBACK)
 
 
 # --------------------------------------------------------------------------- schema
@@ -64,7 +70,8 @@ Disturbance = _enum("Disturbance", DISTURBANCES)
 # choices become enums.
 
 _CHOICES = {"variant": VariantName, "tviw_schedule": TviwSchedule, "boundary": Boundary,
-            "nan_policy": NanPolicy, "scaling": Scaling, "disturbance": Disturbance}
+            "nan_policy": NanPolicy, "scaling": Scaling, "disturbance": Disturbance, "kind": CostKind,
+            "feedback": Feedback, "distribution": Distribution, "aggregate": Aggregate}
 
 
 def _oc_type(t):
@@ -126,7 +133,7 @@ def _fields_of(cls, only, exclude, rename, optional, seen: set) -> list:
     return specs
 
 
-PSO_GROUP_FIELDS = ("particles", "iterations", "v_max_fraction", "boundary", "nan_policy")
+PSO_GROUP_FIELDS = ("particles", "iterations", "v_max_fraction", "boundary", "nan_policy", "pruning")
 OPTIMISER_CONFIGS = tuple(dict.fromkeys(e.config for e in REGISTRY.values()))
 # variant.*: the variant's name and the settings of every optimiser (each takes its own, see
 # optim.registry.make_config)
@@ -147,6 +154,8 @@ PositionConf = _schema("PositionConf", PositionControlParams)
 AttitudeConf = _schema("AttitudeConf", AttitudeControlParams)
 PlannerConf = _schema("PlannerConf", LeaderParams)
 SimConf = _schema("SimConf", SimConfig)
+CostConf = _schema("CostConf", CostConfig)
+ScenarioConf = _schema("ScenarioConf", ScenarioConfig)
 
 
 @dataclass
@@ -178,6 +187,8 @@ class PipelineConf:
     planner: PlannerConf = field(default_factory=PlannerConf)
     pso: PSOConf = field(default_factory=PSOConf)
     sim: SimConf = field(default_factory=SimConf)
+    cost: CostConf = field(default_factory=CostConf)
+    scenario: ScenarioConf = field(default_factory=ScenarioConf)
     seed: int = 0  # optimiser seed (numpy Generator); the obstacle layout has its own (layout.seed)
     job: JobConf = field(default_factory=JobConf)
 

@@ -37,7 +37,7 @@ import pandas as pd
 from .. import __version__
 from .figures import fig3, fig4, fig_errors
 from .inputs import (  # noqa: F401  (file names and errors re-exported for callers)
-    CONVERGENCE, GAINS, GRAZE_M, LABEL, OBSTACLES, ORDER, PAPER_GAINS, SETTLE_BAND_M, SUMMARY, TRAJECTORY, Inputs, Job,
+    CONVERGENCE, GAINS, GRAZE_M, IN_PAPER, LABEL, OBSTACLES, ORDER, PAPER_GAINS, SETTLE_BAND_M, SUMMARY, TRAJECTORY, Inputs, Job,
     ReportInputError, rel_path, discover, layouts_of, load, not_used_frame, settings_across_cells, variants_of,
 )
 from .text import narrative_gains, narrative_layout, narrative_stats
@@ -106,6 +106,12 @@ def _write(inp: Inputs, out: Path) -> dict:
                + (". Every job of a table cell has the same settings (all but the seed); **settings that differ "
                   "between cells:** " + " | ".join(differ) if differ else
                   ". Every job has the same settings except seed, variant and layout") + ".", ""]
+        present = variants_of(df)
+        ours = [LABEL.get(v, v) for v in present if v in IN_PAPER]
+        base = [LABEL.get(v, v) for v in present if v not in IN_PAPER]
+        md += ["**Variants:** " + "; ".join(([", ".join(ours) + " (the paper's)"] if ours else []) + (
+            [", ".join(base) + " (baselines, **not in the paper**; dashed lines in the figures)"] if base else []))
+               + ".", ""]
     kinds = pd.Series([r["kind"] for r in inp.not_used]).value_counts().to_dict()
     md += [f"**Jobs:** {len(df)} used; " + (", ".join(f"{n} {k}" for k, n in kinds.items()) or "none failed or missing")
            + " (listed under *Jobs not used*).", ""]
