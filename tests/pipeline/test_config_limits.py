@@ -24,7 +24,7 @@ QUICK = ["experiment=quick", "job.progress=false"]
     ("layout.start=[0,0,2]", ["layout.start", "below the ground", "z <= 0"]),
     ("layout.target=[20000,0,-5]", ["layout.target", "sim.position_limit = 10000 m"]),
     ("layout.target=[5000,5000,-5]", ["sim.horizon = 60 s", "7071 m", "planner.v_max = 2 m/s", "sim.horizon >= 3537 s"]),
-    ("sim.horizon=0.05", ["sim.horizon = 0.05 s", "75.66 m", "sim.horizon >= 38.83 s"]),
+    ("sim.horizon=0.05", ["sim.horizon = 0.05 s", "75.66 m", "sim.horizon >= 38.83 s"]),  # (at 2 m/s, 2 m/s^2)
     ("layout.target=[0,0,0]", ["layout.start [0.0, 0.0, 0.0] and layout.target [0.0, 0.0, 0.0] are 0 m apart",
                                "sim.settle_radius"]),
     ("seed=100000000000000000000000", ["seed must be an integer in [0, 2**63 - 1]", "100000000000000000000000"]),
@@ -34,8 +34,9 @@ QUICK = ["experiment=quick", "job.progress=false"]
     ("job.max_flight_steps=0", ["job.max_flight_steps", ">= 1 or null"]),
 ])
 def test_meaningless_input_is_refused_naming_key_value_and_range(override, expected):
+    limits = ["planner.v_max=2.0", "planner.a_max=2.0", "sim.horizon=60"]  # the numbers below are for these
     with pytest.raises(C.ConfigError) as e:
-        C.build(C.compose([*QUICK, override]))
+        C.build(C.compose([*QUICK, *limits, override]))
     for text in expected:
         assert text in str(e.value), str(e.value)
 

@@ -211,16 +211,16 @@ def fill(path: Path, leave: int = 0) -> None:
 def test_recording_on_a_full_disk_fails_at_once(tmp_path):
     from pso_payload.optim.registry import optimise
     from pso_payload.pipeline import recording
-    from pso_payload.sim.closed_loop import make_fitness, simulate
+    from pso_payload.sim.closed_loop import simulate
+    from pso_payload.sim.fitness import make_fitness
     from pso_payload.sim.settings import GAIN_BOUNDS
 
     spec = C.build(C.compose(QUICK))
     sc = spec.scenario()
-    fit = make_fitness(sc, spec.vehicle, spec.control, spec.planner, spec.sim)
+    fit = make_fitness(sc, setup=spec.setup())
     res = optimise(spec.optimiser, fit, np.array([GAIN_BOUNDS] * 6), spec.budget, np.random.default_rng(0),
                    lambda k, r: None)
-    traj = simulate(sc, np.asarray(res.best_position)[None], spec.vehicle, spec.control, spec.planner, spec.sim,
-                    record=[0]).trajectories[0]
+    traj = simulate(sc, np.asarray(res.best_position)[None], setup=spec.setup(), record=[0]).trajectories[0]
     with tmpfs(tmp_path / "disk") as disk:
         fill(disk)
         outcome = {}
