@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import manifest
 from . import tracking as tk
 
 EVALUATION = "evaluation.parquet"
@@ -66,7 +67,7 @@ def statistics(J, status, clearance=None) -> dict:
 
 
 def complete_jobs(roots) -> list[Path]:
-    """Job directories under ``roots`` whose summary.json says complete."""
+    """Job directories under ``roots`` whose summary.json says complete and whose manifest matches their files."""
     found = []
     for root in map(Path, roots):
         if not root.is_dir():
@@ -78,7 +79,8 @@ def complete_jobs(roots) -> list[Path]:
                 s = tk.read_json(p)
             except (OSError, ValueError):
                 continue
-            if isinstance(s, dict) and s.get("complete") is True and isinstance(s.get("gains"), dict):
+            if (isinstance(s, dict) and s.get("complete") is True and isinstance(s.get("gains"), dict)
+                    and not manifest.check(p.parent)):
                 found.append(p.parent)
     return found
 
