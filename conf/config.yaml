@@ -12,6 +12,7 @@ defaults:
   - sim: default
   - _self_
   - experiment: null  # after _self_: an experiment may override anything, hydra.* included
+  - override hydra/help: pso_payload  # `--help`: conf/hydra/help/pso_payload.yaml
 
 seed: 0  # optimiser seed; the obstacle field is fixed per layout (layout.seed)
 
@@ -22,6 +23,10 @@ job:
   progress: true  # tqdm bar over PSO iterations (terminal only)
 
 hydra:
+  callbacks:
+    # records the run / sweep directory; the end-of-run summary is printed by pipeline/run.py
+    summary:
+      _target_: pso_payload.pipeline.summary.RecordDirectory
   job:
     name: pso_payload  # the job log is pso_payload.log
     chdir: false

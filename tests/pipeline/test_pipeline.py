@@ -164,7 +164,7 @@ def test_failing_job_is_recorded_and_the_sweep_goes_on(tmp_path):
     d = tmp_path / "sweep"
     p = run(["-m", "layout.n_static=14,200", "layout.max_tries=50", *QUICK, "job.record=false",
              f"hydra.sweep.dir={d}"], cwd=tmp_path)
-    assert p.returncode == 0, p.stderr[-3000:]
+    assert p.returncode == 1, p.stderr[-3000:]  # the sweep went on, then says a job failed (tests/pipeline/test_cli.py)
     s = summaries(d)
     bad = s["layout.max_tries=50,layout.n_static=200"]
     good = s["layout.max_tries=50,layout.n_static=14"]
@@ -175,16 +175,18 @@ def test_failing_job_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert "could not place obstacle" in p.stdout and "1 complete, 1 failed" in p.stdout
 
 
-def test_single_run_from_any_cwd_and_a_failed_run_exits_1(tmp_path):
+def test_single_run_from_any_cwd_and_an_invalid_value_writes_nothing(tmp_path):
     p = run([*QUICK, "job.record=false", "variant=de"], cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
     (summary,) = list((tmp_path / "outputs").rglob(tk.SUMMARY))
     assert tk.read_json(summary)["variant"] == "de" and tk.read_json(summary)["complete"] is True
     p = run([*QUICK, "sim.dt=0.5", "hydra.run.dir=bad"], cwd=tmp_path)
-    assert p.returncode == 1
-    s = tk.read_json(tmp_path / "bad" / tk.SUMMARY)
+    assert p.returncode == 2 and "sim.dt" in p.stderr
+    assert not (tmp_path / "bad").exists()  # refused before Hydra made any directory
+
+    s = J.run_job(C.compose([*QUICK, "sim.dt=0.5"]), tmp_path / "direct")  # run_job itself still refuses it
     assert s["status"] == "failed" and "sim.dt" in s["error"] and s["complete"] is False
-    assert not (tmp_path / "bad" / tk.TRAJECTORY).exists()  # failed before any simulation
+    assert not (tmp_path / "direct" / tk.TRAJECTORY).exists()  # failed before any simulation
 
 
 def test_killed_sweep_resumes_without_redoing_or_losing_anything(tmp_path):

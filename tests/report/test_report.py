@@ -28,9 +28,9 @@ FIGS = tuple(f"{f}_{lay}" for lay in ("paper", "sparse")
 TABLES = ("results", "gains", "stats", "jobs", "not_used")
 
 
-def _sweep(out: Path, *overrides: str) -> None:
+def _sweep(out: Path, *overrides: str, status: int = 0) -> None:
     proc = subprocess.run([*RUN, *overrides, f"hydra.sweep.dir={out}"], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.returncode == status, proc.stderr[-3000:]
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +38,7 @@ def sweep(tmp_path_factory):
     root = tmp_path_factory.mktemp("report")
     _sweep(root / "sweep", "variant=classic,sapso", "seed=0,1")
     _sweep(root / "sparse", "variant=classic,sapso", "seed=0,1", "layout=sparse")
-    _sweep(root / "failed", "variant=classic", "seed=5", "layout.n_static=300", "layout.max_tries=3")
+    _sweep(root / "failed", "variant=classic", "seed=5", "layout.n_static=300", "layout.max_tries=3", status=1)
     (root / "sweep" / "killed_job" / ".hydra").mkdir(parents=True)  # a job that never wrote its summary
     return root
 

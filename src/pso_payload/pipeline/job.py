@@ -31,6 +31,7 @@ from .. import __version__
 from . import recording
 from . import tracking as tk
 from .config import ConfigError, JobSpec, build, config_hash
+from .summary import job_name, num, qty
 
 log = logging.getLogger(__name__)
 
@@ -172,10 +173,11 @@ def run_job(cfg: DictConfig, out_dir: str | os.PathLike, overrides: list[str] | 
         summary = _base_summary(cfg, spec, chash)
         summary.update(status="failed", complete=False, error=f"{type(exc).__name__}: {exc}",
                        wall_time_s=time.perf_counter() - t_start, overrides=list(overrides or []))
+        name = job_name(summary["variant"], summary["seed"], summary["layout"])
         if isinstance(exc, ConfigError):  # the message says it all
-            log.error("job failed: %s", summary["error"])
+            log.error("failed: %s: %s", name, summary["error"])
         else:
-            log.error("job failed: %s\n%s", summary["error"], traceback.format_exc())
+            log.error("failed: %s: %s\n%s", name, summary["error"], traceback.format_exc())
         try:
             tk.write_json(out_dir / tk.SUMMARY, summary)
         except Exception:  # noqa: BLE001 (the directory itself may be the problem)
@@ -196,6 +198,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     bounds = np.array([GAIN_BOUNDS] * len(GAIN_NAMES), dtype=np.float64)
     K = spec.budget.iterations
     every = max(1, K // 10)
+    name = job_name(spec.variant, spec.seed, spec.layout)
     bar = tqdm(total=K, desc=f"{spec.variant} seed={spec.seed} {spec.layout}", unit="it", leave=False,
                disable=True if not progress else None, file=sys.stderr)
     quiet = bar.disable
@@ -204,8 +207,8 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         bar.update(1)
         bar.set_postfix(gbest=f"{rec.gbest:.6g}", refresh=False)
         if quiet and (k % every == 0 or k == K - 1):
-            log.info("iteration %d/%d: gbest %.6g, mean %.6g, diversity %.3g", k + 1, K, rec.gbest,
-                     rec.mean_fitness, rec.diversity)
+            log.info("%s: iteration %d/%d: gbest %s, mean %s, diversity %s", name, k + 1, K, num(rec.gbest, ".6g"),
+                     num(rec.mean_fitness, ".6g"), num(rec.diversity, ".3g"))
 
     try:
         result = optimise(spec.optimiser, fitness, bounds, spec.budget, np.random.default_rng(spec.seed), callback)
@@ -252,9 +255,10 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     )
     summary["wall_time_s"] = time.perf_counter() - t_start
     tk.write_json(out_dir / tk.SUMMARY, summary)  # last: the completion marker
-    log.info("done: J=%.6g status=%s settling=%s s, final error %.3g m, wall %.1f s (recording %.2f s, "
-             "parquet %.2f s)", summary["J"], status, summary["settling_time_s"], summary["final_error_m"],
-             summary["wall_time_s"], t_rrd, t_parquet)
+    log.info("done: %s: J=%s status=%s settling=%s, final error %s, wall %s (recording %s, parquet %s)", name,
+             num(summary["J"], ".6g"), status, qty(summary["settling_time_s"], "s", ".1f"),
+             qty(summary["final_error_m"], "m", ".3g"), qty(summary["wall_time_s"], "s", ".1f"),
+             qty(t_rrd, "s", ".2f"), qty(t_parquet, "s", ".2f"))
     return summary
 
 

@@ -1,0 +1,190 @@
+"""What ``python -m pso_payload.run`` says at the end: one line per job, the failures, the next commands.
+
+Read from the jobs' own ``summary.json`` files, so it is the same with every launcher (basic,
+joblib, Ray, submitit): the main process prints it after Hydra returns (see ``pipeline/run.py``).
+Hydra tells where the run or sweep went through :class:`RecordDirectory`, a Hydra callback
+(``hydra.callbacks.summary`` in ``conf/config.yaml``) that only records the directory.
+
+Also the shared vocabulary of what a user reads: :data:`STATUS_MEANING` (every ``status`` a
+``summary.json`` can hold) and the number formatting of log lines and tables (:func:`num`,
+:func:`qty`: ``40.8 s``, and ``-`` for a missing or non-finite value). Light on purpose (no
+pandas, numba or rerun): the CLI imports it before any job runs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable
+
+from hydra.experimental.callback import Callback
+
+SUMMARY = "summary.json"  # = tracking.SUMMARY (tracking imports pyarrow; checked by a test)
+RECORDING = "recording.rrd"  # = tracking.RECORDING
+
+# What each status of summary.json means (the flight statuses are sim.settings.STATUS).
+STATUS_MEANING = {
+    "reached": "the payload settled at the target (final error <= sim.settle_radius)",
+    "timeout": "no failure, but the horizon (sim.horizon) ended the flight before the payload settled at the target",
+    "collision": "the quadrotor, cable or payload came closer than sim.collision_margin to an obstacle",
+    "diverged": "non-finite state, tilt beyond sim.tilt_limit or position beyond sim.position_limit",
+    "stuck": "the virtual leader stalled away from the target (slower than planner.stuck_speed for "
+             "planner.stuck_time)",
+    "swing": "reserved for a cable-swing limit (the current simulator never ends a flight on swing)",
+    "pruned": "stopped early by the optimiser's bound (J is a lower bound); never a recorded flight",
+    "failed": "the job raised an error (see its error); no flight was recorded",
+    "incomplete": "no summary.json: the job was killed or is still running",
+}
+FAILED = ("failed", "incomplete")
+
+
+def num(x: Any, spec: str = ".4g") -> str:
+    """A number for people: ``format(x, spec)``; ``-`` for None, NaN and non-numbers."""
+    if isinstance(x, bool) or x is None:
+        return "-"
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return "-"
+    if not math.isfinite(v):
+        return "-"
+    if spec.endswith("d"):
+        return format(int(v), spec) if v.is_integer() else format(v, "g")
+    return format(v, spec)
+
+
+def qty(x: Any, unit: str, spec: str = ".4g") -> str:
+    """``num`` with a unit (``40.8 s``); just ``-`` when the value is missing."""
+    s = num(x, spec)
+    return s if s == "-" else f"{s} {unit}"
+
+
+# --------------------------------------------------------------------------- where Hydra wrote
+
+
+_STARTED: dict[str, Any] = {}
+
+
+class RecordDirectory(Callback):
+    """Hydra callback: remembers the run (``hydra.run.dir``) or sweep (``hydra.sweep.dir``) directory."""
+
+    def on_run_start(self, config, **kwargs) -> None:
+        _STARTED.update(mode="run", directory=str(config.hydra.run.dir))
+
+    def on_multirun_start(self, config, **kwargs) -> None:
+        _STARTED.update(mode="multirun", directory=str(config.hydra.sweep.dir))
+
+
+def started() -> dict[str, Any]:
+    """``{"mode": "run" | "multirun", "directory": ...}`` of the last run in this process, else ``{}``."""
+    return dict(_STARTED)
+
+
+def forget() -> None:
+    _STARTED.clear()
+
+
+# --------------------------------------------------------------------------- the jobs' summaries
+
+
+def read_job(job_dir: Path, name: str, since: float | None = None) -> dict[str, Any]:
+    """One row of the summary from ``job_dir/summary.json`` (``incomplete`` when there is none).
+
+    ``since``: the time the command started; a summary older than that was kept by resume (``skipped``).
+    """
+    row: dict[str, Any] = {"job": name, "dir": job_dir, "status": "incomplete", "complete": False,
+                           "error": "no summary.json (killed, or still running)", "skipped": False,
+                           "recording": (job_dir / RECORDING).is_file()}
+    path = job_dir / SUMMARY
+    try:
+        s = json.loads(path.read_text())
+    except FileNotFoundError:
+        return row
+    except (OSError, ValueError) as exc:
+        row.update(status="failed", error=f"unreadable {path.name}: {exc}")
+        return row
+    row.update({k: s.get(k) for k in ("variant", "seed", "layout", "status", "J", "final_error_m", "wall_time_s",
+                                      "settling_time_s", "complete", "error")})
+    row["complete"] = s.get("complete") is True
+    if not row["complete"] and row["status"] not in FAILED:
+        row["status"] = "failed"
+    row["skipped"] = since is not None and path.stat().st_mtime < since
+    return row
+
+
+def job_rows(directory, subdirs: Iterable[str | None] | None, since: float | None = None) -> list[dict[str, Any]]:
+    """The rows of a run (``subdirs=[""]``) or sweep; ``None`` (unknown job directories): every job found."""
+    root = Path(directory)
+    subdirs = list(subdirs) if subdirs is not None else [None]
+    if any(s is None for s in subdirs):
+        found = sorted({p.parent for p in root.rglob(SUMMARY)} | {p.parent for p in root.rglob(".hydra") if p.is_dir()})
+        subdirs = [os.path.relpath(d, root) for d in found if not any(x.startswith(".tmp-") for x in d.parts)]
+    return [read_job(root / s if s else root, s or ".", since) for s in subdirs]
+
+
+def job_name(variant, seed, layout) -> str:
+    """How log lines name a job: ``classic seed=0 layout=paper``."""
+    return f"{variant or '-'} seed={num(seed, 'd')} layout={layout or '-'}"
+
+
+def failures(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [r for r in rows if r["status"] in FAILED]
+
+
+# --------------------------------------------------------------------------- the text
+
+
+def shown(path) -> str:
+    """A path relative to the working directory when it is below it, else absolute."""
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(Path.cwd().resolve())) or "."
+    except ValueError:
+        return str(p)
+
+
+def _table(rows: list[dict[str, Any]]) -> list[str]:
+    head = ("job", "variant", "seed", "layout", "status", "J", "final error", "wall")
+    cells = [head] + [(r["job"], str(r.get("variant") or "-"), num(r.get("seed"), "d"), str(r.get("layout") or "-"),
+                       r["status"] + (" (kept)" if r["skipped"] else ""), num(r.get("J"), ".6g"),
+                       qty(r.get("final_error_m"), "m", ".3g"), qty(r.get("wall_time_s"), "s", ".1f"))
+                      for r in rows]
+    width = [max(len(c[i]) for c in cells) for i in range(len(head))]
+    return ["  " + "  ".join(c.ljust(w) for c, w in zip(row, width)).rstrip() for row in cells]
+
+
+def render(rows: list[dict[str, Any]], directory, mode: str) -> str:
+    """The end-of-run text: header with status counts, the jobs, failures, status legend, next commands."""
+    where = shown(directory)
+    counts: dict[str, int] = {}
+    for r in rows:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    tally = ", ".join(f"{n} {s}" for s, n in counts.items())
+    what = "sweep" if mode == "multirun" else "run"
+    lines = [f"== pso_payload.run: {what} {where}: {len(rows)} job(s): {tally or 'none found'}"]
+    lines += _table(rows) if rows else ["  (no job directory found)"]
+    bad = failures(rows)
+    if bad:
+        lines += [f"failed ({len(bad)}):"] + [f"  {r['job']}: {r.get('error') or r['status']}" for r in bad]
+    lines += ["status:"] + [f"  {s} = {STATUS_MEANING.get(s, '?')}" for s in counts]
+    if any(r["skipped"] for r in rows):
+        lines += ["  (kept) = complete outputs of an earlier run with the same config were kept (job.resume)"]
+    recorded = [r for r in rows if r["recording"] and r["complete"]]
+    lines += ["next:",
+              f"  python -m pso_payload.runs {where}    # runs table of every job (also written as runs.parquet)",
+              f"  python -m pso_payload.report {where} --out reports/NAME    # figures 3-6, tables, statistics"]
+    if recorded:
+        target = where if mode == "multirun" and len(recorded) > 1 else shown(recorded[0]["dir"])
+        lines += [f"  python -m pso_payload.view {target}    # the recorded flight(s) in a browser (rerun web viewer)"]
+    return "\n".join(lines)
+
+
+def failure_line(rows: list[dict[str, Any]]) -> str:
+    """One line for stderr naming the failed jobs ('' when none failed)."""
+    bad = failures(rows)
+    if not bad:
+        return ""
+    return (f"pso_payload.run: {len(bad)} of {len(rows)} job(s) failed: "
+            + "; ".join(f"{r['job']} ({r['status']})" for r in bad))

@@ -1,0 +1,208 @@
+"""The command line as a user meets it: ``--help`` (what, groups, keys with units, examples) and config errors
+import nothing heavy; every config error is found before anything runs (exit 2, stderr, nothing written); the
+sweep is expanded like Hydra's basic sweeper; the end-of-run summary (basic and joblib launchers) names every
+job, its status, the failures and the next commands; a sweep with a failed job exits 1 naming it."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pso_payload.pipeline import config as C
+from pso_payload.pipeline import run as R
+from pso_payload.pipeline import schema as S
+from pso_payload.pipeline import summary as sm
+from pso_payload.pipeline import tracking as tk
+from pso_payload.sim.settings import STATUS
+
+QUICK = ["experiment=quick", "job.progress=false", "job.record=false"]
+# must not be imported by --help or a config error (scipy.optimize comes with optim.de, see the README)
+HEAVY = ("scipy.signal", "pso_payload.sim.kernel", "pso_payload.sim.closed_loop", "pso_payload.pipeline.job",
+         "pso_payload.pipeline.recording", "pso_payload.pipeline.tracking", "rerun", "pandas", "pyarrow", "matplotlib")
+
+
+def cli(args, cwd, timeout=300, importtime=False):
+    flags = ["-X", "importtime"] if importtime else []
+    return subprocess.run([sys.executable, *flags, "-m", "pso_payload.run", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def imported(stderr: str) -> set[str]:
+    """Module names from ``python -X importtime`` output."""
+    return {m.group(1) for m in re.finditer(r"^import time:\s+\d+ \|\s+\d+ \|\s*(\S+)$", stderr, re.M)}
+
+
+def written(cwd: Path) -> list[str]:
+    return sorted(p.name for p in cwd.iterdir())
+
+
+# --------------------------------------------------------------------------- --help
+
+
+def test_help_says_what_it_does_with_keys_units_and_examples(tmp_path):
+    p = cli(["--help"], tmp_path, importtime=True)
+    assert p.returncode == 0, p.stderr[-2000:]
+    out = p.stdout
+    assert "Tunes the six virtual-leader gains" in out and "J = int t |e| dt" in out
+    for group in ("variant: classic, de, sapso, tviw", "layout: dense, paper, sparse, static", "hydra/launcher"):
+        assert group in out
+    for unit in ("sim.dt                      integration step [s]", "vehicle.m_q                 quadrotor mass [kg]",
+                 "[m/s]"):
+        assert unit in out
+    examples = re.findall(r"^\s+(python -m pso_payload\.run .*?)\s+#", out, re.M)
+    assert len(examples) == 3
+    keys = set(re.findall(r"\b((?:sim|pso|variant|layout|vehicle|planner|job)\.[a-z_]+)\b", out))
+    assert len(keys) > 20
+    for key in keys:  # the help cannot drift from the schema
+        S.check_key(key)
+    for ex in examples:  # nor can its examples
+        args = R.parse_args(ex.split()[3:])
+        C.check_overrides(list(args.overrides))
+    assert "Powered by Hydra" not in out
+    assert not set(HEAVY) & imported(p.stderr), set(HEAVY) & imported(p.stderr)
+    assert written(tmp_path) == []
+
+
+def test_help_is_what_the_template_file_holds():
+    text = (C.CONF_DIR / "hydra" / "help" / "pso_payload.yaml").read_text()
+    assert "python -m pso_payload.view" in text and "$APP_CONFIG_GROUPS" in text
+
+
+# --------------------------------------------------------------------------- config errors: before anything runs
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["pso.particles=-3"], "pso.particles must be an integer >= 1"),
+    (["sim.dt=0.5"], "sim.dt must be in (0, 0.02]"),
+    (["vehicle.m_q=-1"], "vehicle.m_q"),
+    (["-m", "pso.particles=-3,6"], "1 of 2 job(s) are invalid:\n  pso.particles=-3: pso.particles"),
+    (["-m", "sim.dt=0.5", "seed=0,1"], "sim.dt must be in (0, 0.02] s (RK4 stability and accuracy), got 0.5 "
+                                       "(every job of the sweep, 2)"),
+    (["-m", "variant=classic,de", "pso.particles=3"], "1 of 2 job(s) are invalid:\n  variant=de: pso.particles"),
+    (["sim.dt=abc"], "sim.dt=abc: Value 'abc' of type 'str' could not be converted to Float"),
+    (["variant=foo"], "Could not find 'variant/foo'; Available options in 'variant': classic, de, sapso, tviw"),
+    (["hydra/launcher=nope"], "Could not find 'hydra/launcher/nope'"),
+    (["variant.name=foo"], "expected one of [classic, tviw, sapso, de]"),
+    (["sim.dt=[1"], "cannot parse the override 'sim.dt=[1'"),
+    (["variant=classic,tviw"], "To sweep over it, add --multirun"),
+    (["experiment=paper", "seed=-1"], "seed must be an integer >= 0"),
+])
+def test_every_config_error_is_found_before_anything_runs(argv, expected):
+    flags = [a for a in argv if a == "-m"]  # flags first: Hydra's parser takes the overrides after them
+    with pytest.raises(C.ConfigError) as e:
+        R.plan(R.parse_args([*flags, *QUICK, *(a for a in argv if a != "-m")]))
+    assert expected in str(e.value)
+
+
+def test_a_config_error_exits_2_on_stderr_writes_nothing_and_imports_nothing_heavy(tmp_path):
+    for argv in (["-m", "pso.particles=-3,6"], ["pso.particlez=3"], ["sim.dt=abc"]):
+        p = cli([*argv, *QUICK], tmp_path, importtime=argv[0] == "-m")
+        assert p.returncode == 2, (argv, p.stderr[-2000:])
+        lines = [ln for ln in p.stderr.splitlines() if not ln.startswith("import time:")]
+        assert lines[0].startswith("pso_payload.run: config error: ") and "nothing was run or written" in lines[-1]
+        assert p.stdout == ""
+        assert written(tmp_path) == [], "a config error must not create outputs/ or multirun/"
+        if argv[0] == "-m":
+            assert not set(HEAVY) & imported(p.stderr), set(HEAVY) & imported(p.stderr)
+
+
+# --------------------------------------------------------------------------- the sweep, as Hydra expands it
+
+
+def test_the_plan_expands_the_sweep_like_hydras_basic_sweeper():
+    p = R.plan(R.parse_args(["-m", "variant=classic,tviw", "seed=0,1", *QUICK]))
+    assert p.mode == "multirun" and len(p.jobs) == 4
+    assert p.subdirs == ["seed=0,variant=classic", "seed=1,variant=classic", "seed=0,variant=tviw",
+                         "seed=1,variant=tviw"]  # Hydra's override_dirname (sorted keys; job.* excluded)
+    assert p.names == p.subdirs
+    # experiment=paper sweeps from config (multirun without -m); the command line wins over its params
+    p = R.plan(R.parse_args(["experiment=paper", "seed=3,4", "pso.particles=6", "pso.iterations=2"]))
+    assert p.mode == "multirun" and len(p.jobs) == 8
+    assert "layout=paper,pso.iterations=2,pso.particles=6,seed=3,variant=classic" in p.subdirs
+    p = R.plan(R.parse_args([*QUICK, "seed=2"]))
+    assert p.mode == "run" and p.subdirs == [""] and p.names == ["the run"]
+
+
+# --------------------------------------------------------------------------- the summary
+
+
+def test_number_formatting():
+    assert sm.num(40.800000000000004, ".1f") == "40.8" and sm.qty(40.800000000000004, "s", ".1f") == "40.8 s"
+    for missing in (None, float("nan"), float("inf"), "x", True):
+        assert sm.num(missing) == "-" and sm.qty(missing, "s") == "-"
+    assert sm.num(3, "d") == "3" and sm.num(3.0, "d") == "3"
+
+
+def test_every_status_is_explained_and_ok_is_not_one():
+    assert set(STATUS) | {"failed", "incomplete"} == set(sm.STATUS_MEANING)
+    assert "ok" not in sm.STATUS_MEANING
+    assert (sm.SUMMARY, sm.RECORDING) == (tk.SUMMARY, tk.RECORDING)
+
+
+def test_render_of_a_sweep_with_every_kind_of_job(tmp_path):
+    def job(name, **s):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / tk.SUMMARY).write_text(__import__("json").dumps(s))
+
+    job("a", variant="classic", seed=0, layout="paper", status="timeout", J=123.456789, final_error_m=16.25,
+        wall_time_s=2.04, complete=True, error=None)
+    job("b", variant="de", seed=1, layout="dense", status="failed", J=None, final_error_m=None, wall_time_s=0.01,
+        complete=False, error="RuntimeError: could not place obstacle 22")
+    (tmp_path / "c" / ".hydra").mkdir(parents=True)  # killed before its summary
+    rows = sm.job_rows(tmp_path, ["a", "b", "c"])
+    text = sm.render(rows, tmp_path, "multirun")
+    assert "3 job(s): 1 timeout, 1 failed, 1 incomplete" in text
+    assert re.search(r"a\s+classic\s+0\s+paper\s+timeout\s+123\.457\s+16\.2 m\s+2\.0 s", text)
+    assert re.search(r"b\s+de\s+1\s+dense\s+failed\s+-\s+-\s+0\.0 s", text)
+    assert "b: RuntimeError: could not place obstacle 22" in text and "c: no summary.json" in text
+    assert "timeout = no failure, but the horizon" in text
+    assert f"python -m pso_payload.runs {tmp_path}" in text and "--out reports/NAME" in text
+    assert "pso_payload.view" not in text  # nothing was recorded
+    assert not re.search(r"\bok\b", text)
+    assert sm.failure_line(rows) == "pso_payload.run: 2 of 3 job(s) failed: b (failed); c (incomplete)"
+    assert [r["job"] for r in sm.job_rows(tmp_path, None)] == ["a", "b", "c"]  # unknown subdirs: found by scanning
+
+
+@pytest.mark.parametrize("launcher", ["basic", "joblib"])
+def test_a_sweep_with_a_failed_job_goes_on_prints_the_summary_and_exits_1(tmp_path, launcher):
+    d = tmp_path / "sweep"
+    extra = ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"] if launcher == "joblib" else []
+    p = cli(["-m", "layout.n_static=14,200", "layout.max_tries=50", *QUICK, "job.record=true", f"hydra.sweep.dir={d}",
+             *extra], tmp_path)
+    assert p.returncode == 1, p.stderr[-3000:]
+    good, bad = "layout.max_tries=50,layout.n_static=14", "layout.max_tries=50,layout.n_static=200"
+    assert tk.read_json(d / good / tk.SUMMARY)["complete"] is True  # the other job went on
+    out = p.stdout[p.stdout.index("== pso_payload.run: sweep"):]
+    assert out.startswith("== pso_payload.run: sweep sweep: 2 job(s): 1 reached, 1 failed")
+    assert re.search(rf"{re.escape(good)}\s+classic\s+0\s+paper\s+reached\s+\d", out)
+    assert re.search(rf"{re.escape(bad)}\s+classic\s+0\s+paper\s+failed\s+-", out)
+    assert f"failed (1):\n  {bad}: RuntimeError: random_layout('paper'): could not place obstacle" in out
+    assert "reached = the payload settled at the target" in out
+    for cmd in ("python -m pso_payload.runs sweep", "python -m pso_payload.report sweep --out reports/NAME",
+                f"python -m pso_payload.view sweep/{good}"):
+        assert cmd in out
+    assert f"pso_payload.run: 1 of 2 job(s) failed: {bad} (failed)" in p.stderr
+    log = p.stdout + p.stderr
+    done = re.search(r"done: classic seed=0 layout=paper: J=\S+ status=reached settling=\d+\.\d s, final error "
+                     r"[\d.e-]+ m, wall \d+\.\d s", log)
+    assert done, log[-3000:]
+    assert "failed: classic seed=0 layout=paper: RuntimeError" in log
+    assert not re.search(r"\d\.\d{9,}", log), "unformatted float in a log line"
+    assert not re.search(r"\bok\b", out)
+
+
+def test_a_single_run_prints_its_summary_and_a_failed_one_exits_1(tmp_path):
+    p = cli([*QUICK, "variant=de", "hydra.run.dir=good"], tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    out = p.stdout[p.stdout.index("== pso_payload.run: run good: 1 job(s)"):]
+    assert re.search(r"de\s+0\s+paper\s+(reached|timeout|collision|diverged|stuck)\s+\d", out)
+    assert "python -m pso_payload.report good --out reports/NAME" in out
+    p = cli([*QUICK, "layout.n_static=200", "layout.max_tries=50", "hydra.run.dir=bad"], tmp_path)
+    assert p.returncode == 1
+    assert "== pso_payload.run: run bad: 1 job(s): 1 failed" in p.stdout and "could not place obstacle" in p.stdout
+    assert "pso_payload.run: 1 of 1 job(s) failed" in p.stderr
+    assert tk.read_json(tmp_path / "bad" / tk.SUMMARY)["status"] == "failed"
