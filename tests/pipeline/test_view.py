@@ -1,0 +1,226 @@
+"""``python -m pso_payload.view``: finds the recordings, serves the viewer page and the recordings (with their
+blueprint) on 127.0.0.1 only, stops cleanly on Ctrl-C / SIGTERM / the parent's death; in headless Chromium
+(Debian's ``chromium`` + Playwright, skipped where either is missing) the viewer starts without console errors
+and reads the recordings from our server."""
+
+from __future__ import annotations
+
+import os
+import re
+import select
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+from urllib.parse import unquote, urlparse
+
+import pytest
+
+from pso_payload.pipeline import config as C
+from pso_payload.pipeline import job as J
+from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline import view as V
+
+READ = "/rerun.sdk_comms.v1alpha1.MessageProxyService/ReadMessages"  # what the web viewer calls (gRPC-web)
+
+
+@pytest.fixture(scope="module")
+def jobs(tmp_path_factory):
+    """A sweep directory with two recorded quick jobs."""
+    root = tmp_path_factory.mktemp("view")
+    for seed in (0, 1):
+        s = J.run_job(C.compose(["experiment=quick", "job.progress=false", f"seed={seed}"]), root / f"seed={seed}")
+        assert s["complete"], s["error"]
+    return root
+
+
+def start(args, cwd) -> tuple[subprocess.Popen, dict]:
+    """Start the view CLI; wait for its instructions; return the process and the parsed URL and ports."""
+    proc = subprocess.Popen([sys.executable, "-m", "pso_payload.view", *args], cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    out, deadline = "", time.monotonic() + 60
+    while "Ctrl-C" not in out and time.monotonic() < deadline and proc.poll() is None:
+        if select.select([proc.stdout], [], [], 0.5)[0]:
+            out += os.read(proc.stdout.fileno(), 65536).decode()
+    assert "Ctrl-C" in out, (out, proc.stderr.read().decode() if proc.poll() is not None else "")
+    url = re.search(r"open:\s+(\S+)", out).group(1)
+    grpc = urlparse(unquote(url.split("?url=")[1]))
+    return proc, {"url": url, "web": urlparse(url).port, "grpc": grpc.port, "text": out}
+
+
+def rerun_pids(port: int) -> list[int]:
+    """Processes whose command line serves on this web port (the rerun child)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        try:
+            cmd = (d / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"--serve-web" in cmd and str(port).encode() in cmd:
+            pids.append(int(d.name))
+    return pids
+
+
+def loopback_only(port: int) -> bool:
+    """Every listening socket on ``port`` is bound to 127.0.0.1 (from /proc/net/tcp and tcp6)."""
+    addrs = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            if state == "0A" and int(local.rsplit(":", 1)[1], 16) == port:  # 0A = LISTEN
+                addrs.append(local.rsplit(":", 1)[0])
+    return bool(addrs) and all(a == "0100007F" for a in addrs)
+
+
+def read_stream(port: int, seconds: float = 8.0, enough: int = 1_500_000) -> bytes:
+    """Read the gRPC-web stream the viewer reads (an empty ReadMessagesRequest) for a while."""
+    req = urllib.request.Request(f"http://127.0.0.1:{port}{READ}", data=b"\x00\x00\x00\x00\x00", method="POST",
+                                 headers={"content-type": "application/grpc-web+proto", "x-grpc-web": "1"})
+    data = b""
+    end = time.monotonic() + seconds
+    with urllib.request.urlopen(req, timeout=seconds) as r:
+        assert r.status == 200 and r.headers["content-type"].startswith("application/grpc-web")
+        try:
+            while len(data) < enough and time.monotonic() < end:
+                chunk = r.read1(1 << 16)
+                if not chunk:
+                    break
+                data += chunk
+        except (TimeoutError, socket.timeout):
+            pass
+    return data
+
+
+def stop(proc: subprocess.Popen, sig=signal.SIGINT) -> tuple[int, str]:
+    proc.send_signal(sig)
+    out, _ = proc.communicate(timeout=20)
+    return proc.returncode, out.decode()
+
+
+# --------------------------------------------------------------------------- finding recordings
+
+
+def test_find_recordings(jobs, tmp_path):
+    both = [jobs / "seed=0" / tk.RECORDING, jobs / "seed=1" / tk.RECORDING]
+    assert V.find_recordings([jobs]) == [p.resolve() for p in both]
+    assert V.find_recordings([jobs / "seed=1"]) == [both[1].resolve()]
+    assert V.find_recordings([both[0], jobs]) == [p.resolve() for p in both]  # no duplicates
+    with pytest.raises(V.ViewError, match="no such"):
+        V.find_recordings([tmp_path / "nope"])
+    with pytest.raises(V.ViewError, match="job.record=false"):
+        V.find_recordings([tmp_path])
+    assert V.RECORDING == tk.RECORDING
+
+
+def test_url_and_command_bind_to_localhost():
+    assert V.viewer_url(9090, 9876) == "http://localhost:9090/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A9876%2Fproxy"
+    cmd = V.command([Path("a.rrd")], 9090, 9876)
+    assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and "--serve-web" in cmd
+    assert cmd[cmd.index("--web-viewer-port") + 1] == "9090" and cmd[cmd.index("--port") + 1] == "9876"
+
+
+# --------------------------------------------------------------------------- the server
+
+
+def test_serves_the_page_and_the_recordings_then_stops_on_ctrl_c(jobs):
+    proc, s = start([str(jobs), "--web-port", "0", "--grpc-port", "0"], jobs)
+    try:
+        assert "serving 2 recording(s)" in s["text"]
+        assert f"ssh -N -L {s['web']}:localhost:{s['web']} -L {s['grpc']}:localhost:{s['grpc']}" in s["text"]
+        with urllib.request.urlopen(f"http://127.0.0.1:{s['web']}/", timeout=10) as r:
+            page = r.read().decode()
+        assert r.status == 200 and "re_viewer.js" in page
+        with urllib.request.urlopen(f"http://127.0.0.1:{s['web']}/re_viewer.js", timeout=10) as r:
+            assert r.status == 200 and len(r.read()) > 10_000
+        assert loopback_only(s["web"]) and loopback_only(s["grpc"])
+        data = read_stream(s["grpc"])
+        for seed in (0, 1):  # both recordings (recording id = config hash), their entities and blueprint tabs
+            chash = tk.read_json(jobs / f"seed={seed}" / tk.SUMMARY)["config_hash"]
+            assert chash.encode() in data, seed
+        for text in (b"world/quadrotor", b"world/cable", b"optimiser/fitness", b"Flight", b"Optimiser"):
+            assert text in data, text
+        pids = rerun_pids(s["web"])
+        assert len(pids) == 1
+    finally:
+        code, out = stop(proc)
+    assert code == 0 and "stopped" in out
+    assert not rerun_pids(s["web"]), "the rerun process outlived the view command"
+    assert not loopback_only(s["web"])  # nothing listens any more
+
+
+def test_sigterm_and_a_killed_parent_leave_no_process(jobs):
+    proc, s = start([str(jobs / "seed=0"), "--web-port", "0", "--grpc-port", "0"], jobs)
+    code, _ = stop(proc, signal.SIGTERM)
+    assert code == 0 and not rerun_pids(s["web"])
+    proc, s = start([str(jobs / "seed=0"), "--web-port", "0", "--grpc-port", "0"], jobs)
+    assert rerun_pids(s["web"])
+    proc.kill()  # SIGKILL: no handler runs; the child gets SIGTERM from the kernel (PR_SET_PDEATHSIG)
+    proc.wait()
+    deadline = time.monotonic() + 10
+    while rerun_pids(s["web"]) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not rerun_pids(s["web"])
+
+
+def test_a_port_in_use_is_an_error_naming_it(jobs):
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        p = subprocess.run([sys.executable, "-m", "pso_payload.view", str(jobs), "--web-port", str(port),
+                            "--grpc-port", "0"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and str(port) in p.stderr and "--web-port" in p.stderr
+    p = subprocess.run([sys.executable, "-m", "pso_payload.view", str(jobs / "nope")], capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 2 and "no such" in p.stderr
+
+
+# --------------------------------------------------------------------------- a real browser
+
+
+def chromium() -> str | None:
+    return os.environ.get("PSO_PAYLOAD_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def test_the_viewer_starts_in_headless_chromium(jobs):
+    sync_api = pytest.importorskip("playwright.sync_api", reason="Playwright not installed (pip install playwright)")
+    exe = chromium()
+    if not exe:
+        pytest.skip("no Chromium (apt-get install chromium, or set PSO_PAYLOAD_CHROMIUM)")
+    proc, s = start([str(jobs), "--web-port", "0", "--grpc-port", "0"], jobs)
+    errors, console, external, reads = [], [], [], []
+    try:
+        with sync_api.sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=exe, args=["--no-sandbox", "--enable-unsafe-swiftshader"])
+            page = browser.new_page(viewport={"width": 1280, "height": 800})
+
+            def route(r):  # nothing leaves the machine: the viewer's telemetry, fonts and version check get 204
+                if urlparse(r.request.url).hostname in ("127.0.0.1", "localhost"):
+                    r.continue_()
+                else:
+                    external.append(r.request.url)
+                    r.fulfill(status=204, body="")
+
+            page.route("**/*", route)
+            page.on("console", lambda m: console.append((m.type, m.text)))
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("response", lambda r: reads.append(r.status) if r.url.endswith(READ) else None)
+            page.goto(s["url"])
+            connected = f"port: {s['grpc']}"
+            deadline = time.monotonic() + 90
+            while time.monotonic() < deadline and not (reads and any("Streaming messages from gRPC" in t and connected
+                                                                     in t for _, t in console)):
+                page.wait_for_timeout(250)
+            page.wait_for_timeout(2000)  # errors while it loads the recordings would show up here
+            browser.close()
+    finally:
+        stop(proc)
+    assert reads and all(code == 200 for code in reads), "the viewer did not read the recordings from our server"
+    assert any("Streaming messages from gRPC" in t for _, t in console)
+    assert not errors, errors
+    bad = [t for kind, t in console if kind == "error"]
+    assert not bad, (bad[:5], external)
