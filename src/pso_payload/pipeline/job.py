@@ -12,10 +12,8 @@ is simply redone. A failing job (invalid value, infeasible layout, ...) writes a
 
 from __future__ import annotations
 
-import functools
 import logging
 import os
-import subprocess
 import sys
 import time
 import traceback
@@ -28,7 +26,7 @@ import rerun  # noqa: F401  # ~0.3 s import: process start-up (once per worker),
 from omegaconf import DictConfig
 
 from .. import __version__
-from . import recording
+from . import provenance, recording
 from . import tracking as tk
 from .config import ConfigError, JobSpec, build, config_hash
 from .summary import job_name, num, qty
@@ -72,30 +70,10 @@ def configure_threads(requested: int | None = None) -> tuple[int, str]:
     return n, source
 
 
-@functools.lru_cache(maxsize=1)
 def git_commit() -> str | None:
-    """HEAD of the repository this package is imported from (editable installs), else None.
-
-    ``<sha>-dirty`` when tracked code or configs (src/, conf/, pyproject.toml) differ from HEAD.
-    """
-    here = Path(__file__).resolve().parent
-    try:
-        top = subprocess.run(["git", "-C", str(here), "rev-parse", "--show-toplevel"], capture_output=True,
-                             text=True, timeout=5)
-        if top.returncode != 0:
-            return None
-        root = Path(top.stdout.strip())
-        if not (root / "pyproject.toml").is_file() or "pso-payload" not in (root / "pyproject.toml").read_text():
-            return None  # an unrelated repository around an installed copy
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=5)
-        if head.returncode != 0 or not head.stdout.strip():
-            return None
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--",
-                                "src", "conf", "pyproject.toml"], capture_output=True, text=True, timeout=5)
-        return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return None
+    """The commit of the running code (``provenance.source_commit``): the git checkout's HEAD (``-dirty`` when
+    src/, conf/ or pyproject.toml differ from it), else the commit recorded when the package was built, else None."""
+    return provenance.source_commit()
 
 
 # --------------------------------------------------------------------------- resume
