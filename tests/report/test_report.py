@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+import warnings
 import shutil
 import subprocess
 import sys
@@ -21,6 +23,7 @@ from scipy import stats as sps
 
 from pso_payload.report import build as rp
 from pso_payload.report import stats as rs
+from pso_payload.report import text as rt
 
 RUN = [sys.executable, "-m", "pso_payload.run", "-m", "experiment=quick", "job.record=false", "job.progress=false"]
 FIGS = tuple(f"{f}_{lay}" for lay in ("paper", "sparse")
@@ -79,8 +82,9 @@ def test_table_values_equal_the_summaries(sweep, report):
         assert res.loc[key, "J_median"] == pytest.approx(float(np.median(g["J"])), rel=1e-12)
         assert f"{np.median(g['J']):.1f}" in md
         assert res.loc[key, "n"] == len(g)
-        assert res.loc[key, "collisions"] == int((g["status"] == "collision").sum())
-        assert res.loc[key, "wall_time_s_total"] == pytest.approx(g["wall_time_s"].sum(), rel=1e-12)
+        for status in ("reached", "timeout", "collision", "diverged", "stuck", "swing"):  # counted separately
+            assert res.loc[key, status] == int((g["status"] == status).sum()), status
+        assert res.loc[key, list(rp.FLIGHT_STATUSES)].sum() == len(g)
         k = pd.DataFrame(list(g["gains"]))
         for name in rp.GAINS:
             assert gains.loc[key, f"{name}_mean"] == pytest.approx(k[name].mean(), rel=1e-12)
@@ -114,7 +118,15 @@ def test_readme_shows_every_figure_and_table_and_the_code_version(sweep, report)
     for stem in TABLES:
         assert f"({stem}.csv)" in readme and f"({stem}.tex)" in readme
     commits = {s["git_commit"] for s in _summaries(sweep) if s["complete"]}
-    assert all(c in readme for c in commits)
+    prov = (out / "PROVENANCE.md").read_text()
+    assert all(c in prov for c in commits) and "(PROVENANCE.md)" in readme
+    walls = pd.read_csv(out / "provenance.csv")
+    done = [s for s in _summaries(sweep) if s["complete"]]
+    assert sorted(walls["wall_time_s"]) == pytest.approx(sorted(s["wall_time_s"] for s in done), rel=1e-12)
+    for status in ("reached", "timeout", "collision", "diverged", "stuck", "swing"):
+        assert status in (out / "results.md").read_text()  # each counted, and its meaning given
+    assert "timeout = no failure, but the horizon" in readme
+    assert not re.search(r"\bok\b|\bnan\b", readme, re.I)
     assert "not reproduced" in readme or "reproduced" in readme  # gain sentence generated
     assert "n/a (n = 2)" in readme  # two seeds: too few for a test, said so
 
@@ -170,6 +182,64 @@ def test_rebuild_replaces_the_old_report(sweep, tmp_path):
     (out / "stale.png").write_text("from an older report")
     rp.build_report([sweep / "sweep"], out)
     assert not (out / "stale.png").exists() and (out / "README.md").is_file()
+
+
+def _all_files(d: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def test_the_report_is_reproducible_byte_for_byte_apart_from_its_provenance(sweep, tmp_path, monkeypatch):
+    src = tmp_path / "jobs"
+    for d in ("sweep", "failed"):
+        shutil.copytree(sweep / d, src / d)
+    monkeypatch.chdir(tmp_path)  # job paths in the report are relative to the working directory
+    rp.build_report([Path("jobs/sweep"), Path("jobs/failed")], tmp_path / "a")
+    rp.build_report([Path("jobs/sweep"), Path("jobs/failed")], tmp_path / "b")
+    a, b = _all_files(tmp_path / "a"), _all_files(tmp_path / "b")
+    assert a == b  # same job files, same report: every file, the provenance block included
+    for p in src.rglob("summary.json"):  # the same results again, from other code and with other wall times
+        s = json.loads(p.read_text())
+        s.update(wall_time_s=(s.get("wall_time_s") or 0) * 1.7 + 3.0, git_commit="f" * 40 + "-dirty")
+        p.write_text(json.dumps(s))
+    rp.build_report([Path("jobs/sweep"), Path("jobs/failed")], tmp_path / "c")
+    c = _all_files(tmp_path / "c")
+    provenance = {"PROVENANCE.md", "provenance.csv"}
+    assert set(a) == set(c) and provenance <= set(a)
+    changed = sorted(name for name in a if a[name] != c[name])
+    assert changed == sorted(provenance), changed
+    assert "f" * 40 + "-dirty" in c["PROVENANCE.md"].decode()
+
+
+def test_one_seed_per_variant_and_unknown_commits(sweep, tmp_path, monkeypatch):
+    src = tmp_path / "one"
+    for d in ("seed=0,variant=classic", "seed=0,variant=sapso"):
+        shutil.copytree(sweep / "sweep" / d, src / d)
+    for p in src.rglob("summary.json"):  # as written by a non-editable install without a recorded commit
+        s = json.loads(p.read_text())
+        s["git_commit"] = None
+        p.write_text(json.dumps(s))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # e.g. numpy's "All-NaN slice encountered"
+        rp.build_report([src], tmp_path / "rep")
+    text = (tmp_path / "rep" / "README.md").read_text() + (tmp_path / "rep" / "PROVENANCE.md").read_text()
+    assert "at commit `unknown` (2 jobs)" in text and not re.search(r"\bnan\b", text, re.I)
+
+
+def test_fig3_claims_are_checked_one_by_one():
+    fin = {"classic": 30.0, "tviw": 10.0, "sapso": 20.0}
+    text = rt.fig3_claims(fin, ["classic", "tviw", "sapso"])
+    assert text == ("classic PSO ends highest among the PSO variants (as the paper says); SAPSO does not end lowest "
+                    "(PSO-TVIW does) (unlike the paper): one of the two claims holds")
+    assert rt.fig3_claims({"classic": 30.0, "tviw": 20.0, "sapso": 10.0}, ["classic", "tviw", "sapso"]).endswith(
+        "both claims hold")
+    assert rt.fig3_claims({"classic": 5.0, "tviw": 20.0, "sapso": 10.0}, ["classic", "tviw", "sapso"]).endswith(
+        "neither claim holds")
+    assert "matches" not in text
+
+
+def test_significant_digits():
+    assert [rp.sig(x) for x in (0.000123456, 0.0, 0.012345, 12.345, 4567.8, float("nan"))] == [
+        "0.000123", "0", "0.0123", "12.3", "4568", "–"]
 
 
 # --------------------------------------------------------------------------- statistics

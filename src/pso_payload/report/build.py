@@ -9,9 +9,14 @@ renamed into place, so a failed report never leaves a half-written one):
   for one representative seed per variant (the median-J seed), fixed obstacles grey, moving ones
   at their initial (pink) and final (purple) positions; ``fig5_payload_error_<layout>`` and
   ``fig6_quad_error_<layout>``: position error in x, y, z against time. PNG and PDF.
-* tables ``gains``, ``results``, ``stats``, ``jobs`` and ``not_used`` as Markdown, CSV and LaTeX;
+* tables ``gains``, ``results`` (every final-flight status counted: reached, timeout, collision,
+  diverged, stuck, swing), ``stats``, ``jobs`` and ``not_used`` as Markdown, CSV and LaTeX;
 * ``README.md``: every figure and table with text generated from the numbers (what matches the
-  paper, what does not) and the code version the jobs came from.
+  paper, what does not);
+* ``PROVENANCE.md`` and ``provenance.csv``: what changes between two runs of the same experiment
+  (the code commits of the report and of the jobs, the jobs' wall times). Every other file is
+  reproducible byte for byte from the same results (tests/report/test_report.py), so a committed
+  report only changes where its results do.
 
 Jobs: every ``summary.json`` under the given directories; a job directory (Hydra's ``.hydra/``)
 without one, a failed job (``complete: false``), a complete job with a missing output file, a
@@ -25,7 +30,6 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -33,6 +37,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
+from ..pipeline.provenance import source_commit
 from .figures import fig3, fig4, fig_errors
 from .inputs import (  # noqa: F401  (file names and errors re-exported for callers)
     CONVERGENCE, GAINS, GRAZE_M, LABEL, OBSTACLES, ORDER, PAPER_GAINS, SETTLE_BAND_M, SUMMARY, TRAJECTORY, Inputs, Job,
@@ -40,8 +45,8 @@ from .inputs import (  # noqa: F401  (file names and errors re-exported for call
 )
 from .text import narrative_gains, narrative_layout, narrative_stats
 from .tables import (  # noqa: F401  (markdown, latex re-exported)
-    fmt, gains_table, jobs_frame, latex, markdown, representative, results_table, show_gains, show_results,
-    show_stats, stats_table, write_table,
+    FLIGHT_STATUSES, STATUS_LEGEND, fmt, gains_table, jobs_frame, latex, markdown, representative, results_table, show_gains,
+    show_results, show_stats, show_wall_times, sig, stats_table, wall_times, write_table,
 )
 
 
@@ -55,13 +60,7 @@ def _same_obstacles(jobs: list[Job]) -> bool:
                for j in jobs[1:])
 
 
-def _git_commit() -> str | None:
-    try:
-        p = subprocess.run(["git", "-C", str(Path(__file__).resolve().parent), "rev-parse", "HEAD"],
-                           capture_output=True, text=True, timeout=5)
-        return p.stdout.strip() or None if p.returncode == 0 else None
-    except (OSError, subprocess.SubprocessError):
-        return None
+PROVENANCE = "PROVENANCE.md"
 
 
 def build_report(roots, out) -> dict:
@@ -84,18 +83,30 @@ def build_report(roots, out) -> dict:
     return info
 
 
+def _cell(v) -> str:
+    """A table cell for people: '–' for a missing value, 5 for 5.0."""
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "–"
+    return str(int(v)) if isinstance(v, float) and v.is_integer() else str(v)
+
+
+def _commits(df: pd.DataFrame) -> pd.Series:
+    return df["git_commit"].map(lambda c: c if isinstance(c, str) and c else "unknown")
+
+
 def _write(inp: Inputs, out: Path) -> dict:
     df = jobs_frame(inp) if inp.jobs else pd.DataFrame(columns=["layout", "variant", "seed", "J"])
     md: list[str] = ["# pso-payload report", ""]
     md += [f"Built by `python -m pso_payload.report {' '.join(rel_path(r) for r in inp.roots)}` from the jobs' files only "
-           f"(no simulation rerun). Report code: pso-payload {__version__}, commit {_git_commit() or 'unknown'}.", ""]
+           "(no simulation rerun). Which code made the jobs and this report, and how long the jobs took, is in "
+           f"[{PROVENANCE}]({PROVENANCE}); every other file here is the same byte for byte when the same results are "
+           "reported again.", ""]
     if len(df):
-        ver = df.groupby(["package_version", "git_commit"], dropna=False).size()
-        md += ["**Code version of the jobs:** " + "; ".join(f"pso-payload {v} at commit `{c}` ({n} jobs)"
-                                                             for (v, c), n in ver.items())
-               + ((" **(mixed code versions: jobs resume by config hash, not by commit; delete the sweep directory to rerun "
-                  "everything on one commit)**") if len(ver) > 1 else "")
-               + ".", ""]
+        ver = df.assign(git_commit=_commits(df)).groupby(["package_version", "git_commit"], dropna=False).size()
+        if len(ver) > 1:
+            md += [f"**Mixed code versions:** the jobs come from {len(ver)} code versions (see {PROVENANCE}); jobs "
+                   "resume by config hash, not by commit: delete the sweep directory to rerun everything on one commit.",
+                   ""]
         budget = df.groupby(["particles", "iterations", "dt_s", "horizon_s"], dropna=False).size()
         md += ["**Budget:** " + "; ".join(f"{p} particles x {i} iterations, dt {d} s, horizon {h} s ({n} jobs)"
                                           for (p, i, d, h), n in budget.items())
@@ -111,7 +122,7 @@ def _write(inp: Inputs, out: Path) -> dict:
         gains = gains_table(df)
         stats = stats_table(df)
         tables = [("results", res, show_results(res), "Results per layout and variant (final flight of the best gains; "
-                   "median over seeds, IQR = 25th - 75th percentile)."),
+                   "median over seeds, IQR = 25th - 75th percentile). " + STATUS_LEGEND),
                   ("gains", gains, show_gains(gains), "Optimised gains per variant (mean ± std over seeds) and the "
                    "paper's §IV values."),
                   ("stats", stats, show_stats(stats) if len(stats) else stats,
@@ -146,7 +157,7 @@ def _write(inp: Inputs, out: Path) -> dict:
                 md += [f"![{cap}]({name}.png)", "", f"*{cap}* ([PDF]({name}.pdf))", ""]
         md += ["## Summary against the paper", "", *narrative_gains(gains), *narrative_stats(stats), ""]
     job_cols = ["layout", "variant", "seed", "status", "J", "settling_time_s", "min_clearance_m", "max_swing_rad",
-                "final_error_m", "wall_time_s", *GAINS, "git_commit", "path"]
+                "final_error_m", *GAINS, "path"]
     jobs_num = df[[c for c in job_cols if c in df]] if len(df) else df
     jobs_shown = jobs_num.copy()
     for c in jobs_shown.columns:
@@ -154,7 +165,7 @@ def _write(inp: Inputs, out: Path) -> dict:
             jobs_shown[c] = [fmt(x, ".6g") for x in jobs_shown[c]]
     nu = pd.DataFrame(inp.not_used, columns=["kind", "layout", "variant", "seed", "path", "reason"])
     tables += [("jobs", jobs_num, jobs_shown, "Every job used (values as in its summary.json)."),
-               ("not_used", nu, nu, "Jobs not used: missing, failed, incomplete outputs or duplicates.")]
+               ("not_used", nu, nu.map(_cell), "Jobs not used: missing, failed, incomplete outputs or duplicates.")]
     md += ["## Tables", ""]
     for stem, num, shown, cap in tables:
         body = write_table(out, stem, num, shown, cap)
@@ -162,7 +173,30 @@ def _write(inp: Inputs, out: Path) -> dict:
         md += [f"### {stem}", "", cap + f" ([CSV]({stem}.csv), [LaTeX]({stem}.tex))", "",
                body if len(shown) else "(none)\n", ""]
     (out / "README.md").write_text("\n".join(md))
+    write_provenance(out, inp, df)
     return {"jobs": len(df), "not_used": len(inp.not_used), **written}
+
+
+def write_provenance(out: Path, inp: Inputs, df: pd.DataFrame) -> None:
+    """PROVENANCE.md and provenance.csv: what changes between two runs of the same experiment (code commits, wall
+    times), kept out of the other files so that those are reproducible byte for byte."""
+    md = ["# Provenance", "", "What differs between two runs of the same experiment; the other files of this report "
+          "are identical byte for byte when the same results are reported again.", "",
+          f"Report code: pso-payload {__version__}, commit `{source_commit() or 'unknown'}`.", ""]
+    cols = ["path", "layout", "variant", "seed", "package_version", "git_commit", "wall_time_s"]
+    jobs = df[[c for c in cols if c in df]].copy() if len(df) else pd.DataFrame(columns=cols)
+    if len(df):
+        jobs["git_commit"] = _commits(df)
+        ver = jobs.groupby(["package_version", "git_commit"], dropna=False).size()
+        md += ["Code version of the jobs: " + "; ".join(f"pso-payload {v} at commit `{c}` ({n} jobs)"
+                                                       for (v, c), n in ver.items()) + ".", ""]
+        walls = wall_times(df)
+        md += ["## Wall time", "", "Per job, as measured by the job (`wall_time_s` in its summary.json), on whatever "
+               "machine and load it ran.", "", markdown(show_wall_times(walls)), ""]
+    shown = jobs.assign(wall_time_s=[fmt(x, ".2f") for x in jobs["wall_time_s"]]) if len(jobs) else jobs
+    md += ["## Jobs", "", markdown(shown) if len(shown) else "(none)\n", ""]
+    jobs.to_csv(out / "provenance.csv", index=False)
+    (out / PROVENANCE).write_text("\n".join(md))
 
 
 def main(argv=None) -> int:

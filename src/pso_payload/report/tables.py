@@ -7,8 +7,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..pipeline.summary import STATUS_MEANING
 from . import stats as rs
 from .inputs import GAINS, LABEL, PAPER_GAINS, Inputs, rel_path, layouts_of, variants_of
+
+# how a final flight ended, in the results table (sim.settings.STATUS without "pruned": a recorded
+# re-flight is never bounded)
+FLIGHT_STATUSES = ("reached", "timeout", "collision", "diverged", "stuck", "swing")
+STATUS_LEGEND = "Statuses of the final flights: " + "; ".join(f"{s} = {STATUS_MEANING[s]}" for s in FLIGHT_STATUSES) + "."
 
 
 # --------------------------------------------------------------------------- per-job table and aggregates
@@ -58,12 +64,18 @@ def results_table(df: pd.DataFrame, not_used: list[dict]) -> pd.DataFrame:
                 "min_clearance_m_min": float(g["min_clearance_m"].min()),
                 "max_swing_deg_median": math.degrees(_nanmedian(g["max_swing_rad"])),
                 "final_error_m_median": _nanmedian(g["final_error_m"]),
-                "reached": int(st.get("reached", 0)), "timeout": int(st.get("timeout", 0)),
-                "collisions": int(st.get("collision", 0)),
-                "diverged": int(st.get("diverged", 0)), "stuck": int(st.get("stuck", 0)),
+                **{name: int(st.get(name, 0)) for name in FLIGHT_STATUSES},
                 "failed_or_missing_jobs": int(((failed.layout == lay) & (failed.variant == var)).sum()),
-                "wall_time_s_median": _nanmedian(g["wall_time_s"]), "wall_time_s_total": float(g["wall_time_s"].sum()),
             })
+    return pd.DataFrame(rows)
+
+
+def wall_times(df: pd.DataFrame) -> pd.DataFrame:
+    """Wall time per layout and variant (median, total): provenance, not a result (it changes every run)."""
+    rows = [{"layout": lay, "variant": var, "n": len(g), "wall_time_s_median": _nanmedian(g["wall_time_s"]),
+             "wall_time_s_total": float(g["wall_time_s"].sum())}
+            for lay in layouts_of(df) for var in variants_of(df[df.layout == lay])
+            for g in [df[(df.layout == lay) & (df.variant == var)]]]
     return pd.DataFrame(rows)
 
 
@@ -109,6 +121,17 @@ def fmt(x, spec: str) -> str:
     return format(x, spec)
 
 
+def sig(x, digits: int = 3) -> str:
+    """``digits`` significant digits without an exponent for metre-scale values (0.000123, 12.3, 4570)."""
+    if x is None or not math.isfinite(float(x)):
+        return "–"
+    x = float(x)
+    if x == 0:
+        return "0"
+    decimals = max(0, digits - 1 - math.floor(math.log10(abs(x))))
+    return f"{x:.{decimals}f}"
+
+
 def markdown(df: pd.DataFrame) -> str:
     cells = [[str(c) for c in df.columns]] + [[str(v).replace("|", "\\|") for v in r] for r in df.itertuples(index=False)]
     line = lambda r: "| " + " | ".join(r) + " |"  # noqa: E731
@@ -145,15 +168,19 @@ def show_results(t: pd.DataFrame) -> pd.DataFrame:
         "J IQR": [f"{fmt(a, '.1f')} – {fmt(b, '.1f')}" for a, b in zip(t.J_q25, t.J_q75)],
         "settling [s]": [fmt(x, ".2f") + (f" ({k} not settled)" if k else "") for x, k in zip(t.settling_time_s_median,
                                                                                                t.not_settled)],
-        "min clearance [m] (median / min)": [f"{fmt(a, '.3f')} / {fmt(b, '.3f')}"
+        "min clearance [m] (median / min)": [f"{sig(a)} / {sig(b)}"
                                              for a, b in zip(t.min_clearance_m_median, t.min_clearance_m_min)],
         "max swing [deg]": [fmt(x, ".1f") for x in t.max_swing_deg_median],
-        "final error [m]": [fmt(x, ".3f") for x in t.final_error_m_median],
-        "collisions": t.collisions, "diverged / stuck": [f"{a} / {b}" for a, b in zip(t.diverged, t.stuck)],
+        "final error [m]": [sig(x) for x in t.final_error_m_median],
+        **{name: t[name] for name in FLIGHT_STATUSES},
         "failed or missing jobs": t.failed_or_missing_jobs,
-        "wall time [s] (median / total)": [f"{fmt(a, '.1f')} / {fmt(b, '.1f')}"
-                                           for a, b in zip(t.wall_time_s_median, t.wall_time_s_total)],
     })
+
+
+def show_wall_times(t: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({"layout": t.layout, "variant": t.variant.map(lambda v: LABEL.get(v, v)), "n": t.n,
+                         "wall time [s] (median / total)": [f"{fmt(a, '.1f')} / {fmt(b, '.1f')}" for a, b in
+                                                            zip(t.wall_time_s_median, t.wall_time_s_total)]})
 
 
 def show_gains(t: pd.DataFrame) -> pd.DataFrame:

@@ -7,6 +7,7 @@ import pandas as pd
 
 from . import stats as rs
 from .inputs import GAINS, GRAZE_M, LABEL, ORDER, PAPER_GAINS, SETTLE_BAND_M
+from .tables import FLIGHT_STATUSES, sig
 
 
 def _names(vs) -> str:
@@ -27,7 +28,7 @@ def _stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) ->
 
 def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats: pd.DataFrame, f3: dict, s5: dict,
                      s6: dict) -> list[str]:
-    lines = []
+    lines = [narrative_statuses(df_lay, res)]
     fin = f3["final_median"]
     order = sorted(fin, key=fin.get)
     spread = (fin[order[-1]] - fin[order[0]]) / abs(fin[order[0]]) if fin[order[0]] else math.nan
@@ -38,12 +39,9 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
     pso = [v for v in ("classic", "tviw", "sapso") if v in fin]
     if "classic" in pso and len(pso) > 1:
         others = [v for v in pso if v != "classic"]
-        higher = all(fin["classic"] > fin[v] for v in others)
         tail = "; ".join(f"classic vs {LABEL[v]}: {_stat_phrase(stats, layout, 'J', 'classic', v)}" for v in others)
-        lines.append(f"  The paper says classic PSO ends with the highest fitness and SAPSO does best. Here classic "
-                     f"{'does' if higher else 'does not'} end highest among the PSO variants"
-                     + (f", and SAPSO {'is' if min(pso, key=fin.get) == 'sapso' else 'is not'} the lowest"
-                        if "sapso" in pso else "") + f" ({'matches' if higher else 'does not match'} the paper). "
+        lines.append("  The paper says classic PSO ends with the highest fitness and SAPSO does best. Here "
+                     + fig3_claims(fin, pso) + ". "
                      + (f"Paired over seeds (final J of the best gains): {tail}." if tail else ""))
     if "de" in fin and pso:
         best_pso = min(pso, key=fin.get)
@@ -57,19 +55,19 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
     if "sapso" in clear and len(clear) > 1:
         closest = min(clear, key=clear.get)
         lines.append("* **Fig. 4.** The paper says SAPSO's path passes closer to the obstacles and ends nearer the "
-                     "target. Median minimum clearance: " + ", ".join(f"{LABEL.get(v, v)} {clear[v]:.3g} m" for v in clear)
+                     "target. Median minimum clearance: " + ", ".join(f"{LABEL.get(v, v)} {sig(clear[v])} m" for v in clear)
                      + f"; SAPSO {'is' if closest == 'sapso' else 'is not'} the closest. Median final payload error: "
-                     + ", ".join(f"{LABEL.get(v, v)} {ferr[v]:.3g} m" for v in ferr)
+                     + ", ".join(f"{LABEL.get(v, v)} {sig(ferr[v])} m" for v in ferr)
                      + f"; SAPSO {'is' if min(ferr, key=ferr.get) == 'sapso' else 'is not'} the smallest. "
                      + f"{grazing} of {len(df_lay)} final flights pass within {GRAZE_M * 100:.0f} cm of an obstacle"
                      + (" (J = int t |e| dt rewards reaching the target early, not clearance)." if grazing else "."))
     for fig, settle, what in (("Fig. 5", s5, "payload"), ("Fig. 6", s6, "quadrotor")):
-        ok = [v for v in settle if all(math.isfinite(settle[v][a]) for a in "xyz")]
-        z_first = [v for v in ok if settle[v]["z"] < min(settle[v]["x"], settle[v]["y"])]
-        per = "; ".join(f"{LABEL.get(v, v)} x {settle[v]['x']:.1f}, y {settle[v]['y']:.1f}, z {settle[v]['z']:.1f} s"
+        settled = [v for v in settle if all(math.isfinite(settle[v][a]) for a in "xyz")]
+        z_first = [v for v in settled if settle[v]["z"] < min(settle[v]["x"], settle[v]["y"])]
+        per = "; ".join(f"{LABEL.get(v, v)} " + ", ".join(f"{a} {_seconds(settle[v][a])}" for a in "xyz")
                         for v in settle)
         lines.append(f"* **{fig}.** Time after which the {what} error stays within {SETTLE_BAND_M} m per axis "
-                     f"(representative seeds; NaN = never): {per}. The paper says z converges faster than x and y: "
+                     f"(representative seeds): {per}. The paper says z converges faster than x and y: "
                      f"true for {len(z_first)} of {len(settle)} variants.")
     st = {v: r.loc[v, "settling_time_s_median"] for v in r.index}
     if "classic" in st and any(v in st for v in ("tviw", "sapso")):
@@ -82,6 +80,37 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
                      + "; ".join(f"{LABEL[v]} vs classic: {_stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
                                  for v in both) + ".")
     return lines
+
+
+def fig3_claims(fin: dict, pso: list[str]) -> str:
+    """Each of the paper's two Fig. 3 claims (classic ends highest, SAPSO lowest) checked on its own."""
+    top, low = max(pso, key=fin.get), min(pso, key=fin.get)
+    claims = [("classic PSO ends highest among the PSO variants" if top == "classic" else
+               f"classic PSO does not end highest ({LABEL.get(top, top)} does)", top == "classic")]
+    if "sapso" in pso:
+        claims.append(("SAPSO ends lowest" if low == "sapso" else
+                       f"SAPSO does not end lowest ({LABEL.get(low, low)} does)", low == "sapso"))
+    text = "; ".join(f"{c} ({'as the paper says' if held else 'unlike the paper'})" for c, held in claims)
+    if len(claims) < 2:
+        return text
+    held = sum(h for _, h in claims)
+    verdict = {2: "both claims hold", 1: "one of the two claims holds", 0: "neither claim holds"}[held]
+    return f"{text}: {verdict}"
+
+
+def _seconds(x: float) -> str:
+    return f"{x:.1f} s" if math.isfinite(x) else "never"
+
+
+def narrative_statuses(df_lay: pd.DataFrame, res: pd.DataFrame) -> str:
+    """How the final flights ended, every status counted (the results table has the same per variant)."""
+    counts = {s: int(res[s].sum()) for s in FLIGHT_STATUSES if s in res}
+    said = ", ".join(f"{n} {s}" for s, n in counts.items() if n) or "none"
+    failures = sum(counts.get(s, 0) for s in ("collision", "diverged", "stuck", "swing"))
+    return (f"* **Final flights** ({len(df_lay)}, one per job): {said}"
+            + (f"; {counts.get('timeout', 0)} ended at the horizon without settling at the target"
+               if counts.get("timeout") else "")
+            + (f"; {failures} failed (penalised in J)" if failures else "") + ".")
 
 
 def _does(yes: list[str], no: list[str]) -> str:
@@ -101,7 +130,8 @@ def narrative_gains(gains: pd.DataFrame) -> list[str]:
     for name, r in (("repulsion gains k_m", ratios_m), ("attraction gains k_t", ratios_t)):
         text.append(f"our mean {name} are {r.min():.2g} to {r.max():.2g} times the paper's "
                     f"({'within 25 %: reproduced' if close(r) else 'not reproduced'})")
-    cv = np.nanmedian(np.concatenate([g[f"{k}_std"] / g[f"{k}_mean"] for k in GAINS]))
+    cvs = np.concatenate([g[f"{k}_std"] / g[f"{k}_mean"] for k in GAINS]).astype(float)
+    cv = float(np.median(cvs[np.isfinite(cvs)])) if np.isfinite(cvs).any() else math.nan  # one seed: no spread
     spread = (f" The median coefficient of variation over seeds is {cv:.2f}" +
               (", so the optimum is poorly identified by J." if cv > 0.25 else ".")) if math.isfinite(cv) else ""
     return [f"* **Gains.** Over {_names(sorted(set(g.variant), key=ORDER.index))} (all layouts): " + "; ".join(text)
