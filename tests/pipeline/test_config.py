@@ -133,7 +133,8 @@ def test_schema_mirrors_the_module_dataclasses():
     assert names(S.AttitudeConf) == names(AttitudeControlParams)
     assert names(S.LayoutConf) == names(LayoutParams) | {"name", "seed", "start", "target"}
     optimisers = set().union(*(names(e.config) for e in REGISTRY.values()))
-    assert names(S.PSOConf) | names(S.VariantConf) == ((optimisers | names(Budget)) - {"variant"}) | {"name"}
+    # Budget.pruning is no config key: it only skips work whose result cannot change a decision (tests/optim/test_pruning.py)
+    assert names(S.PSOConf) | names(S.VariantConf) == ((optimisers | names(Budget)) - {"variant", "pruning"}) | {"name"}
 
 
 # --------------------------------------------------------------------------- failures
