@@ -28,15 +28,20 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(cmd: list[str]) -> None:
+def run(cmd: list[str], failed_jobs_ok: bool = False) -> int:
+    """Run a stage; stop on an error, except exit status 1 of a sweep (some jobs failed: the report lists them)."""
     print("+", " ".join(cmd), flush=True)
-    subprocess.run(cmd, cwd=ROOT, check=True)
+    code = subprocess.run(cmd, cwd=ROOT).returncode
+    if code and not (failed_jobs_ok and code == 1):
+        raise SystemExit(code)
+    return code
 
 
-def sweep(sweep_dir: str, variants: str, layouts: list[str], seeds: int, workers: int) -> None:
-    run([sys.executable, "-m", "pso_payload.run", "-m", "experiment=paper", f"variant={variants}",
+def sweep(sweep_dir: str, variants: str, layouts: list[str], seeds: int, workers: int) -> int:
+    return run([sys.executable, "-m", "pso_payload.run", "-m", "experiment=paper", f"variant={variants}",
          "layout=" + ",".join(layouts), "seed=" + ",".join(map(str, range(seeds))), "hydra/launcher=joblib",
-         f"hydra.launcher.n_jobs={workers}", f"hydra.sweep.dir={sweep_dir}", "job.progress=false"])
+         f"hydra.launcher.n_jobs={workers}", f"hydra.sweep.dir={sweep_dir}", "job.progress=false"],
+               failed_jobs_ok=True)
 
 
 def main(argv=None) -> int:
@@ -56,13 +61,14 @@ def main(argv=None) -> int:
            ([f"{a.sweep_dir}/others"] if others and a.other_seeds > 0 else [])
     t0 = time.perf_counter()
     times = {}
+    failed = 0
     if not a.skip_sweep:
         if "paper" in layouts and a.seeds > 0:
-            sweep(f"{a.sweep_dir}/paper", a.variants, ["paper"], a.seeds, a.workers)
+            failed |= sweep(f"{a.sweep_dir}/paper", a.variants, ["paper"], a.seeds, a.workers)
             times["sweep paper"] = time.perf_counter() - t0
         if others and a.other_seeds > 0:
             t = time.perf_counter()
-            sweep(f"{a.sweep_dir}/others", a.variants, others, a.other_seeds, a.workers)
+            failed |= sweep(f"{a.sweep_dir}/others", a.variants, others, a.other_seeds, a.workers)
             times["sweep " + ",".join(others)] = time.perf_counter() - t
     dirs = [d for d in dirs if (ROOT / d).is_dir()]
     if not dirs:
@@ -73,8 +79,9 @@ def main(argv=None) -> int:
     times["report"] = time.perf_counter() - t
     total = time.perf_counter() - t0
     print("paper pipeline: " + ", ".join(f"{k} {v / 60:.1f} min" for k, v in times.items())
-          + f"; total {total / 60:.1f} min ({total:.0f} s) -> {a.out}/README.md")
-    return 0
+          + f"; total {total / 60:.1f} min ({total:.0f} s) -> {a.out}/README.md"
+          + (" (some jobs failed: see the report's not_used table)" if failed else ""))
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -6,6 +6,10 @@ Runs ``python -m pso_payload.run -m experiment=quick variant=classic,tviw,sapso,
 particles x 3 iterations per job, joblib launcher with 2 workers), then
 ``python -m pso_payload.report <sweep dir> --out reports/quick``. Rerunning resumes: the job
 pipeline skips jobs whose complete outputs exist for the same config.
+
+``reports/quick/`` is committed: from the same code it is rebuilt byte for byte except
+``PROVENANCE.md`` and ``provenance.csv`` (commits and wall times), so ``git diff`` after a run shows
+only what changed in the results (and that block).
 """
 
 from __future__ import annotations
@@ -20,9 +24,13 @@ ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = "classic,tviw,sapso,de"
 
 
-def run(cmd: list[str]) -> None:
+def run(cmd: list[str], failed_jobs_ok: bool = False) -> int:
+    """Run a stage; stop on an error, except exit status 1 of a sweep (some jobs failed: the report lists them)."""
     print("+", " ".join(cmd), flush=True)
-    subprocess.run(cmd, cwd=ROOT, check=True)
+    code = subprocess.run(cmd, cwd=ROOT).returncode
+    if code and not (failed_jobs_ok and code == 1):
+        raise SystemExit(code)
+    return code
 
 
 def main(argv=None) -> int:
@@ -34,15 +42,18 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-sweep", action="store_true", help="only rebuild the report from existing jobs")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
+    failed = 0
     if not a.skip_sweep:
-        run([sys.executable, "-m", "pso_payload.run", "-m", "experiment=quick", f"variant={VARIANTS}",
-             "seed=" + ",".join(map(str, range(a.seeds))), "hydra/launcher=joblib",
-             f"hydra.launcher.n_jobs={a.workers}", f"hydra.sweep.dir={a.sweep_dir}", "job.progress=false"])
+        failed = run([sys.executable, "-m", "pso_payload.run", "-m", "experiment=quick", f"variant={VARIANTS}",
+                      "seed=" + ",".join(map(str, range(a.seeds))), "hydra/launcher=joblib",
+                      f"hydra.launcher.n_jobs={a.workers}", f"hydra.sweep.dir={a.sweep_dir}", "job.progress=false"],
+                     failed_jobs_ok=True)
     t1 = time.perf_counter()
     run([sys.executable, "-m", "pso_payload.report", a.sweep_dir, "--out", a.out])
     t2 = time.perf_counter()
-    print(f"quick pipeline: sweep {t1 - t0:.1f} s, report {t2 - t1:.1f} s, total {t2 - t0:.1f} s -> {a.out}/README.md")
-    return 0
+    print(f"quick pipeline: sweep {t1 - t0:.1f} s, report {t2 - t1:.1f} s, total {t2 - t0:.1f} s -> {a.out}/README.md"
+          + (" (some jobs failed: see the report's not_used table)" if failed else ""))
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
