@@ -63,6 +63,10 @@ def test_help_says_what_it_does_with_keys_units_and_examples(tmp_path):
         args = R.parse_args(ex.split()[3:])
         C.check_overrides(list(args.overrides))
     assert "Powered by Hydra" not in out
+    by_hydra = subprocess.run([sys.executable, "-c", "import sys; sys.argv = ['run', '--help']; "
+                               "from pso_payload.pipeline import run; run.hydra_main()"], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=300)
+    assert by_hydra.returncode == 0 and by_hydra.stdout == out  # the fast rendering is Hydra's, verbatim
     assert not set(HEAVY) & imported(p.stderr), set(HEAVY) & imported(p.stderr)
     assert written(tmp_path) == []
 

@@ -170,6 +170,47 @@ def _errors_text(errors: list[tuple[str, str]], n_jobs: int) -> str:
     return "\n".join(lines)
 
 
+# --------------------------------------------------------------------------- --help
+
+
+def app_config_groups(conf_dir: Path = CONF_DIR) -> str:
+    """Hydra's ``$APP_CONFIG_GROUPS`` ("group: option, option" per line, sorted) from the config directory."""
+    groups = {}
+    for f in conf_dir.rglob("*.yaml"):
+        group = f.parent.relative_to(conf_dir).as_posix()
+        if group != "." and group.split("/")[0] != "hydra":
+            groups.setdefault(group, []).append(f.stem)
+    return "".join(f"{g}: {', '.join(sorted(o))}\n" for g, o in sorted(groups.items()))
+
+
+def help_text(args) -> str | None:
+    """The ``--help`` text from the ``hydra/help`` template, as Hydra renders it but without Hydra's scan of every
+    config group (a deep copy of the config store per group: seconds). None when the template needs more than
+    ``$APP_CONFIG_GROUPS`` and ``$CONFIG`` (then Hydra renders it) or a config directory is added."""
+    import string
+
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf
+
+    if args.config_dir or args.config_path:
+        return None
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="pso_payload"):
+            cfg = GlobalHydra.instance().hydra.compose_config(args.config_name or CONFIG_NAME, list(args.overrides),
+                                                              run_mode=RunMode.RUN)
+    except Exception:  # noqa: BLE001 (Hydra reports it its own way)
+        return None
+    template = string.Template(cfg.hydra.help.template)
+    used = {m.group("named") or m.group("braced") for m in template.pattern.finditer(template.template)} - {None}
+    if not used <= {"APP_CONFIG_GROUPS", "CONFIG"}:
+        return None
+    task = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
+    return template.substitute(APP_CONFIG_GROUPS=app_config_groups(),
+                               CONFIG=OmegaConf.to_yaml(task, resolve=args.resolve) if "CONFIG" in used else "")
+
+
 # --------------------------------------------------------------------------- the command
 
 
@@ -190,6 +231,10 @@ def main() -> None:
     except ConfigError as exc:
         _fail(exc)
     if the_plan is None:
+        text = help_text(args) if args.help and not args.hydra_help else None
+        if text is not None:
+            print(text)
+            return
         hydra_main()
         return
     sm.forget()
