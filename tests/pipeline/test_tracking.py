@@ -121,15 +121,17 @@ def test_trajectory_table_columns_units_and_values(tmp_path, flight):
 def test_convergence_and_particles_tables(tmp_path, swarm):
     tk.write_table(tmp_path / "c.parquet", tk.convergence_table(swarm, "classic", 3, "paper"))
     c = tk.read_table(tmp_path / "c.parquet")
-    assert list(c.columns) == ["iteration", "gbest", "mean_fitness", "best_fitness", "w", "c1", "c2",
+    assert list(c.columns) == ["iteration", "gbest", "mean_fitness", "best_fitness", "pruned", "w", "c1", "c2",
                                "mean_abs_velocity", "diversity", "variant", "seed", "layout"]
+    np.testing.assert_array_equal(c["pruned"], swarm.pruned)
     assert list(c["iteration"]) == [0, 1, 2, 3]
     assert (c["variant"] == "classic").all() and (c["seed"] == 3).all() and (c["layout"] == "paper").all()
     assert np.all(np.diff(c["gbest"]) <= 0)
     np.testing.assert_array_equal(c["gbest"], swarm.gbest)
     tk.write_table(tmp_path / "p.parquet", tk.particles_table(swarm))
     p = tk.read_table(tmp_path / "p.parquet")
-    assert list(p.columns) == ["iteration", "particle", *tk.GAIN_COLUMNS, "fitness"]
+    assert list(p.columns) == ["iteration", "particle", *tk.GAIN_COLUMNS, "fitness", "pruned"]
+    np.testing.assert_array_equal(p["pruned"], ~np.asarray(swarm.exact).reshape(-1))
     assert len(p) == 4 * 5
     row = p[(p.iteration == 2) & (p.particle == 3)].iloc[0]
     np.testing.assert_array_equal(row[list(tk.GAIN_COLUMNS)].to_numpy(float), swarm.positions[2, 3])
