@@ -46,7 +46,9 @@ def start(args, cwd) -> tuple[subprocess.Popen, dict]:
     while "Ctrl-C" not in out and time.monotonic() < deadline and proc.poll() is None:
         if select.select([proc.stdout], [], [], 0.5)[0]:
             out += os.read(proc.stdout.fileno(), 65536).decode()
-    assert "Ctrl-C" in out, (out, proc.stderr.read().decode() if proc.poll() is not None else "")
+    if "Ctrl-C" not in out:
+        stop(proc, signal.SIGTERM)
+        pytest.fail(f"the view command did not start: {out}")
     url = re.search(r"open:\s+(\S+)", out).group(1)
     grpc = urlparse(unquote(url.split("?url=")[1]))
     return proc, {"url": url, "web": urlparse(url).port, "grpc": grpc.port, "text": out}
@@ -63,6 +65,17 @@ def rerun_pids(port: int) -> list[int]:
         if b"--serve-web" in cmd and str(port).encode() in cmd:
             pids.append(int(d.name))
     return pids
+
+
+def cpu_seconds(pid: int, seconds: float) -> float:
+    """CPU time [s] the process used over ``seconds`` of wall time (from /proc/PID/stat)."""
+    def ticks():
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])  # utime + stime
+
+    t0 = ticks()
+    time.sleep(seconds)
+    return (ticks() - t0) / os.sysconf("SC_CLK_TCK")
 
 
 def loopback_only(port: int) -> bool:
@@ -118,7 +131,7 @@ def test_find_recordings(jobs, tmp_path):
 
 def test_url_and_command_bind_to_localhost():
     assert V.viewer_url(9090, 9876) == "http://localhost:9090/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A9876%2Fproxy"
-    cmd = V.command([Path("a.rrd")], 9090, 9876)
+    cmd = V.command(9090, 9876)
     assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and "--serve-web" in cmd
     assert cmd[cmd.index("--web-viewer-port") + 1] == "9090" and cmd[cmd.index("--port") + 1] == "9876"
 
@@ -145,6 +158,7 @@ def test_serves_the_page_and_the_recordings_then_stops_on_ctrl_c(jobs):
             assert text in data, text
         pids = rerun_pids(s["web"])
         assert len(pids) == 1
+        assert cpu_seconds(pids[0], 2.0) < 0.5, "the rerun server keeps a core busy while idle"
     finally:
         code, out = stop(proc)
     assert code == 0 and "stopped" in out

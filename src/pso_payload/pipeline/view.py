@@ -1,9 +1,11 @@
 """View recordings in a browser: ``python -m pso_payload.view DIR|FILE.rrd ... [--web-port N] [--grpc-port N]``.
 
 Serves every ``recording.rrd`` under the given job or sweep directories (or the given .rrd files)
-with the web viewer that ships inside the rerun wheel (``rerun --serve-web``), each with the
-blueprint it was saved with (tabs *Flight* and *Optimiser*). Two servers, both bound to
-127.0.0.1 only:
+with the web viewer that ships inside the rerun wheel, with the blueprint the pipeline saves them
+with (``recording.blueprint``: tabs *Flight* and *Optimiser*). ``rerun --serve-web`` runs as a child
+process without files, and this process sends it the recordings' chunks over gRPC (rerun's CLI
+keeps a core busy for as long as it serves files it loaded itself; fed this way it idles). Two
+servers, both bound to 127.0.0.1 only:
 
 * the web viewer page over HTTP on ``--web-port`` (default 9090, rerun's default);
 * the recordings over gRPC (gRPC-web, what the page reads) on ``--grpc-port`` (default 9876).
@@ -81,9 +83,33 @@ def viewer_url(web_port: int, grpc_port: int, host: str = "localhost") -> str:
     return f"http://{host}:{web_port}/?url=" + quote(f"rerun+http://{host}:{grpc_port}/proxy", safe="")
 
 
-def command(recordings: list[Path], web_port: int, grpc_port: int) -> list[str]:
+def command(web_port: int, grpc_port: int) -> list[str]:
     return [rerun_binary(), "--serve-web", "--bind", HOST, "--web-viewer-port", str(web_port), "--port",
-            str(grpc_port), *map(str, recordings)]
+            str(grpc_port)]
+
+
+def send_recordings(recordings: list[Path], grpc_port: int) -> int:
+    """Send every recording store of the files (and the pipeline's blueprint, once) to the server; returns how many."""
+    import rerun as rr
+
+    from .recording import blueprint
+
+    url = f"rerun+http://{HOST}:{grpc_port}/proxy"
+    sent = 0
+    for path in recordings:
+        try:
+            reader = rr.chunk.RrdReader(str(path))
+            stores = reader.recordings()
+        except Exception as exc:  # noqa: BLE001 (rerun raises several types for a damaged or foreign file)
+            raise ViewError(f"cannot read {path}: {exc}") from None
+        for store in stores:
+            rec = rr.RecordingStream(store.application_id, recording_id=store.recording_id, send_properties=False)
+            rec.connect_grpc(url, default_blueprint=blueprint() if sent == 0 else None)
+            rr.send_chunks(reader.stream(store=store), recording=rec)
+            rec.flush(timeout_sec=60)
+            rec.disconnect()
+            sent += 1
+    return sent
 
 
 def _die_with_parent() -> None:  # runs in the child before exec (Linux): SIGTERM when this process dies
@@ -103,6 +129,7 @@ class Server:
         self.web_port = web_port or free_port()
         self.grpc_port = grpc_port or free_port()
         self.proc: subprocess.Popen | None = None
+        self.sent = 0
 
     @property
     def url(self) -> str:
@@ -110,7 +137,7 @@ class Server:
 
     def start(self, timeout: float = 30.0) -> "Server":
         env = {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "warn")}
-        self.proc = subprocess.Popen(command(self.recordings, self.web_port, self.grpc_port), env=env,
+        self.proc = subprocess.Popen(command(self.web_port, self.grpc_port), env=env,
                                      stdin=subprocess.DEVNULL, start_new_session=True,
                                      preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
         deadline = time.monotonic() + timeout
@@ -119,6 +146,11 @@ class Server:
                 raise ViewError(f"rerun exited with status {self.proc.returncode} (is port {self.web_port} or "
                                 f"{self.grpc_port} in use? choose others with --web-port / --grpc-port)")
             if _listening(self.grpc_port) and _page_served(self.web_port):
+                try:
+                    self.sent = send_recordings(self.recordings, self.grpc_port)
+                except BaseException:
+                    self.stop()
+                    raise
                 return self
             time.sleep(0.1)
         self.stop()
