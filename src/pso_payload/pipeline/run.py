@@ -98,6 +98,7 @@ def plan(args) -> Plan:
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
+    from omegaconf import open_dict, read_write
 
     overrides = list(args.overrides)
     if args.config_dir:
@@ -112,6 +113,7 @@ def plan(args) -> Plan:
             raise ConfigError(describe(exc)) from None
         multirun = bool(args.multirun) or master.hydra.mode == RunMode.MULTIRUN
         parser = OverridesParser.create()
+        known_dirs = True  # the sweeper's job list is known here (basic sweeper, or a single run)
         if not multirun:
             jobs, swept = [overrides], set()
         else:
@@ -126,8 +128,9 @@ def plan(args) -> Plan:
                     expanded = BasicSweeper.split_arguments(parsed, None)[0]
                 except Exception as exc:  # noqa: BLE001
                     raise ConfigError(describe(exc)) from None
-            else:  # another sweeper chooses its jobs itself: validate the first point only
+            else:  # another sweeper chooses its jobs itself: validate the fixed part only
                 expanded = [[o.input_line for o in parsed if not o.is_sweep_override()]]
+                known_dirs = False
             jobs = [list(master.hydra.overrides.hydra) + j for j in expanded]
         names, subdirs, errors = [], [], []
         for job in jobs:
@@ -136,8 +139,6 @@ def plan(args) -> Plan:
             try:
                 cfg = h.compose_config(config_name, job, run_mode=RunMode.RUN)
                 task_cfg = copy.deepcopy(cfg)  # what the task function gets (as hydra.core.utils.run_job)
-                from omegaconf import open_dict, read_write
-
                 with read_write(task_cfg), open_dict(task_cfg):
                     del task_cfg["hydra"]
                 build(task_cfg)
@@ -150,7 +151,7 @@ def plan(args) -> Plan:
                 subdirs.append(None)
                 continue
             try:
-                subdirs.append(str(cfg.hydra.sweep.subdir) if multirun else "")
+                subdirs.append((str(cfg.hydra.sweep.subdir) if multirun else "") if known_dirs else None)
             except Exception:  # noqa: BLE001 (a subdir using values the launcher sets: found by scanning)
                 subdirs.append(None)
     if errors:
