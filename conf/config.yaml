@@ -14,6 +14,7 @@ defaults:
   - scenario: single
   - _self_
   - experiment: null  # after _self_: an experiment may override anything, hydra.* included
+  - override hydra/help: pso_payload  # `--help`: conf/hydra/help/pso_payload.yaml
 
 seed: 0  # optimiser seed; the obstacle field is fixed per layout (layout.seed)
 
@@ -25,6 +26,13 @@ job:
   max_flight_steps: 1000000000  # refuse a job estimated above this many particle-steps; null = no limit
 
 hydra:
+  callbacks:
+    # records the run / sweep directory; the end-of-run summary is printed by pipeline/run.py
+    summary:
+      _target_: pso_payload.pipeline.summary.RecordDirectory
+    # marks the driver (workers end with it) and starts the reaper of what a killed driver leaves (pipeline/lifetime.py)
+    driver_mark:
+      _target_: pso_payload.pipeline.hooks.DriverMark
   job:
     name: pso_payload  # the job log is pso_payload.log
     chdir: false
@@ -39,9 +47,6 @@ hydra:
     handlers:
       file:
         class: pso_payload.pipeline.hooks.JobFileHandler
-  callbacks:
-    driver_mark:  # workers end with the driver that launched them (pipeline/lifetime.py)
-      _target_: pso_payload.pipeline.hooks.DriverMark
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

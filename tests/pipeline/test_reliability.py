@@ -250,7 +250,8 @@ def test_sweep_goes_on_past_a_full_and_a_read_only_job_directory(tmp_path):
         p = run(["-m", "seed=0,1,2", *QUICK, f"hydra.sweep.dir={d}"], cwd=tmp_path, timeout=240)
         elapsed = time.monotonic() - t0
         out = p.stdout + p.stderr
-        assert p.returncode == 0, out[-3000:]
+        assert p.returncode == 1, out[-3000:]  # the sweep went on, then names the two failed jobs
+        assert "2 of 3 job(s) failed" in p.stderr and "seed=0" in p.stderr and "seed=1" in p.stderr
         assert "Unable to configure handler" not in out and "cannot write the job log" in out
         s0 = tk.read_json(full / tk.SUMMARY)  # written after the failed file was cleaned away
         assert s0["status"] == "failed" and "No space left on device" in s0["error"] and s0["wall_time_s"] < 30

@@ -16,10 +16,8 @@ the others go on.
 
 from __future__ import annotations
 
-import functools
 import logging
 import os
-import subprocess
 import sys
 import time
 import traceback
@@ -32,10 +30,11 @@ import rerun  # noqa: F401  # ~0.3 s import: process start-up (once per worker),
 from omegaconf import DictConfig
 
 from .. import __version__
-from . import hooks, lifetime, manifest, recording
+from . import hooks, lifetime, manifest, provenance, recording
 from . import tracking as tk
 from .config import ConfigError, JobSpec, build, config_hash, resolved_config
 from .locks import JobLock, LockHeld
+from .summary import job_name, num, qty
 
 log = logging.getLogger(__name__)
 
@@ -76,30 +75,10 @@ def configure_threads(requested: int | None = None) -> tuple[int, str]:
     return n, source
 
 
-@functools.lru_cache(maxsize=1)
 def git_commit() -> str | None:
-    """HEAD of the repository this package is imported from (editable installs), else None.
-
-    ``<sha>-dirty`` when tracked code or configs (src/, conf/, pyproject.toml) differ from HEAD.
-    """
-    here = Path(__file__).resolve().parent
-    try:
-        top = subprocess.run(["git", "-C", str(here), "rev-parse", "--show-toplevel"], capture_output=True,
-                             text=True, timeout=5)
-        if top.returncode != 0:
-            return None
-        root = Path(top.stdout.strip())
-        if not (root / "pyproject.toml").is_file() or "pso-payload" not in (root / "pyproject.toml").read_text():
-            return None  # an unrelated repository around an installed copy
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=5)
-        if head.returncode != 0 or not head.stdout.strip():
-            return None
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--",
-                                "src", "conf", "pyproject.toml"], capture_output=True, text=True, timeout=5)
-        return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return None
+    """The commit of the running code (``provenance.source_commit``): the git checkout's HEAD (``-dirty`` when
+    src/, conf/ or pyproject.toml differ from it), else the commit recorded when the package was built, else None."""
+    return provenance.source_commit()
 
 
 # --------------------------------------------------------------------------- resume
@@ -187,7 +166,7 @@ def run_job(cfg: DictConfig, out_dir: str | os.PathLike, overrides: list[str] | 
         summary = _base_summary(cfg, None, None)
         summary.update(status="failed", error=f"{type(exc).__name__}: job directory not writable: {exc}",
                        wall_time_s=time.perf_counter() - t_start, overrides=list(overrides or []))
-        log.error("job failed: %s", summary["error"])
+        log.error("failed: %s: %s", job_name(summary["variant"], summary["seed"], summary["layout"]), summary["error"])
         _record_failure(out_dir, summary)
         return summary
     with lock:
@@ -224,10 +203,11 @@ def _locked_job(cfg: DictConfig, out_dir: Path, overrides, t_start: float, prepa
         summary = _base_summary(cfg, spec, chash)
         summary.update(status="failed", complete=False, error=f"{type(exc).__name__}: {exc}",
                        wall_time_s=time.perf_counter() - t_start, overrides=list(overrides or []))
+        name = job_name(summary["variant"], summary["seed"], summary["layout"])
         if isinstance(exc, ConfigError):  # the message says it all
-            log.error("job failed: %s", summary["error"])
+            log.error("failed: %s: %s", name, summary["error"])
         else:
-            log.error("job failed: %s\n%s", summary["error"], traceback.format_exc())
+            log.error("failed: %s: %s\n%s", name, summary["error"], traceback.format_exc())
         _record_failure(out_dir, summary)
         return summary
 
@@ -249,6 +229,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     bounds = np.array([GAIN_BOUNDS] * len(GAIN_NAMES), dtype=np.float64)
     K = spec.budget.iterations
     every = max(1, K // 10)
+    name = job_name(spec.variant, spec.seed, spec.layout)
     bar = tqdm(total=K, desc=f"{spec.variant} seed={spec.seed} {spec.layout}", unit="it", leave=False,
                disable=True if not progress else None, file=sys.stderr)
     quiet = bar.disable
@@ -257,8 +238,8 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         bar.update(1)
         bar.set_postfix(gbest=f"{rec.gbest:.6g}", refresh=False)
         if quiet and (k % every == 0 or k == K - 1):
-            log.info("iteration %d/%d: gbest %.6g, mean %.6g, diversity %.3g", k + 1, K, rec.gbest,
-                     rec.mean_fitness, rec.diversity)
+            log.info("%s: iteration %d/%d: gbest %s, mean %s, diversity %s", name, k + 1, K, num(rec.gbest, ".6g"),
+                     num(rec.mean_fitness, ".6g"), num(rec.diversity, ".3g"))
 
     try:
         result = optimise(spec.optimiser, fitness, bounds, spec.budget, np.random.default_rng(spec.seed), callback)
@@ -309,9 +290,10 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     summary["wall_time_s"] = time.perf_counter() - t_start
     tk.write_json(out_dir / tk.SUMMARY, summary)
     manifest.write(out_dir, (tk.SUMMARY, *required_outputs(record)), chash)  # last: the completion marker
-    log.info("done: J=%.6g status=%s settling=%s s, final error %.3g m, wall %.1f s (recording %.2f s, "
-             "parquet %.2f s)", summary["J"], status, summary["settling_time_s"], summary["final_error_m"],
-             summary["wall_time_s"], t_rrd, t_parquet)
+    log.info("done: %s: J=%s status=%s settling=%s, final error %s, wall %s (recording %s, parquet %s)", name,
+             num(summary["J"], ".6g"), status, qty(summary["settling_time_s"], "s", ".1f"),
+             qty(summary["final_error_m"], "m", ".3g"), qty(summary["wall_time_s"], "s", ".1f"),
+             qty(t_rrd, "s", ".2f"), qty(t_parquet, "s", ".2f"))
     return summary
 
 

@@ -317,7 +317,8 @@ def settings_across_cells(jobs: list[Job]) -> list[str]:
 def not_used_frame(inp: Inputs) -> pd.DataFrame:
     """The not-used list as a table; seeds as integers (missing ones empty)."""
     nu = pd.DataFrame(inp.not_used, columns=["kind", "layout", "variant", "seed", "path", "reason"])
-    nu["seed"] = pd.to_numeric(nu["seed"], errors="coerce").astype("Int64")
+    seeds = pd.to_numeric(nu["seed"], errors="coerce")
+    nu["seed"] = pd.Series([int(x) if pd.notna(x) else None for x in seeds], index=nu.index, dtype=object)
     return nu
 
 
