@@ -220,7 +220,7 @@ def test_paper_pipeline_passes_the_launcher_and_overrides_through(monkeypatch):
     paper = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(paper)
     calls = []
-    monkeypatch.setattr(paper, "run", calls.append)
+    monkeypatch.setattr(paper, "run", lambda cmd, **kw: calls.append(cmd) or 0)
     assert paper.main(["--seeds", "2", "--layouts", "paper,dense", "--launcher", "ray_cluster", "--override",
                        "hydra.launcher.ray.remote.num_cpus=2", "--sweep-dir", "multirun/x"]) in (0, 2)
     sweeps = [c for c in calls if "pso_payload.run" in c]
