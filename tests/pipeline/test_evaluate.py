@@ -92,3 +92,25 @@ def test_cli(robust_job, tmp_path):
     empty = subprocess.run([sys.executable, "-m", "pso_payload.evaluate", str(tmp_path)], capture_output=True,
                            text=True, timeout=60)
     assert empty.returncode == 1 and "no complete job" in empty.stderr
+
+
+def test_a_matching_evaluation_is_skipped_and_force_redoes_it(robust_job):
+    first = ev.evaluate_job(robust_job, m=2)
+    assert not first.get("skipped") and first["config_hash"] == tk.read_json(robust_job / tk.SUMMARY)["config_hash"]
+    again = ev.evaluate_job(robust_job, m=2)
+    assert again["skipped"] and again["evaluation_sha256"] == first["evaluation_sha256"]
+    assert not ev.evaluate_job(robust_job, m=3).get("skipped")  # another M: re-evaluated
+    assert not ev.evaluate_job(robust_job, m=3, force=True).get("skipped")
+    assert not ev.evaluate_job(robust_job, m=3, record=True).get("skipped")  # heldout.rrd asked for
+    assert ev.evaluate_job(robust_job, m=3, record=True)["skipped"]
+    s = tk.read_json(robust_job / tk.SUMMARY)
+    assert ev.is_current(robust_job, {**s, "config_hash": "other"}, 3, "family", False) is None
+    assert ev.is_current(robust_job, s, 3, "fixed", False) is None
+    (robust_job / ev.EVALUATION).write_bytes((robust_job / ev.EVALUATION).read_bytes() + b"x")
+    assert ev.is_current(robust_job, s, 3, "family", False) is None  # the table is not the one described
+    p = subprocess.run([sys.executable, "-m", "pso_payload.evaluate", str(robust_job), "--scenarios", "3"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0 and "1 of 1 job(s) evaluated" in p.stdout
+    p = subprocess.run([sys.executable, "-m", "pso_payload.evaluate", str(robust_job), "--scenarios", "3"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0 and "skipped" in p.stdout and "0 of 1 job(s) evaluated, 1 skipped" in p.stdout

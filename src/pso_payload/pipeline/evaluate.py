@@ -9,6 +9,10 @@ directory, atomically: ``evaluation.parquet`` (one row per scenario and gain vec
 seed, who, J, status, min clearance, settling time, max swing, final error) and ``evaluation.json``
 (the statistics of :func:`statistics` per gain vector, the settings, the table's SHA-256). With
 ``--record``, ``heldout.rrd``: the job's held-out flights, one entity path per scenario.
+
+Resume: a job whose ``evaluation.json`` matches it (same config hash and tuned gains as its
+summary.json, same M and distribution, ``evaluation.parquet`` with the recorded SHA-256, and
+``heldout.rrd`` of that evaluation if asked for) is skipped (:func:`is_current`); ``--force`` re-evaluates it.
 """
 
 from __future__ import annotations
@@ -95,8 +99,30 @@ def job_spec(job: Path):
     return build(OmegaConf.load(cfg))
 
 
-def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", record: bool = False) -> dict:
-    """Fly the job's best gains and the references on its M held-out scenarios; write the job's evaluation files."""
+def is_current(job: Path, summary: dict, m: int, distribution: str, record: bool) -> dict | None:
+    """The job's evaluation.json if it matches the job and the request (module docstring), else None."""
+    path = job / EVALUATION_SUMMARY
+    if not path.is_file() or not (job / EVALUATION).is_file() or (record and not (job / HELDOUT_RECORDING).is_file()):
+        return None
+    try:
+        old = tk.read_json(path)
+    except (OSError, ValueError):
+        return None
+    if not isinstance(old, dict):
+        return None
+    same = (old.get("config_hash") is not None and old.get("config_hash") == summary.get("config_hash")
+            and old.get("tuned_gains") == summary.get("gains") and old.get("held_out") == m
+            and old.get("distribution") == distribution and (old.get("recorded") is True or not record))
+    if not same or old.get("evaluation_sha256") != hashlib.sha256((job / EVALUATION).read_bytes()).hexdigest():
+        return None
+    return old
+
+
+def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", record: bool = False,
+                 force: bool = False) -> dict:
+    """Fly the job's best gains and the references on its M held-out scenarios; write the job's evaluation files.
+
+    Skipped (returns the stored evaluation with ``skipped: True``) when :func:`is_current`, unless ``force``."""
     import dataclasses
 
     from ..sim.closed_loop import simulate
@@ -109,6 +135,8 @@ def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", 
     gains = np.array([summary["gains"][g] for g in GAIN_NAMES], dtype=np.float64)
     cfg = dataclasses.replace(spec.scenario_config, distribution=distribution)
     m = int(m or cfg.held_out)
+    if not force and (old := is_current(job, summary, m, distribution, record)) is not None:
+        return {**old, "skipped": True}
     scenarios = held_out(spec.layout, cfg, spec.vehicle, m, spec.layout_seed, spec.layout_overrides)
     who = ("tuned", "hand_set", "paper_sapso")
     G = np.array([gains, HAND_SET, PAPER_SAPSO], dtype=np.float64)
@@ -127,6 +155,7 @@ def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", 
            "layout": summary.get("layout"), "train_scenarios": summary.get("train_scenarios", 1),
            "scenario": dataclasses.asdict(spec.scenario_config), "distribution": distribution, "held_out": m,
            "held_out_seeds": [int(seeds[0]), int(seeds[-1])], "train_J": summary.get("objective", summary.get("J")),
+           "config_hash": summary.get("config_hash"), "tuned_gains": summary.get("gains"),
            "evaluation_sha256": digest}
     for i, w in enumerate(who):
         out[w] = statistics(res.J[:, i], status[:, i], res.min_clearance[:, i])
@@ -135,6 +164,9 @@ def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", 
 
         write_heldout_recording(job / HELDOUT_RECORDING, scenarios, [res.trajectories[(j, 0)] for j in range(m)],
                                 [status[j, 0] for j in range(m)], title=f"held-out flights of {job.name}")
+    else:
+        (job / HELDOUT_RECORDING).unlink(missing_ok=True)  # an older one would not show these flights
+    out["recorded"] = bool(record)
     out["wall_time_s"] = time.perf_counter() - t0
     tk.write_json(job / EVALUATION_SUMMARY, out)
     return out
@@ -147,6 +179,8 @@ def main(argv=None) -> int:
     ap.add_argument("--distribution", choices=("family", "fixed"), default="family",
                     help="family: new obstacle fields (default); fixed: the job's own field with new noise")
     ap.add_argument("--record", action="store_true", help="also write heldout.rrd per job")
+    ap.add_argument("--force", action="store_true",
+                    help="re-evaluate jobs whose evaluation.json already matches them (default: skip those)")
     a = ap.parse_args(argv)
     if a.scenarios is not None and not 1 <= a.scenarios <= 10_000:
         print(f"pso_payload.evaluate: --scenarios must be in [1, 10000], got {a.scenarios}", file=sys.stderr)
@@ -159,20 +193,25 @@ def main(argv=None) -> int:
     if not jobs:
         print(f"pso_payload.evaluate: no complete job under {', '.join(a.dirs)}", file=sys.stderr)
         return 1
-    failed = 0
+    failed = skipped = 0
     for job in jobs:
         try:
-            out = evaluate_job(job, a.scenarios, a.distribution, a.record)
+            out = evaluate_job(job, a.scenarios, a.distribution, a.record, a.force)
         except Exception as exc:  # noqa: BLE001 (one bad job must not stop the others)
             failed += 1
             print(f"evaluate {job}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+            continue
+        if out.get("skipped"):
+            skipped += 1
+            print(f"evaluate {job}: skipped ({EVALUATION_SUMMARY} matches the job; --force re-evaluates)")
             continue
         t = out["tuned"]
         lo, hi = t["collision_ci95"]
         print(f"evaluate {job}: {out['held_out']} held-out scenarios, median J {t['J_median']:.1f}, collision "
               f"probability {t['collision_probability']:.2f} [{lo:.2f}, {hi:.2f}], success {t['success_rate']:.2f} "
               f"({out['wall_time_s']:.1f} s)")
-    print(f"{len(jobs) - failed} of {len(jobs)} job(s) evaluated" + (f", {failed} failed" if failed else ""))
+    print(f"{len(jobs) - failed - skipped} of {len(jobs)} job(s) evaluated" + (f", {skipped} skipped" if skipped else "")
+          + (f", {failed} failed" if failed else ""))
     return 1 if failed else 0
 
 
