@@ -30,7 +30,7 @@ CMA-ES (the strongest baseline; it does not prune, so it is the dearer one), 3 s
 `static`, K in {1, 8}, the paper's budget (``experiment=paper``: 50 particles x 100 iterations
 = 5,000 evaluations per job), M = 100: 24 jobs, 12 x 5,000 + 12 x 40,000 = 540,000 tuning
 flights (1.08x the 500,000 of the four-variant paper pipeline) and 7,200 held-out flights; the
-robust jobs are 89 % of the cost. ``--dry-run`` prints the plan and this cost. Resumable:
+robust jobs fly 89 % of the tuning flights. ``--dry-run`` prints the plan and this cost. Resumable:
 rerunning skips complete jobs (Hydra resume) and matching evaluations; more seeds run only the
 new ones.
 """
