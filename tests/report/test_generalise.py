@@ -211,13 +211,16 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     failed.mkdir()
     (failed / tk.SUMMARY).write_text(json.dumps({"variant": "classic", "seed": 9, "layout": "paper", "complete": False,
                                                 "error": "ConfigError: boom"}))
+    (root / "killed" / ".hydra").mkdir(parents=True)
     text = readme(root, tmp_path / "rep")
     nu = pd.read_csv(tmp_path / "rep" / "not_used.csv")
-    assert len(nu) == 4 and set(nu.kind) == {"not evaluated", "failed"}
+    assert len(nu) == 5 and set(nu.kind) == {"not evaluated", "failed", "missing"}
+    assert "without summary.json" in nu[nu.kind == "missing"].reason.iloc[0]
+    nu = nu[nu.kind != "missing"]
     why = dict(zip(nu.variant, nu.reason))
     assert "no held-out evaluation" in why["de"] and "SHA-256" in why["sapso"] and "config hash" in why["tviw"]
     assert "boom" in why["classic"]
-    assert "6 jobs used, 4 not used" in text and "no held-out evaluation (evaluation.json and evaluation.parquet" in text
+    assert "6 jobs used, 5 not used" in text and "no held-out evaluation (evaluation.json and evaluation.parquet" in text
     assert len(pd.read_csv(tmp_path / "rep" / "jobs.csv")) == 6
     assert (tmp_path / "rep" / "generalise.png").stat().st_size > 0 and (tmp_path / "rep" / "generalise.pdf").is_file()
     only = tmp_path / "only"

@@ -4,7 +4,7 @@ A job is used when its ``summary.json`` says complete and its held-out evaluatio
 (``evaluation.json`` + ``evaluation.parquet``, written by ``python -m pso_payload.evaluate``) is
 present and matches it: the table's SHA-256 is the one evaluation.json recorded, and the config
 hash and tuned gains recorded there (when present) are the summary's. Everything else is listed
-as not used with the reason (failed, incomplete, no evaluation, stale evaluation, duplicate).
+as not used with the reason (no summary.json, failed, no evaluation, stale evaluation, duplicate).
 
 The tuning mode of a job is K = ``train_scenarios`` of its summary (1: per-scenario tuning,
 > 1: robust tuning over K scenarios). Two jobs are evaluated on the same held-out scenarios when
@@ -137,18 +137,24 @@ def _evaluation(d: Path, s: dict) -> tuple[dict | None, pd.DataFrame | None, str
 
 def find_jobs(roots) -> tuple[list[Evaluated], list[dict]]:
     """(used jobs, not-used list) under ``roots`` (module docstring). Unreadable files raise ReportInputError."""
-    found: dict[Path, dict] = {}
+    found: dict[Path, dict | None] = {}
     for root in map(Path, roots):
         if not root.is_dir():
             raise ReportInputError(f"{root}: no such directory")
         for p in root.rglob(SUMMARY):
             if not any(part.startswith(".tmp-") for part in p.parts):
                 found[p.parent.resolve()] = read_summary(p)
-    if not found:
+        for p in root.rglob(".hydra"):  # a job directory without summary.json: killed, or still running
+            if p.is_dir() and not any(part.startswith(".tmp-") for part in p.parts):
+                found.setdefault(p.parent.resolve(), None)
+    if not any(s is not None for s in found.values()):
         raise ReportInputError(f"no job summary under {', '.join(map(str, roots))}")
     not_used: list[dict] = []
     best: dict[tuple, Evaluated] = {}
     for d, s in sorted(found.items()):
+        if s is None:
+            not_used.append(_row({}, d, "missing", "job directory without summary.json (killed, or still running)"))
+            continue
         if s.get("complete") is not True:
             not_used.append(_row(s, d, "failed", str(s.get("error") or f"status {s.get('status')}, complete = false")))
             continue
