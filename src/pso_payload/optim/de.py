@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import differential_evolution
 
 from .base import Budget, Callback, Evaluator, Fitness, OptimResult, Trace
 
@@ -92,6 +91,8 @@ def run(config: DEConfig, fitness: Fitness, bounds: np.ndarray, budget: Budget, 
 
     def generation_done(intermediate_result):
         targets["energies"] = np.array(intermediate_result.population_energies, dtype=float)
+
+    from scipy.optimize import differential_evolution  # here: scipy.optimize is slow to import (CLI start-up)
 
     try:
         with np.errstate(over="ignore", invalid="ignore"):

@@ -285,6 +285,8 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         optimise_time_s=t_opt - t_start, replay_time_s=t_replay - t_opt, parquet_time_s=t_parquet,
         recording_time_s=t_rrd, dt_s=spec.sim.dt, horizon_s=spec.sim.horizon, overrides=list(overrides or []),
         pruned_evaluations=int(np.sum(~result.exact)), cost=spec.cost.kind, train_scenarios=len(scenarios),
+        flight_steps=int(fitness.steps), pruned_flight_steps=int(fitness.pruned_steps),
+        collision_margin_m=spec.sim.collision_margin, optimiser_info=result.info or {},
         **assessment,
     )
     summary["wall_time_s"] = time.perf_counter() - t_start

@@ -119,7 +119,7 @@ def read_job(job_dir: Path, name: str, since: float | None = None) -> dict[str, 
         row.update(status="failed", error=f"{path.name} is not a JSON object")
         return row
     row.update({k: s.get(k) for k in ("variant", "seed", "layout", "status", "J", "final_error_m", "wall_time_s",
-                                      "settling_time_s", "complete", "error")})
+                                      "settling_time_s", "complete", "error", "min_clearance_m", "collision_margin_m")})
     # the manifest's presence, not its hashes: this run just wrote it, or resume checked it before keeping the job
     row["complete"] = s.get("complete") is True and (job_dir / MANIFEST).is_file()
     if s.get("complete") is True and not row["complete"]:
@@ -179,10 +179,11 @@ def shown(path) -> str:
 
 
 def _table(rows: list[dict[str, Any]]) -> list[str]:
-    head = ("job", "variant", "seed", "layout", "status", "J", "final error", "wall")
+    head = ("job", "variant", "seed", "layout", "status", "J", "final error", "min clearance", "wall")
     cells = [head] + [(r["job"], str(r.get("variant") or "-"), num(r.get("seed"), "d"), str(r.get("layout") or "-"),
                        r["status"] + (" (kept)" if r["skipped"] else ""), num(r.get("J"), ".6g"),
-                       qty(r.get("final_error_m"), "m", ".3g"), qty(r.get("wall_time_s"), "s", ".1f"))
+                       qty(r.get("final_error_m"), "m", ".3g"), qty(r.get("min_clearance_m"), "m", ".3g"),
+                       qty(r.get("wall_time_s"), "s", ".1f"))
                       for r in rows]
     width = [max(len(c[i]) for c in cells) for i in range(len(head))]
     return ["  " + "  ".join(c.ljust(w) for c, w in zip(row, width)).rstrip() for row in cells]
@@ -198,6 +199,7 @@ def render(rows: list[dict[str, Any]], directory, mode: str) -> str:
     what = "sweep" if mode == "multirun" else "run"
     lines = [f"== pso_payload.run: {what} {where}: {len(rows)} job(s): {tally or 'none found'}"]
     lines += _table(rows) if rows else ["  (no job directory found)"]
+    lines += clearance_lines(rows)
     bad = failures(rows)
     if bad:
         lines += [f"failed ({len(bad)}):"] + [f"  {r['job']}: {r.get('error') or r['status']}" for r in bad]
@@ -212,6 +214,23 @@ def render(rows: list[dict[str, Any]], directory, mode: str) -> str:
         target = where if mode == "multirun" and len(recorded) > 1 else shown(recorded[0]["dir"])
         lines += [f"  python -m pso_payload.view {target}    # the recorded flight(s) in a browser (rerun web viewer)"]
     return "\n".join(lines)
+
+
+def clearance_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """Whether every complete job's final flight kept the configured collision margin (sim.collision_margin)."""
+    flown = [r for r in rows if r["complete"] and isinstance(r.get("min_clearance_m"), (int, float))
+             and isinstance(r.get("collision_margin_m"), (int, float))]
+    if not flown:
+        return []
+    below = [r for r in flown if r["min_clearance_m"] < r["collision_margin_m"]]
+    margins = sorted({r["collision_margin_m"] for r in flown})
+    lowest = min(r["min_clearance_m"] for r in flown)
+    m = " / ".join(qty(x, "m", "g") for x in margins)
+    if not below:
+        return [f"clearance: every final flight kept the collision margin (sim.collision_margin = {m}); "
+                f"smallest clearance {qty(lowest, 'm', '.3g')}"]
+    return [f"clearance: {len(below)} of {len(flown)} final flight(s) came closer than the collision margin ({m}): "
+            + ", ".join(r["job"] for r in below) + " (they collided)"]
 
 
 def failure_line(rows: list[dict[str, Any]]) -> str:

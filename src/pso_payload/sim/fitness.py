@@ -71,11 +71,19 @@ class Fitness:
         self.packed = pack(scenarios, setup)
         self.scale = tail_count(self.packed.size, aggregate, alpha)  # per-flight bound = scale x bound
         self.last = None
+        self.steps = 0  # particle-steps flown so far (every flight, pruned ones up to where they stopped)
+        self.pruned_steps = 0  # ... of which by pruned flights
+        self.pruned_flights = 0
 
     def __call__(self, gains: np.ndarray, bound: np.ndarray | None = None):
         fb = None if bound is None else np.asarray(bound, dtype=np.float64)[None, :] * self.scale
         res = simulate(None, gains, setup=self.setup, packed=self.packed, bound=fb, gain_bounds=self.gain_bounds)
         self.last = res
+        steps = np.round(np.atleast_2d(res.t_end) / self.setup.sim.dt).astype(np.int64)
+        stopped = np.atleast_2d(res.status) == PRUNED
+        self.steps += int(steps.sum())
+        self.pruned_steps += int(steps[stopped].sum())
+        self.pruned_flights += int(stopped.sum())
         J = np.atleast_2d(res.J)
         obj = J[0] if self.packed.size == 1 else aggregate_costs(J, self.aggregate, self.alpha)
         if bound is None:
