@@ -8,10 +8,8 @@ mass-matrix form of eqs (4)-(12); errors are the largest point-position error ag
 (rtol = atol = 1e-12) after 5 s. docs/model.md §1 quotes the output.
 """
 import numpy as np
-from numba import njit
 from scipy.integrate import solve_ivp
-from scipy.spatial.transform import Rotation
-from pso_payload.sim.plant import VehicleParams, derivative, hanging_state, slices, project, plant_work
+from pso_payload.sim.plant import VehicleParams, derivative, hanging_state, slices, project
 from pso_payload.sim.plant_reference import point_positions, reference_accelerations
 
 params = VehicleParams(); n = params.n; sl = slices(n); veh = params.record()

@@ -1,6 +1,7 @@
-# Safety-aware cost (the default; sim/cost.py): J_safe = J + weight * int b(clearance) dt, with the
-# barrier b = ((margin + band - c) / band)^2 for margin <= c < margin + band (margin =
-# sim.collision_margin). One second spent at the margin costs `weight` in J's unit (m s^2).
+# Safety-aware cost (the default; sim/cost.py): J_safe = J + weight * int [b(u_c) + b(u_s)] dt with the
+# barrier b(u) = (1 - u)^2 / u on u_c = (clearance - sim.collision_margin) / band and
+# u_s = (sim.swing_limit - swing) / swing_band: 0 outside the bands, +inf at the limits.
 kind: safe
 band: 1.0  # [m]
-weight: 1000.0  # [m s]
+swing_band: 0.2  # [rad]
+weight: 300.0  # [m s]

@@ -31,7 +31,7 @@ def paper():
 def test_defaults_are_the_safety_aware_benchmark():
     s = Setup()
     assert s.sim.collision_margin == 0.5 and s.sim.swing_limit == 0.7 and s.sim.ground
-    assert s.cost == CostConfig(kind="safe", band=1.0, weight=1000.0)
+    assert s.cost == CostConfig(kind="safe", band=1.0, swing_band=0.2, weight=300.0)
     assert s.planner.feedback == "vehicle" and s.planner.v_max == 3.0
     lit = paper_literal()
     assert (lit.sim.collision_margin, lit.sim.swing_limit, lit.sim.ground, lit.cost.kind) == (0.0, math.inf, False,
@@ -79,22 +79,44 @@ def test_margin_makes_a_grazing_flight_a_collision(paper):
 def test_barrier_shape():
     m, band = 0.5, 1.0
     assert barrier(2.0, m, band) == 0 and barrier(m + band, m, band) == 0
-    assert barrier(m, m, band) == 1.0 and barrier(m + 0.5, m, band) == pytest.approx(0.25)
-    assert barrier(0.1, m, band) == 1.0  # below the margin (a collision anyway): capped
+    assert barrier(m + 0.5, m, band) == pytest.approx(0.5)  # u = 0.5: (1 - u)^2 / u
+    assert barrier(m + 0.1, m, band) == pytest.approx(8.1)
+    us = np.linspace(0.001, 0.999, 500)
+    b = np.array([barrier(m + u * band, m, band) for u in us])
+    assert np.all(np.diff(b) < 0)  # the closer to the margin, the higher
+    np.testing.assert_allclose(b, (1 - us) ** 2 / us, rtol=1e-12)
+    assert barrier(m, m, band) == pytest.approx(1e6, rel=1e-5) == barrier(0.1, m, band)  # floored at u = 1e-6
+    # smooth at the edge of the band: b and its slope vanish at u = 1
+    assert barrier(m + band * (1 - 1e-4), m, band) < 1e-7
 
 
 def test_safe_cost_is_J_plus_the_weighted_barrier_integral(paper):
     res = {}
-    for kind, w in (("time", 1000.0), ("safe", 1000.0), ("safe", 3000.0), ("safe", 0.0)):
+    for kind, w in (("time", 300.0), ("safe", 300.0), ("safe", 3000.0), ("safe", 0.0)):
         r = simulate(paper, np.stack([GOOD, THROUGH]), setup=Setup(cost=CostConfig(kind=kind, weight=w)))
         res[kind, w] = r
-    t, s1, s3, s0 = res["time", 1000.0], res["safe", 1000.0], res["safe", 3000.0], res["safe", 0.0]
+    t, s1, s3, s0 = res["time", 300.0], res["safe", 300.0], res["safe", 3000.0], res["safe", 0.0]
     assert np.all(t.barrier == 0) and np.all(s1.barrier > 0)
     np.testing.assert_array_equal(s1.barrier, s3.barrier)  # the flight does not depend on the weight
-    np.testing.assert_allclose(s1.J - 1000.0 * s1.barrier, t.J, rtol=1e-12)
+    np.testing.assert_allclose(s1.J - 300.0 * s1.barrier, t.J, rtol=1e-12)
     np.testing.assert_allclose(s3.J - 3000.0 * s3.barrier, t.J, rtol=1e-12)
     np.testing.assert_allclose(s0.J, t.J, rtol=1e-12)
     assert s1.barrier[1] > s1.barrier[0]  # the route through the field spends longer near obstacles
+
+
+def test_swing_barrier_grows_towards_the_swing_limit(paper):
+    """The swing limit is a cliff (a failure beyond it); the safe cost's swing barrier keeps optima off it."""
+    base = Setup()
+    wide = simulate(paper, GOOD[None], setup=dataclasses.replace(base, cost=dataclasses.replace(base.cost, band=1e-3)))
+    swing = wide.max_swing[0]
+    Bs = []
+    for gap in (0.15, 0.05, 0.01):  # the limit just above the flight's largest swing
+        sim = dataclasses.replace(base.sim, swing_limit=swing + gap)
+        r = simulate(paper, GOOD[None], setup=dataclasses.replace(base, sim=sim, cost=dataclasses.replace(
+            base.cost, band=1e-3)))
+        assert r.status[0] == REACHED
+        Bs.append(r.barrier[0])
+    assert 0 < Bs[0] < Bs[1] < Bs[2]  # the closer the limit, the higher the barrier
 
 
 def test_swing_limit_fails_a_flight(paper):

@@ -70,9 +70,9 @@ def _row(root: Path, d: Path, s: dict | None = None) -> dict:
     gains = gains if isinstance(gains, dict) else {}
     for name in tk.GAIN_COLUMNS:
         s[name] = gains.get(name)
-    for key in ("start", "target", "overrides", "config"):
-        if isinstance(s.get(key), (list, dict)):
-            s[key] = json.dumps(s[key], sort_keys=True)
+    for key, value in list(s.items()):  # lists and dicts (start, target, overrides, config, ...) as JSON text
+        if isinstance(value, (list, dict)):
+            s[key] = json.dumps(value, sort_keys=True)
     s["job"] = str(d.relative_to(root)) if d != root else "."
     s["job_dir"] = str(d)
     return s

@@ -1,13 +1,18 @@
-"""The cost the optimisers minimise (conf group ``cost``): the paper's J alone, or J plus a clearance barrier.
+"""The cost the optimisers minimise (conf group ``cost``): the paper's J alone, or J plus safety barriers.
 
 ``time`` (eq 24 as printed): J = int_0^T t |e| dt [m s^2], e = target - payload position.
 
-``safe``: J_safe = J + W int_0^T b(c(t)) dt, with c(t) the vehicle's clearance now (quadrotor
-sphere, every cable segment, payload sphere; obstacles only), m = ``sim.collision_margin`` and the
-barrier b(c) = ((m + band - c) / band)^2 for m <= c < m + band, 0 beyond (c < m is a collision).
-b is dimensionless in [0, 1]; W [m s] is what one second spent at the margin costs in J's unit
-(m s^2 per s). So the repulsion gains trade clearance against time instead of riding the margin.
-See docs/model.md (safety) for the values and why.
+``safe``: J_safe = J + W int_0^T [b(u_c) + b(u_s)] dt with b(u) = (1 - u)^2 / u for 0 < u < 1 and 0
+for u >= 1 (steps.barrier), on two hard limits:
+
+* clearance: u_c = (c - m) / band, c the vehicle's clearance now (quadrotor sphere, every cable
+  segment, payload sphere; obstacles only), m = ``sim.collision_margin``;
+* swing: u_s = (limit - swing) / swing_band, limit = ``sim.swing_limit``.
+
+b is dimensionless, 0 outside the band and +inf at the limit, so a flight costs more the closer it
+comes to a collision or to the swing limit: optima cannot sit on those cliffs, where J jumps by a
+failure penalty and a change of step size can move a flight across (docs/model.md §8). W [m s]
+converts it to J's unit: one second at u = 0.5 (b = 0.5) costs W / 2 m s^2.
 """
 
 from __future__ import annotations
@@ -20,11 +25,12 @@ COST_KINDS = ("time", "safe")
 
 @dataclass(frozen=True)
 class CostConfig:
-    """kind: time (the paper's J) or safe (J + weight x int barrier dt); band [m], weight [m s]."""
+    """kind: time (the paper's J) or safe (J + weight x int barriers dt); band [m], swing_band [rad], weight [m s]."""
 
     kind: str = "safe"  # paper_literal: time
-    band: float = 1.0  # the barrier acts between the margin and margin + band [m]
-    weight: float = 1000.0  # J added per second spent at the margin [m s]
+    band: float = 1.0  # the clearance barrier acts between the margin and margin + band [m]
+    swing_band: float = 0.2  # the swing barrier acts within this of sim.swing_limit [rad]
+    weight: float = 300.0  # W: J per second of barrier value 1 [m s]
 
     def __post_init__(self) -> None:
         if self.kind not in COST_KINDS:
@@ -32,6 +38,9 @@ class CostConfig:
         if isinstance(self.band, bool) or not isinstance(self.band, (int, float)) or not (
                 math.isfinite(self.band) and self.band > 0):
             raise ValueError(f"cost.band must be a finite number > 0 [m], got {self.band!r}")
+        if isinstance(self.swing_band, bool) or not isinstance(self.swing_band, (int, float)) or not (
+                math.isfinite(self.swing_band) and 0 < self.swing_band <= math.pi):
+            raise ValueError(f"cost.swing_band must be a number in (0, pi] [rad], got {self.swing_band!r}")
         if isinstance(self.weight, bool) or not isinstance(self.weight, (int, float)) or not (
                 math.isfinite(self.weight) and self.weight >= 0):
             raise ValueError(f"cost.weight must be a finite number >= 0 [m s], got {self.weight!r}")

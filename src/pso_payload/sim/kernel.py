@@ -116,6 +116,8 @@ def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
         clear = min(clear, d)
         if safe:
             b = barrier(d, margin, cost.band)
+            if sim.swing_limit < np.inf:  # the swing limit is a cliff too: keep optima off it
+                b += barrier(sim.swing_limit - sw, 0.0, cost.swing_band)
             if k > 0:
                 B += 0.5 * dt * (prev_b + b)
                 J += 0.5 * dt * cost.weight * (prev_b + b)

@@ -64,6 +64,7 @@ LEADER_DTYPE = np.dtype([  # leader.LeaderParams
 COST_DTYPE = np.dtype([  # cost.CostConfig
     ("kind", I8),  # 0 time (eq 24), 1 safe (+ clearance barrier)
     ("band", F8),  # [m]
+    ("swing_band", F8),  # [rad]
     ("weight", F8),  # [m s]
 ], align=True)
 
@@ -139,7 +140,7 @@ COST_CODES = {"time": 0, "safe": 1}
 
 def cost_record(c) -> np.void:
     rec = np.zeros((), dtype=COST_DTYPE)
-    _fill(rec, dict(kind=COST_CODES[c.kind], band=c.band, weight=c.weight))
+    _fill(rec, dict(kind=COST_CODES[c.kind], band=c.band, swing_band=c.swing_band, weight=c.weight))
     return rec[()]
 
 

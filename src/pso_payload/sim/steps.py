@@ -16,6 +16,8 @@ from numba import njit
 from .leader import iapf_force, leader_step
 from .obstacles import lower_bound, segment_distance, signed_distance
 
+BARRIER_FLOOR = 1e-6  # smallest (clearance - margin) / band the barrier uses
+
 
 @njit(cache=True)
 def payload_position(s, veh):
@@ -103,11 +105,17 @@ def clearance(obs, t, s, veh, cutoff, broad):
 
 @njit(cache=True)
 def barrier(d, margin, band):
-    """Clearance barrier in [0, 1]: ((margin + band - d) / band)^2 inside the band above the margin, else 0."""
+    """Clearance barrier [-]: with u = (d - margin) / band, b = (1 - u)^2 / u for 0 < u < 1, 0 for u >= 1.
+
+    b falls from +inf at the margin to 0 at margin + band, smoothly (b and b' vanish at u = 1), so
+    a flight that grazes the margin costs more the closer it gets: the optimum cannot sit on the
+    collision cliff. u is floored at BARRIER_FLOOR (b <= 1e6).
+    """
     if d >= margin + band:
         return 0.0
-    u = (margin + band - d) / band
-    return u * u if u < 1.0 else 1.0
+    u = (d - margin) / band
+    u = u if u > BARRIER_FLOOR else BARRIER_FLOOR
+    return (1.0 - u) * (1.0 - u) / u
 
 
 @njit(cache=True)
