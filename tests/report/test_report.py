@@ -358,7 +358,8 @@ def test_too_few_pairs_are_not_tested():
     assert not t.tested and math.isnan(t.p) and t.note == "n/a (n = 3)" and t.effect == -1.0
     df = pd.DataFrame({"seed": [0, 1, 0, 1], "variant": ["a", "a", "b", "b"], "J": [1.0, 2.0, 3.0, 4.0]})
     row = rs.compare_variants(df, "J", ["a", "b"], pair_on=("seed",)).iloc[0]
-    assert row.verdict == "not tested: n/a (n = 2)" and not row.significant
+    assert row.verdict.startswith("not tested: n/a (n = 2); cannot reach significance at n = 2") and not row.significant
+    assert not row.can_reach and "2/2^2 = 0.5" in row.power_note
 
 
 def test_table_writers_escape():

@@ -7,7 +7,6 @@ budget, prefixes of longer jobs, success, Wilson intervals): report/budget.py.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -18,6 +17,7 @@ from scipy import stats
 from ..optim.registry import REGISTRY
 from .inputs import CONVERGENCE, SUMMARY, ReportInputError, layouts_of, read_parquet, read_summary, rel_path
 from .inputs import variants_of
+from .reference import read_best_known
 
 PAPER_BUDGET = 5000
 TOLERANCE = 1e-3  # success: J <= J* + 0.1 % |J*|
@@ -93,10 +93,7 @@ def best_at_budgets(jobs: list[dict], budgets, not_used: list[dict] | None = Non
 def best_known(df: pd.DataFrame, path: str | None) -> tuple[dict[str, float], str]:
     """J* per layout and where it comes from."""
     if path:
-        try:
-            ref = {str(k): float(v) for k, v in json.loads(Path(path).read_text()).items()}
-        except (OSError, ValueError, TypeError, AttributeError) as exc:
-            raise ReportInputError(f"{path}: not a JSON object {{layout: J}} ({exc})") from None
+        ref = {lay: v["J"] for lay, v in read_best_known(path).items()}  # {layout: J} or reference.py's file
         missing = sorted(set(df["layout"]) - set(ref))
         if missing:
             raise ReportInputError(f"{path}: no best known J for layout(s) {missing}")

@@ -1,22 +1,35 @@
-"""Report stage: ``python -m pso_payload.report SWEEP_DIR [SWEEP_DIR ...] --out reports/NAME``.
+"""Report stage: ``python -m pso_payload.report SWEEP_DIR [SWEEP_DIR ...] --out reports/NAME [--best-known FILE]``.
 
 Reads only what the jobs wrote (``summary.json`` and the Parquet files, see ``tracking.py``); it
 never reruns a simulation. Writes, into ``--out`` (built in a temporary directory next to it and
 renamed into place, so a failed report never leaves a half-written one):
 
-* ``fig3_convergence_<layout>``: global-best J against iteration per variant (median over seeds,
-  interquartile band); ``fig4_xy_<layout>``: x-y paths of (a) the quadrotor and (b) the payload
-  for one representative seed per variant (the median-J seed), fixed obstacles grey, moving ones
-  at their initial (pink) and final (purple) positions; ``fig5_payload_error_<layout>`` and
-  ``fig6_quad_error_<layout>``: position error in x, y, z against time. PNG and PDF.
-* tables ``gains``, ``results`` (every final-flight status counted: reached, timeout, collision,
-  diverged, stuck, swing), ``stats``, ``jobs`` and ``not_used`` as Markdown, CSV and LaTeX;
+* ``fig3_convergence_<layout>``: global-best J [m s^2] against iteration, every run (thin) and the
+  median over seeds (thick), the excess over the best known J* (log), and the success rate (share
+  of runs within 0.1 % of J*) against iteration; ``fig4_xy_<layout>``: x-y paths of (a) the
+  quadrotor and (b) the payload for one representative seed per variant (the median-J seed), fixed
+  obstacles grey, moving ones at their initial (pink) and final (purple) positions, and one zoomed
+  panel per flight at its closest approach (grazed obstacle marked, moving obstacles where they are
+  then); ``fig5_payload_error_<layout>`` and ``fig6_quad_error_<layout>``: position error in x, y, z
+  against time, per-axis convergence judged relative to each axis's initial error. PNG and PDF.
+* tables ``results`` (optimality gap, success rate with its Wilson interval, J's numerical error,
+  speed-floor share, pruning, clearance against the margin, every final-flight status counted:
+  reached, timeout, collision, diverged, stuck, swing), ``layouts`` (J* per layout and where it
+  comes from, the speed floor), ``gains``, ``stats`` (with numerical error and power), ``jobs`` and
+  ``not_used`` as Markdown, CSV and LaTeX;
 * ``README.md``: every figure and table with text generated from the numbers (what matches the
-  paper, what does not);
+  paper, what does not, where the variants cannot be told apart), and ``SUMMARY.md``: the headline
+  numbers per layout, short enough to paste into the project README;
 * ``PROVENANCE.md`` and ``provenance.csv``: what changes between two runs of the same experiment
   (the code commits of the report and of the jobs, the jobs' wall times). Every other file is
   reproducible byte for byte from the same results (tests/report/test_report.py), so a committed
   report only changes where its results do.
+
+Best known J* per layout (report/reference.py): the smaller of the reference optimum
+(``--best-known FILE`` as written by ``pipelines/reference.py``; default ``reference/best_known.json``
+next to the report directory, i.e. ``reports/reference/best_known.json`` for ``--out reports/paper``,
+if it exists) and the best J of any run in the report; the text says which, and when a run beat the
+reference.
 
 Jobs: every ``summary.json`` under the given directories; a job directory (Hydra's ``.hydra/``)
 without one, a failed job (``complete: false``), a complete job with a missing output file, a
@@ -40,16 +53,21 @@ import pandas as pd
 
 from .. import __version__
 from ..pipeline.provenance import source_commit
-from .figures import fig3, fig4, fig_errors
+from . import reference as ref
+from .figures import fig_errors
+from .figures_fig3 import fig3
+from .figures_fig4 import fig4
 from .inputs import (  # noqa: F401  (file names and errors re-exported for callers)
     CONVERGENCE, GAINS, GRAZE_M, IN_PAPER, LABEL, OBSTACLES, ORDER, PAPER_GAINS, SETTLE_BAND_M, SUMMARY, TRAJECTORY, Inputs, Job,
     ReportInputError, rel_path, discover, layouts_of, load, not_used_frame, settings_across_cells, variants_of,
 )
-from .text import narrative_gains, narrative_layout, narrative_stats
 from .tables import (  # noqa: F401  (markdown, latex re-exported)
-    FLIGHT_STATUSES, STATUS_LEGEND, fmt, gains_table, jobs_frame, latex, markdown, representative, results_table, show_gains,
-    show_results, show_stats, show_wall_times, sig, stats_table, wall_times, write_table,
+    FLIGHT_STATUSES, STATUS_LEGEND, fmt, gains_table, jobs_frame, latex, layouts_table, markdown, representative,
+    results_table, sig, stats_table, wall_times, write_table,
 )
+from .tables_show import show_gains, show_layouts, show_results, show_stats, show_wall_times
+from .text import narrative_layout
+from .text_summary import SUMMARY_FILE, narrative_gains, narrative_stats, summary_against_paper, summary_md
 
 
 # --------------------------------------------------------------------------- the report
@@ -65,16 +83,21 @@ def _same_obstacles(jobs: list[Job]) -> bool:
 PROVENANCE = "PROVENANCE.md"
 
 
-def build_report(roots, out) -> dict:
-    """Build the whole report into ``out`` (atomically); returns a small summary of what was written."""
+def build_report(roots, out, best_known: str | os.PathLike | None = None) -> dict:
+    """Build the whole report into ``out`` (atomically); returns a small summary of what was written.
+
+    ``best_known``: a reference-optimum file (pipelines/reference.py); default: ``reference/best_known.json``
+    next to ``out`` if it exists, else J* is the best run of the report."""
     out = Path(out)
+    file = Path(best_known) if best_known is not None else ref.default_file(out)
+    reference = ref.read_best_known(file) if file is not None else None
     inp = load(discover(roots))
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.parent / f".tmp-{out.name}-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir()
     try:
-        info = _write(inp, tmp)
+        info = _write(inp, tmp, reference, rel_path(file) if file is not None else None)
         old = out.parent / f".old-{out.name}-{os.getpid()}"
         if out.exists():
             os.replace(out, old)
@@ -96,10 +119,16 @@ def _commits(df: pd.DataFrame) -> pd.Series:
     return df["git_commit"].map(lambda c: c if isinstance(c, str) and c else "unknown")
 
 
-def _write(inp: Inputs, out: Path) -> dict:
-    df = jobs_frame(inp) if inp.jobs else pd.DataFrame(columns=["layout", "variant", "seed", "J"])
+def _command(inp: Inputs, file: str | None) -> str:
+    return (f"python -m pso_payload.report {' '.join(rel_path(r) for r in inp.roots)}"
+            + (f" --best-known {file}" if file else ""))
+
+
+def _write(inp: Inputs, out: Path, reference: dict | None = None, file: str | None = None) -> dict:
+    df = jobs_frame(inp) if inp.jobs else pd.DataFrame(columns=["layout", "variant", "seed", "J", "objective"])
+    command = _command(inp, file)
     md: list[str] = ["# pso-payload report", ""]
-    md += [f"Built by `python -m pso_payload.report {' '.join(rel_path(r) for r in inp.roots)}` from the jobs' files only "
+    md += [f"Built by `{command}` from the jobs' files only "
            "(no simulation rerun). Which code made the jobs and this report, and how long the jobs took, is in "
            f"[{PROVENANCE}]({PROVENANCE}); every other file here is the same byte for byte when the same results are "
            "reported again.", ""]
@@ -123,6 +152,11 @@ def _write(inp: Inputs, out: Path) -> dict:
         md += ["**Variants:** " + "; ".join(([", ".join(ours) + " (the paper's)"] if ours else []) + (
             [", ".join(base) + " (baselines, **not in the paper**; dashed lines in the figures)"] if base else []))
                + ".", ""]
+        md += ["**Best known J\\* per layout:** " + (f"the reference optima in `{file}`, or the best run of this report "
+               "where one is lower" if file else "no reference-optimum file (`--best-known`, default "
+               f"`{ref.REFERENCE_FILE}` next to the report directory): the best J of any run in this report")
+               + f". A run succeeds when its J is within {100 * ref.TOLERANCE:g} % of J*; its optimality gap is "
+               "(J - J*) / J*. J is in m s^2 throughout.", ""]
     kinds = pd.Series([r["kind"] for r in inp.not_used]).value_counts().to_dict()
     md += [f"**Jobs:** {len(df)} used; " + (", ".join(f"{n} {k}" for k, n in kinds.items()) or "none failed or missing")
            + " (listed under *Jobs not used*).", ""]
@@ -130,22 +164,36 @@ def _write(inp: Inputs, out: Path) -> dict:
     written = {"figures": [], "tables": []}
     tables = []
     if len(df):
-        res = results_table(df, inp.not_used)
+        best = ref.best_known(df, reference)
+        res = results_table(df, inp.not_used, {lay: b.J_star for lay, b in best.items()})
+        lays = layouts_table(df, best)
         gains = gains_table(df)
         stats = stats_table(df)
+        n_per = "; ".join(f"{r.layout}: {_seeds(r)} seeds per variant" for r in lays.itertuples())
         tables = [("results", res, show_results(res), "Results per layout and variant (final flight of the best gains; "
-                   "median over seeds, IQR = 25th - 75th percentile). " + STATUS_LEGEND),
+                   "median over seeds, IQR = 25th - 75th percentile; gap = (J - J*) / J*; success = J within "
+                   f"{100 * ref.TOLERANCE:g} % of J*, 95 % Wilson interval; J rel. error = |J - J(dt = 1 ms, no early "
+                   "stop)| / J(1 ms); speed floor share = J_floor / eq (24) part of J; pruned flights: their J is a lower "
+                   "bound, never used as a value). " + STATUS_LEGEND),
+                  ("layouts", lays, show_layouts(lays), "Per layout: the best known J* and where it comes from, the "
+                   "best run of this report, and the speed floor (J of the ideal straight flight at the leader's "
+                   "limits) as a share of the eq (24) part of J."),
                   ("gains", gains, show_gains(gains), "Optimised gains per variant (mean ± std over seeds) and the "
                    "paper's §IV values."),
                   ("stats", stats, show_stats(stats) if len(stats) else stats,
-                   "Paired comparisons over seeds (Wilcoxon signed-rank, Holm within each scope and value; r = "
-                   "rank-biserial of a - b, negative = a lower; settling time of a flight that never settled = the horizon).")]
+                   f"Paired comparisons over seeds ({n_per}). Wilcoxon signed-rank, Holm within each scope and value; "
+                   "r = rank-biserial of a - b, negative = a lower; settling time of a flight that never settled = the "
+                   "horizon. Numerical error (J only) = the larger of the two variants' median relative errors of J "
+                   "times the larger median: a smaller |median(a - b)| is within numerical error and not ranked. Can "
+                   "reach significance: the smallest exact p at n pairs, 2/2^n, is below 0.05/m (Holm over the m "
+                   "tested comparisons of the scope).")]
+        f3s = {}
         for lay in layouts_of(df):
             sub = df[df.layout == lay]
             groups = {v: [j for j in inp.jobs if j.key[0] == lay and j.key[1] == v] for v in variants_of(sub)}
             reps = {v: next(j for j in groups[v] if j.key[2] == representative(sub, lay, v)) for v in groups}
             names = [f"fig3_convergence_{lay}", f"fig4_xy_{lay}", f"fig5_payload_error_{lay}", f"fig6_quad_error_{lay}"]
-            f3 = fig3(out, names[0], lay, groups)
+            f3s[lay] = f3 = fig3(out, names[0], lay, groups, best[lay].J_star)
             f4 = fig4(out, names[1], lay, reps)
             s5 = fig_errors(out, names[2], lay, reps, "payload", "Fig. 5: payload position error")
             s6 = fig_errors(out, names[3], lay, reps, "quad", "Fig. 6: quadrotor position error (to its final reference)")
@@ -153,23 +201,37 @@ def _write(inp: Inputs, out: Path) -> dict:
             same = _same_obstacles([j for js in groups.values() for j in js])
             reps_txt = ", ".join(f"{LABEL.get(v, v)} seed {j.summary['seed']} (J = {j.summary['J']:.1f}, median of "
                                  f"{len(groups[v])})" for v, j in reps.items())
-            md += [f"## Layout `{lay}`", "", *narrative_layout(lay, sub, res[res.layout == lay], stats, f3, s5, s6), "",
+            md += [f"## Layout `{lay}`", "",
+                   *narrative_layout(lay, sub, res[res.layout == lay], stats, f3, f4, s5, s6, best[lay],
+                                     lays.set_index("layout").loc[lay], file), "",
                    f"Representative (median-J) seeds in Figs. 4-6: {reps_txt}.", ""]
             if not same:
                 md += [f"**Warning:** the jobs on layout `{lay}` do not all have the same obstacles (layout overrides?); "
                        "Fig. 4 shows those of the first representative job.", ""]
-            caps = [f"Fig. 3: (a) global-best J against iteration (median over seeds, band = interquartile range"
-                    f"{', log scale' if f3['log'] else ''}); (b) the same minus J* = {f3['j_star']:.1f}, the best final "
-                    "J of any run on this layout, on a log axis.",
-                    f"Fig. 4: x-y plane, (a) quadrotor and (b) payload. Fixed obstacles grey; moving obstacles at "
-                    f"t = 0 (pink) and at t = {f4['t_final']:.1f} s, the end of the longest plotted flight (purple).",
-                    "Fig. 5: payload position error (target - payload) in x, y, z.",
-                    "Fig. 6: quadrotor position error to its final reference (target raised by the cable length)."]
+            moving = (f" Moving obstacles at t = 0 (pink) and at t = {f4['t_final']:.1f} s, the end of the longest "
+                      "plotted flight (purple)." if f4["any_moving"] else " The layout has no moving obstacles.")
+            caps = [f"Fig. 3: (a) global-best J [m s^2] against iteration, every run (thin) and the median over seeds "
+                    f"(thick){', log scale' if f3['log'] else ''}; (b) the same minus J* = {f3['j_star']:.1f} m s^2, "
+                    f"the best known J on this layout, on a log axis; (c) share of runs whose global best is within "
+                    f"{100 * ref.TOLERANCE:g} % of J*, against iteration.",
+                    "Fig. 4: x-y plane, (a) quadrotor and (b) payload (x: the closest approach). Fixed obstacles grey."
+                    + moving + " Below: each flight at its closest approach (where its running minimum clearance last "
+                    "falls), the grazed obstacle hatched red with the collision margin dashed, every obstacle where it "
+                    "is at that moment, the quadrotor (dot), cable and payload (square) then.",
+                    "Fig. 5: payload position error (target - payload) in x, y, z; dotted: ±5 % of each axis's initial "
+                    "error, vertical lines: the time after which the error stays inside.",
+                    "Fig. 6: quadrotor position error to its final reference (target raised by the cable length); "
+                    "dotted and vertical lines as in Fig. 5."]
             for name, cap in zip(names, caps):
                 md += [f"![{cap}]({name}.png)", "", f"*{cap}* ([PDF]({name}.pdf))", ""]
-        md += ["## Summary against the paper", "", *narrative_gains(gains), *narrative_stats(stats), ""]
-    job_cols = ["layout", "variant", "seed", "status", "J", "settling_time_s", "min_clearance_m", "max_swing_rad",
-                "final_error_m", *GAINS, "path"]
+        layouts = layouts_of(df)
+        md += ["## Summary against the paper", "", *summary_against_paper(layouts, res, lays, stats, f3s),
+               *narrative_gains(gains), *narrative_stats(stats), "",
+               f"Headline numbers per layout: [{SUMMARY_FILE}]({SUMMARY_FILE}).", ""]
+        (out / SUMMARY_FILE).write_text(summary_md(layouts, res, lays, stats, f3s, command))
+    job_cols = ["layout", "variant", "seed", "status", "J", "J_rel_error", "floor_share", "settling_time_s",
+                "min_clearance_m", "collision_margin_m", "max_swing_rad", "final_error_m", "pruned_evaluations", *GAINS,
+                "path"]
     jobs_num = df[[c for c in job_cols if c in df]] if len(df) else df
     jobs_shown = jobs_num.copy()
     for c in jobs_shown.columns:
@@ -188,6 +250,10 @@ def _write(inp: Inputs, out: Path) -> dict:
     (out / "README.md").write_text("\n".join(md))
     write_provenance(out, inp, df)
     return {"jobs": len(df), "not_used": len(inp.not_used), **written}
+
+
+def _seeds(r) -> str:
+    return f"{r.seeds_min}" if r.seeds_min == r.seeds_max else f"{r.seeds_min}-{r.seeds_max}"
 
 
 def write_provenance(out: Path, inp: Inputs, df: pd.DataFrame) -> None:
@@ -216,9 +282,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m pso_payload.report", description=__doc__.split("\n\n")[0])
     ap.add_argument("dirs", nargs="+", help="sweep (or job) directories; summary.json files are found recursively")
     ap.add_argument("--out", required=True, help="report directory, e.g. reports/paper")
+    ap.add_argument("--best-known", metavar="FILE", help="reference optima (pipelines/reference.py's best_known.json); "
+                    f"default: {ref.REFERENCE_FILE} next to the report directory if it exists, else the best run")
     a = ap.parse_args(argv)
     try:
-        info = build_report(a.dirs, a.out)
+        info = build_report(a.dirs, a.out, a.best_known)
     except ReportInputError as exc:
         print(f"pso_payload.report: error: {exc}", file=sys.stderr)
         return 2

@@ -1,4 +1,12 @@
-"""Report stage, figures 3-6 (PNG and PDF, matplotlib Agg)."""
+"""Report stage, figures: shared helpers and Figs 5-6 (per-axis errors); Fig. 3 in figures_fig3.py, Fig. 4 in
+figures_fig4.py (PNG and PDF, matplotlib Agg).
+
+Per-axis convergence (Figs 5-6) is judged on the error relative to each axis's initial error: the
+time after which ``|e_a(t)|`` stays at or below ``REL_BAND`` (5 %) of ``|e_a(0)|``. An axis whose
+initial error is tiny (below ``TINY_FRACTION`` = 5 % of the initial error's norm ``|e(0)|``, e.g. a
+target at the start's height) would be held to a band of almost nothing; it is judged against 5 %
+of ``|e(0)|`` instead and named in the text. (An absolute band, e.g. 0.25 m, is crossed first by the
+axis with the smallest initial error, whatever the flight does.)"""
 
 import math
 from pathlib import Path
@@ -6,13 +14,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .inputs import COLOR, LABEL, LINESTYLE, SETTLE_BAND_M, Job
+from .inputs import COLOR, LABEL, LINESTYLE, Job
+
+REL_BAND = 0.05  # converged: |e_a| stays <= 5 % of |e_a(0)|
+TINY_FRACTION = 0.05  # an axis with |e_a(0)| < 5 % of |e(0)| is judged against 5 % of |e(0)|
 
 
 # --------------------------------------------------------------------------- figures
 
 
-def _plt():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -21,10 +32,10 @@ def _plt():
     return plt
 
 
-def _save(fig, out: Path, stem: str) -> None:
+def save_figure(fig, out: Path, stem: str) -> None:
     fig.savefig(out / f"{stem}.png", dpi=120, bbox_inches="tight")
     fig.savefig(out / f"{stem}.pdf", bbox_inches="tight", metadata={"CreationDate": None})
-    _plt().close(fig)
+    pyplot().close(fig)
 
 
 def convergence_curves(jobs: list[Job]) -> np.ndarray:
@@ -34,129 +45,64 @@ def convergence_curves(jobs: list[Job]) -> np.ndarray:
     return np.array([np.concatenate([c, np.full(k - len(c), c[-1])]) for c in curves])
 
 
-def fig3(out: Path, stem: str, layout: str, groups: dict[str, list[Job]]) -> dict:
-    """(a) gbest J, median over seeds with the IQR band (log y if it spans > 10x); (b) the same minus the best
-    final J of any run on the layout, on a log axis (the variants often differ by far less than J itself)."""
-    plt = _plt()
-    from matplotlib.ticker import MaxNLocator
-
-    curves = {var: convergence_curves(jobs) for var, jobs in groups.items()}
-    j_star = min(float(np.nanmin(c[:, -1])) for c in curves.values())
-    floor = max(abs(j_star) * 1e-7, 1e-12)
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.4))
-    lo_hi, finals, band = [], {}, False
-    for var, c in curves.items():
-        it = np.arange(c.shape[1])
-        med = np.nanmedian(c, axis=0)
-        finals[var] = float(med[-1])
-        style = dict(color=COLOR.get(var), ls=LINESTYLE.get(var, "-"))
-        ax.plot(it, med, label=f"{LABEL.get(var, var)} (n = {c.shape[0]})", **style)
-        bx.plot(it, np.maximum(med - j_star, floor), **style)
-        lo_hi += [med.min(), med.max()]
-        if c.shape[0] > 1:
-            q1, q3 = np.nanpercentile(c, [25, 75], axis=0)
-            ax.fill_between(it, q1, q3, color=COLOR.get(var), alpha=0.2, lw=0)
-            bx.fill_between(it, np.maximum(q1 - j_star, floor), np.maximum(q3 - j_star, floor), color=COLOR.get(var),
-                            alpha=0.2, lw=0)
-            lo_hi += [q1.min(), q3.max()]
-            band = True
-    log = bool(min(lo_hi) > 0 and max(lo_hi) / min(lo_hi) > 10)
-    if log:
-        ax.set_yscale("log")
-    bx.set_yscale("log")
-    ax.set(ylabel="global-best fitness J", title="(a) global-best J" + (" (median, IQR band)" if band else ""))
-    bx.set(ylabel=f"J - J*  (J* = {j_star:.1f})", title="(b) excess over the best final J of any run (log)")
-    for a in (ax, bx):
-        a.set_xlabel("iteration (0 = initial swarm)")
-        a.xaxis.set_major_locator(MaxNLocator(integer=True))
-        a.grid(alpha=0.3)
-    ax.legend()
-    fig.suptitle(f"Fig. 3: fitness convergence, layout '{layout}'")
-    fig.tight_layout()
-    _save(fig, out, stem)
-    return {"log": log, "final_median": finals, "j_star": j_star}
-
-
-def _draw_obstacles(ax, obs: pd.DataFrame, t_final: float) -> None:
-    from matplotlib.patches import Circle, Rectangle
-
-    def patch(r, dx, dy, **kw):
-        cx, cy = r.cx_m + dx, r.cy_m + dy
-        if r.kind == "cylinder":
-            return Circle((cx, cy), r.r_m, **kw)
-        return Rectangle((cx - r.hx_m, cy - r.hy_m), 2 * r.hx_m, 2 * r.hy_m, **kw)
-
-    for r in obs.itertuples():
-        if bool(r.moving):
-            ax.add_patch(patch(r, 0, 0, fc="#f7a8d0", ec="#d0508f", alpha=0.8, lw=0.8, zorder=1))
-            ax.add_patch(patch(r, r.vx_m_s * t_final, r.vy_m_s * t_final, fc="#8e44ad", ec="#5b2c6f", alpha=0.6,
-                               lw=0.8, zorder=1))
-            ax.annotate("", xy=(r.cx_m + r.vx_m_s * t_final, r.cy_m + r.vy_m_s * t_final), xytext=(r.cx_m, r.cy_m),
-                        arrowprops=dict(arrowstyle="->", color="#5b2c6f", lw=0.6), zorder=2)
+def axis_bands(e0) -> tuple[dict[str, float], list[str]]:
+    """Per-axis convergence bands from the initial error ``e0`` (3,): REL_BAND x |e_a(0)|, or REL_BAND x |e(0)|
+    for an axis whose initial error is tiny; returns (bands, tiny axes)."""
+    e0 = np.abs(np.asarray(e0, dtype=np.float64))
+    norm = float(np.linalg.norm(e0))
+    bands, tiny = {}, []
+    for a, v in zip("xyz", e0):
+        if v < TINY_FRACTION * norm or norm == 0.0:
+            bands[a] = REL_BAND * norm
+            tiny.append(a)
         else:
-            ax.add_patch(patch(r, 0, 0, fc="0.7", ec="0.4", lw=0.8, zorder=1))
+            bands[a] = REL_BAND * float(v)
+    return bands, tiny
 
 
-def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
-    plt = _plt()
-    from matplotlib.patches import Patch
+def time_within(t, e, band: float) -> float:
+    """Time after which ``|e|`` stays <= ``band``: 0 if it never exceeds it, NaN if it still does at the end."""
+    t = np.asarray(t, dtype=np.float64)
+    outside = np.flatnonzero(np.abs(np.asarray(e, dtype=np.float64)) > band)
+    if not outside.size:
+        return 0.0
+    return math.nan if outside[-1] == len(t) - 1 else float(t[outside[-1] + 1])
 
-    first = next(iter(reps.values()))
-    obs = first.obstacles
-    t_final = max(float(j.trajectory["t_s"].iloc[-1]) for j in reps.values())
-    start, target = first.summary.get("start"), first.summary.get("target")
-    fig, axes = plt.subplots(1, 2, figsize=(10, 7))
-    for ax, who, title in zip(axes, ("quad", "payload"), ("(a) quadrotor position", "(b) payload position")):
-        _draw_obstacles(ax, obs, t_final)
-        for k, (var, j) in enumerate(reps.items()):  # widest first, so overlapping paths stay visible
-            tr = j.trajectory
-            ax.plot(tr[f"{who}_x_m"], tr[f"{who}_y_m"], color=COLOR.get(var), lw=max(4.0 - 0.9 * k, 1.0), zorder=3,
-                    ls=LINESTYLE.get(var, "-"), label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})")
-        if start and target:
-            ax.plot(*start[:2], "ks", ms=7, zorder=4, label="start")
-            ax.plot(*target[:2], "r*", ms=13, zorder=4, label="target")
-        ax.set_aspect("equal")
-        ax.autoscale_view()
-        ax.set(xlabel="x [m]", ylabel="y [m]", title=title)
-        ax.grid(alpha=0.3)
-    handles, _ = axes[1].get_legend_handles_labels()
-    handles += [Patch(fc="0.7", ec="0.4", label="fixed obstacle"),
-                Patch(fc="#f7a8d0", ec="#d0508f", label="moving, initial (t = 0)"),
-                Patch(fc="#8e44ad", ec="#5b2c6f", alpha=0.6, label=f"moving, final (t = {t_final:.1f} s)")]
-    fig.suptitle(f"Fig. 4: x-y plane, layout '{layout}' (median-J seed per variant)")
-    fig.tight_layout(rect=(0, 0.15, 1, 0.97))
-    fig.legend(handles=handles, loc="lower center", ncol=3, frameon=False, bbox_to_anchor=(0.5, 0.0))
-    _save(fig, out, stem)
-    return {"t_final": t_final}
+
+def axis_convergence(tr: pd.DataFrame, who: str) -> dict:
+    """{"x", "y", "z": convergence time [s], "band": {axis: band [m]}, "tiny": [axes]} of one trajectory."""
+    t = tr["t_s"].to_numpy()
+    e = {a: tr[f"{who}_err_{a}_m"].to_numpy() for a in "xyz"}
+    bands, tiny = axis_bands([e[a][0] for a in "xyz"])
+    return {**{a: time_within(t, e[a], bands[a]) for a in "xyz"}, "band": bands, "tiny": tiny}
 
 
 def fig_errors(out: Path, stem: str, layout: str, reps: dict[str, Job], who: str, title: str) -> dict:
-    """Figs 5 and 6: error components against time; returns per-variant per-axis settling times."""
-    plt = _plt()
+    """Figs 5 and 6: error components against time, the 5 % bands dashed, the convergence times marked;
+    returns per-variant :func:`axis_convergence`."""
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
-    settle = {}
+    conv = {}
     for var, j in reps.items():
         tr = j.trajectory
         t = tr["t_s"].to_numpy()
-        settle[var] = {}
+        conv[var] = c = axis_convergence(tr, who)
         for ax, a in zip(axes, "xyz"):
             e = tr[f"{who}_err_{a}_m"].to_numpy()
-            ax.plot(t, e, color=COLOR.get(var), ls=LINESTYLE.get(var, "-"),
-                    label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})")
-            outside = np.flatnonzero(np.abs(e) > SETTLE_BAND_M)
-            if not outside.size:
-                settle[var][a] = 0.0
-            else:  # never settled if still outside at the end
-                settle[var][a] = math.nan if outside[-1] == len(t) - 1 else float(t[outside[-1] + 1])
+            style = dict(color=COLOR.get(var), ls=LINESTYLE.get(var, "-"))
+            ax.plot(t, e, label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})", **style)
+            for sign in (1, -1):
+                ax.axhline(sign * c["band"][a], color=COLOR.get(var), lw=0.6, ls=":", alpha=0.7)
+            if math.isfinite(c[a]):
+                ax.axvline(c[a], color=COLOR.get(var), lw=0.8, ls=LINESTYLE.get(var, "-"), alpha=0.6)
     for ax, a in zip(axes, "xyz"):
         ax.axhline(0, color="k", lw=0.5)
         ax.set_ylabel(f"e_{a} [m]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle(f"{title}, layout '{layout}' (median-J seed per variant)")
+    fig.suptitle(f"{title}, layout '{layout}' (median-J seed per variant)\n"
+                 f"dotted: ±{100 * REL_BAND:.0f} % of each axis's initial error; vertical: time it stays inside")
     fig.tight_layout()
-    _save(fig, out, stem)
-    return settle
-
-
+    save_figure(fig, out, stem)
+    return conv

@@ -46,6 +46,9 @@ NEEDED = {
 }
 
 
+OPTIONAL_TRAJECTORY = ("quad_z_m", "payload_z_m", "clearance_m")
+
+
 class ReportInputError(RuntimeError):
     """A job file is unreadable or malformed; the message names the file."""
 
@@ -231,8 +234,9 @@ def load(inp: Inputs) -> Inputs:
                 continue
             if name == CONVERGENCE:
                 job.convergence = df[["iteration", "gbest"]]
-            elif name == TRAJECTORY:
-                job.trajectory = df[list(NEEDED[TRAJECTORY])]
+            elif name == TRAJECTORY:  # plus what Fig. 4's closest approach uses, where the job recorded it
+                job.trajectory = df[list(NEEDED[TRAJECTORY]) + [c for c in df.columns if c in OPTIONAL_TRAJECTORY
+                                                                 or (c.startswith("link") and c.endswith("_m"))]]
             else:
                 job.obstacles = df
         if problems:

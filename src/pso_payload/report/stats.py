@@ -14,6 +14,14 @@ Conventions (also written into the report):
 * A two-sided exact Wilcoxon test on ``n`` non-zero pairs cannot give p < 0.05 below
   ``n = 6`` (its smallest p is ``2 / 2**n``: 0.0625 at n = 5), so below :data:`MIN_PAIRS` no
   p-value is reported ("n/a (n = k)"), only the effect size and the median difference.
+* **Power.** With Holm over the m tested comparisons of a family, no comparison can be significant
+  unless ``m * 2 / 2**n < alpha`` (the smallest adjusted p is m times the smallest p); every row says
+  whether its n can reach significance at all (``can_reach``, ``power_note``).
+* **Numerical error.** J is computed at dt = 10 ms with an early stop; each job measures its own
+  relative error against dt = 1 ms without early stop (``J_rel_error``). A comparison whose
+  ``|median(a - b)|`` is below ``max(err_a, err_b) * max(|median a|, |median b|)`` (err = the median
+  relative error of each variant's jobs in the family) is **within numerical error**: its verdict
+  does not rank the two, whatever the test says.
 """
 
 from __future__ import annotations
@@ -95,18 +103,44 @@ def paired_test(a, b, min_pairs: int = MIN_PAIRS) -> PairedTest:
     return PairedTest(statistic=float(res.statistic), p=float(res.pvalue), tested=True, note="", **common)
 
 
+def min_p(n: int) -> float:
+    """Smallest two-sided p of an exact Wilcoxon signed-rank test on ``n`` non-zero pairs: 2 / 2^n (1 for n = 0)."""
+    return min(1.0, 2.0 / 2.0 ** n) if n > 0 else 1.0
+
+
+def power_note(n: int, m: int, alpha: float = ALPHA) -> tuple[bool, str]:
+    """(can reach significance, why not) for a test on ``n`` non-zero pairs, Holm over ``m`` tests (m >= 1)."""
+    m = max(int(m), 1)
+    p, thr = min_p(n), alpha / m
+    if p < thr:
+        return True, ""
+    holm_txt = f", Holm over {m} comparisons: threshold {alpha:g}/{m} = {thr:.3g}" if m > 1 else f" (alpha {alpha:g})"
+    return False, f"cannot reach significance at n = {n}: smallest exact p = 2/2^{n} = {p:.3g}{holm_txt}"
+
+
+def numerical_error(median_a: float, median_b: float, err_a: float, err_b: float) -> float:
+    """J's numerical error of a comparison: the larger relative error times the larger |median| (NaN if unknown)."""
+    errs = [e for e in (err_a, err_b) if e is not None and math.isfinite(e)]
+    if not errs:
+        return math.nan
+    return max(errs) * max(abs(median_a), abs(median_b))
+
+
 def _median(x) -> float:
     x = np.asarray(x, dtype=np.float64)
     return float(np.median(x)) if x.size else math.nan
 
 
 def compare_variants(df: pd.DataFrame, value: str, variants, pair_on=("layout", "seed"),
-                     family: str = "all", min_pairs: int = MIN_PAIRS, alpha: float = ALPHA) -> pd.DataFrame:
+                     family: str = "all", min_pairs: int = MIN_PAIRS, alpha: float = ALPHA,
+                     rel_error: dict[str, float] | None = None) -> pd.DataFrame:
     """Every pair of ``variants`` on column ``value`` of ``df`` (one row per job), paired on ``pair_on``.
 
     Rows with a NaN ``value`` are dropped pair-wise. Holm's correction runs over the tested rows of
-    this table (one family). Returns one row per pair with :class:`PairedTest` fields, ``p_holm``,
-    ``significant`` and a plain-words ``verdict``.
+    this table (one family). ``rel_error``: variant -> relative numerical error of ``value`` (J's
+    ``J_rel_error``, median over the variant's jobs); comparisons below it are "within numerical
+    error". Returns one row per pair with :class:`PairedTest` fields, ``p_holm``, ``significant``,
+    ``numerical_error``, ``within_error``, ``can_reach``, ``power_note`` and a plain-words ``verdict``.
     """
     key = list(pair_on)
     wide = df.pivot_table(index=key, columns="variant", values=value, aggfunc="first")
@@ -118,16 +152,29 @@ def compare_variants(df: pd.DataFrame, value: str, variants, pair_on=("layout", 
     out = pd.DataFrame(rows, columns=["family", "value", "a", "b", *PairedTest.__dataclass_fields__])
     out["p_holm"] = holm(out["p"].to_numpy()) if len(out) else []
     out["significant"] = out["p_holm"] < alpha
+    err = rel_error or {}
+    out["numerical_error"] = [numerical_error(r.median_a, r.median_b, err.get(r.a, math.nan), err.get(r.b, math.nan))
+                              for r in out.itertuples()]
+    out["within_error"] = [bool(abs(d) < e) if math.isfinite(e) else False
+                           for d, e in zip(out["median_diff"], out["numerical_error"])]
+    m = int(out["tested"].sum()) if len(out) else 0
+    power = [power_note(r.n_nonzero, m if r.tested else 1, alpha) for r in out.itertuples()]
+    out["can_reach"] = [ok for ok, _ in power]
+    out["power_note"] = [note for _, note in power]
     out["verdict"] = [_verdict(r, alpha) for r in out.itertuples()]
     return out
 
 
 def _verdict(r, alpha: float) -> str:
-    if not r.tested:
-        return f"not tested: {r.note}"
-    if r.n_nonzero == 0:
+    weak = f"; {r.power_note}" if not r.can_reach else ""
+    if r.tested and r.n_nonzero == 0:
         return "no difference (identical in every pair)"
+    if r.within_error:
+        return (f"within numerical error (|median(a - b)| = {abs(r.median_diff):.3g} < {r.numerical_error:.3g}): "
+                "not ranked")
+    if not r.tested:
+        return f"not tested: {r.note}{weak}"
     if r.p_holm < alpha:
         side = "lower" if r.effect < 0 else "higher"  # the direction the ranks (and the test) see
         return f"{r.a} {side} than {r.b} (significant, Holm p = {r.p_holm:.3g})"
-    return f"not significant (Holm p = {r.p_holm:.3g})"
+    return f"not significant (Holm p = {r.p_holm:.3g}){weak}"

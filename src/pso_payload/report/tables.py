@@ -1,5 +1,5 @@
-"""Report stage, tables: per-job frame, results, gains and statistics, and their writers
-(Markdown, CSV, LaTeX)."""
+"""Report stage, tables: per-job frame, results, per-layout reference, gains and statistics, and their writers
+(Markdown, CSV, LaTeX). The formatted views are in tables_show.py."""
 
 import math
 from pathlib import Path
@@ -7,34 +7,47 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..pipeline.evaluate import wilson
 from ..pipeline.summary import STATUS_MEANING
+from . import reference as ref
 from . import stats as rs
-from .inputs import GAINS, LABEL, PAPER_GAINS, Inputs, rel_path, layouts_of, variants_of
+from .inputs import GAINS, PAPER_GAINS, Inputs, rel_path, layouts_of, variants_of
 
 # how a final flight ended, in the results table (sim.settings.STATUS without "pruned": a recorded
 # re-flight is never bounded)
 FLIGHT_STATUSES = ("reached", "timeout", "collision", "diverged", "stuck", "swing")
 STATUS_LEGEND = "Statuses of the final flights: " + "; ".join(f"{s} = {STATUS_MEANING[s]}" for s in FLIGHT_STATUSES) + "."
+FLOAT_COLUMNS = ("J", "objective", "J_ref", "J_rel_error", "J_time", "barrier_s", "J_floor", "floor_share",
+                 "settling_time_s", "min_clearance_m", "max_swing_rad", "final_error_m", "path_length_m", "wall_time_s",
+                 "horizon_s", "dt_s", "collision_margin_m", "flight_steps", "pruned_flight_steps", "pruned_evaluations",
+                 "evaluations")
 
 
 # --------------------------------------------------------------------------- per-job table and aggregates
 
 
 def jobs_frame(inp: Inputs) -> pd.DataFrame:
-    """One row per used job: the summary's scalars and gains (values exactly as in summary.json)."""
+    """One row per used job: the summary's scalars and gains (values exactly as in summary.json).
+
+    ``objective`` is the J the optimiser minimised (summary ``objective``; ``J`` for older jobs);
+    the numerical-error, floor and pruning columns are NaN for jobs that did not record them.
+    """
     rows = []
     for j in inp.jobs:
         s = j.summary
-        row = {k: s.get(k) for k in ("layout", "variant", "seed", "status", "J", "settling_time_s", "min_clearance_m",
-                                     "max_swing_rad", "final_error_m", "path_length_m", "wall_time_s", "evaluations",
-                                     "particles", "iterations", "horizon_s", "dt_s", "package_version", "git_commit",
-                                     "config_hash")}
+        row = {k: s.get(k) for k in ("layout", "variant", "seed", "status", "J", "objective", "J_ref", "J_rel_error",
+                                     "J_time", "barrier_s", "J_floor", "floor_share", "settling_time_s",
+                                     "min_clearance_m", "collision_margin_m", "max_swing_rad", "final_error_m",
+                                     "path_length_m", "wall_time_s", "evaluations", "pruned_evaluations",
+                                     "flight_steps", "pruned_flight_steps", "particles", "iterations", "horizon_s",
+                                     "dt_s", "package_version", "git_commit", "config_hash")}
+        if row["objective"] is None:
+            row["objective"] = s.get("J")
         row.update({g: (s.get("gains") or {}).get(g) for g in GAINS})
         row["path"] = rel_path(j.dir)
         rows.append(row)
     df = pd.DataFrame(rows)
-    for c in ("J", "settling_time_s", "min_clearance_m", "max_swing_rad", "final_error_m", "path_length_m",
-              "wall_time_s", "horizon_s", "dt_s", *GAINS):
+    for c in (*FLOAT_COLUMNS, *GAINS):
         if c in df:
             df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
     return df
@@ -46,27 +59,72 @@ def representative(df: pd.DataFrame, layout: str, variant: str) -> int:
     return int(sub["seed"].iloc[(len(sub) - 1) // 2])
 
 
-def results_table(df: pd.DataFrame, not_used: list[dict]) -> pd.DataFrame:
+def _share(num, den) -> float:
+    num, den = float(np.nansum(num)), float(np.nansum(den))
+    return num / den if den > 0 else math.nan
+
+
+def results_table(df: pd.DataFrame, not_used: list[dict], j_star: dict[str, float] | None = None,
+                  tolerance: float = ref.TOLERANCE) -> pd.DataFrame:
+    """Per layout x variant: J, optimality gap and success rate against ``j_star`` (default: the best run of the
+    layout), J's numerical error, the speed floor's share, pruning, clearance against the margin, statuses."""
     failed = pd.DataFrame([r for r in not_used if r["kind"] in ("failed", "missing", "incomplete outputs", "corrupt")],
                           columns=["layout", "variant", "kind"])
+    j_star = j_star or {lay: float(g["objective"].min()) for lay, g in df.groupby("layout")}
     rows = []
     for lay in layouts_of(df):
         for var in variants_of(df[df.layout == lay]):
             g = df[(df.layout == lay) & (df.variant == var)]
             st = g["status"].value_counts()
             J = g["J"].to_numpy()
+            gap = ref.gap(g["objective"], j_star[lay])
+            ok = int(ref.success(g["objective"], j_star[lay], tolerance).sum())
+            lo, hi = wilson(ok, len(g))
+            margin = g["collision_margin_m"]
+            below = (g["min_clearance_m"] < margin) if margin.notna().any() else pd.Series(False, index=g.index)
             rows.append({
                 "layout": lay, "variant": var, "n": len(g),
                 "J_median": np.median(J), "J_q25": np.percentile(J, 25), "J_q75": np.percentile(J, 75),
+                "J_star": j_star[lay], "gap_median": float(np.median(gap)), "gap_q25": float(np.percentile(gap, 25)),
+                "gap_q75": float(np.percentile(gap, 75)), "successes": ok, "success_rate": ok / len(g),
+                "success_low": lo, "success_high": hi,
+                "J_rel_error_median": _nanmedian(g["J_rel_error"]), "J_rel_error_max": _nanmax(g["J_rel_error"]),
+                "floor_share_median": _nanmedian(g["floor_share"]),
                 "settling_time_s_median": _nanmedian(g["settling_time_s"]),
                 "not_settled": int(g["settling_time_s"].isna().sum()),
                 "min_clearance_m_median": _nanmedian(g["min_clearance_m"]),
                 "min_clearance_m_min": float(g["min_clearance_m"].min()),
+                "collision_margin_m": _nanmedian(margin),
+                "below_margin": int(below.sum()),
+                "below_margin_not_collision": int((below & (g["status"] != "collision")).sum()),
                 "max_swing_deg_median": math.degrees(_nanmedian(g["max_swing_rad"])),
                 "final_error_m_median": _nanmedian(g["final_error_m"]),
+                "pruned_evaluations": int(np.nansum(g["pruned_evaluations"])), "evaluations": int(np.nansum(g["evaluations"])),
+                "pruned_share": _share(g["pruned_evaluations"], g["evaluations"]),
+                "pruned_flight_steps": int(np.nansum(g["pruned_flight_steps"])),
+                "flight_steps": int(np.nansum(g["flight_steps"])),
+                "pruned_steps_share": _share(g["pruned_flight_steps"], g["flight_steps"]),
                 **{name: int(st.get(name, 0)) for name in FLIGHT_STATUSES},
                 "failed_or_missing_jobs": int(((failed.layout == lay) & (failed.variant == var)).sum()),
             })
+    return pd.DataFrame(rows)
+
+
+def layouts_table(df: pd.DataFrame, best: dict) -> pd.DataFrame:
+    """Per layout: jobs, seeds per variant, J* and where it comes from, the best run and the speed floor."""
+    rows = []
+    for lay in layouts_of(df):
+        g = df[df.layout == lay]
+        b = best[lay]
+        run = g[(g.variant == b.best_run_variant) & (g.seed == b.best_run_seed)].iloc[0]
+        seeds = g.groupby("variant")["seed"].nunique()
+        rows.append({"layout": lay, "jobs": len(g), "variants": int(g["variant"].nunique()),
+                     "seeds_min": int(seeds.min()), "seeds_max": int(seeds.max()), "J_star": b.J_star,
+                     "J_star_source": b.source, "J_reference": b.J_reference, "reference_by": b.reference_by,
+                     "best_run": b.best_run, "best_run_J": b.best_run_J, "run_beat_reference": b.beaten,
+                     "J_floor": float(run["J_floor"]), "best_run_J_time": float(run["J_time"]),
+                     "best_run_floor_share": float(run["floor_share"]),
+                     "floor_share_median": _nanmedian(g["floor_share"])})
     return pd.DataFrame(rows)
 
 
@@ -84,6 +142,11 @@ def _nanmedian(x) -> float:
     return float(np.nanmedian(x)) if np.isfinite(x).any() else math.nan
 
 
+def _nanmax(x) -> float:
+    x = np.asarray(x, dtype=float)
+    return float(np.nanmax(x)) if np.isfinite(x).any() else math.nan
+
+
 def gains_table(df: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for lay in layouts_of(df):
@@ -99,7 +162,9 @@ def gains_table(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def stats_table(df: pd.DataFrame) -> pd.DataFrame:
-    """Paired comparisons of every two variants on J and settling time; one Holm family per (scope, value)."""
+    """Paired comparisons of every two variants on J and settling time; one Holm family per (scope, value).
+
+    J comparisons carry J's numerical error (each variant's median ``J_rel_error`` in the scope)."""
     d = df.copy()
     # a flight that never settled (or ended in a collision) counts as settling at the horizon
     if "horizon_s" in d:
@@ -107,8 +172,12 @@ def stats_table(df: pd.DataFrame) -> pd.DataFrame:
     scopes = [(lay, d[d.layout == lay], ("seed",)) for lay in layouts_of(d)]
     if len(scopes) > 1:
         scopes.append(("all layouts", d, ("layout", "seed")))
-    out = [rs.compare_variants(sub, value, variants_of(sub), pair_on=on, family=name)
-           for name, sub, on in scopes for value in ("J", "settling_time_s")]
+    out = []
+    for name, sub, on in scopes:
+        err = {v: _nanmedian(g["J_rel_error"]) for v, g in sub.groupby("variant")} if "J_rel_error" in sub else {}
+        for value in ("J", "settling_time_s"):
+            out.append(rs.compare_variants(sub, value, variants_of(sub), pair_on=on, family=name,
+                                           rel_error=err if value == "J" else None))
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
 
@@ -159,53 +228,3 @@ def write_table(out: Path, stem: str, numeric: pd.DataFrame, shown: pd.DataFrame
     (out / f"{stem}.md").write_text(f"{caption}\n\n{md}")
     (out / f"{stem}.tex").write_text(latex(shown, caption, stem))
     return md
-
-
-def show_results(t: pd.DataFrame) -> pd.DataFrame:
-    return pd.DataFrame({
-        "layout": t.layout, "variant": t.variant.map(lambda v: LABEL.get(v, v)), "n": t.n,
-        "J median": [fmt(x, ".1f") for x in t.J_median],
-        "J IQR": [f"{fmt(a, '.1f')} – {fmt(b, '.1f')}" for a, b in zip(t.J_q25, t.J_q75)],
-        "settling [s]": [fmt(x, ".2f") + (f" ({k} not settled)" if k else "") for x, k in zip(t.settling_time_s_median,
-                                                                                               t.not_settled)],
-        "min clearance [m] (median / min)": [f"{sig(a)} / {sig(b)}"
-                                             for a, b in zip(t.min_clearance_m_median, t.min_clearance_m_min)],
-        "max swing [deg]": [fmt(x, ".1f") for x in t.max_swing_deg_median],
-        "final error [m]": [sig(x) for x in t.final_error_m_median],
-        **{name: t[name] for name in FLIGHT_STATUSES},
-        "failed or missing jobs": t.failed_or_missing_jobs,
-    })
-
-
-def show_wall_times(t: pd.DataFrame) -> pd.DataFrame:
-    return pd.DataFrame({"layout": t.layout, "variant": t.variant.map(lambda v: LABEL.get(v, v)), "n": t.n,
-                         "wall time [s] (median / total)": [f"{fmt(a, '.1f')} / {fmt(b, '.1f')}" for a, b in
-                                                            zip(t.wall_time_s_median, t.wall_time_s_total)]})
-
-
-def show_gains(t: pd.DataFrame) -> pd.DataFrame:
-    rows = []
-    for r in t.to_dict("records"):
-        ours = {g: fmt(r[f"{g}_mean"], ".4f") + (f" ± {r[f'{g}_std']:.4f}" if math.isfinite(r[f"{g}_std"]) else "")
-                for g in GAINS}
-        rows.append({"layout": r["layout"], "variant": LABEL.get(r["variant"], r["variant"]),
-                     "source": f"ours (mean ± std, n = {r['n']})", **ours})
-        if r["variant"] in PAPER_GAINS:
-            rows.append({"layout": r["layout"], "variant": LABEL[r["variant"]], "source": "paper §IV",
-                         **{g: f"{r[f'{g}_paper']:.4f}" for g in GAINS}})
-    return pd.DataFrame(rows)
-
-
-def show_stats(t: pd.DataFrame) -> pd.DataFrame:
-    lab = lambda v: LABEL.get(v, v)  # noqa: E731
-    return pd.DataFrame({
-        "scope": t.family, "value": t.value, "a vs b": [f"{lab(a)} vs {lab(b)}" for a, b in zip(t.a, t.b)],
-        "pairs": t.n, "median a": [fmt(x, ".4g") for x in t.median_a], "median b": [fmt(x, ".4g") for x in t.median_b],
-        "median(a - b)": [fmt(x, ".4g") for x in t.median_diff], "a lower": [f"{k}/{n}" for k, n in zip(t.a_lower, t.n)],
-        "W": [fmt(x, ".1f") for x in t.statistic],
-        "p": [fmt(x, ".3g") if ok else note for x, ok, note in zip(t.p, t.tested, t.note)],
-        "p (Holm)": [fmt(x, ".3g") if ok else note for x, ok, note in zip(t.p_holm, t.tested, t.note)],
-        "r (rank-biserial)": [fmt(x, "+.2f") for x in t.effect], "verdict": t.verdict,
-    })
-
-

@@ -1,78 +1,221 @@
-"""Report stage, README text generated from the numbers (what matches the paper, what does not)."""
+"""Report stage, README text generated from the numbers: one section per layout (what matches the paper, what
+does not, and where the variants cannot be told apart). The summary sections are in text_summary.py."""
 
 import math
 
-import numpy as np
 import pandas as pd
 
 from . import stats as rs
-from .inputs import GAINS, GRAZE_M, IN_PAPER, LABEL, ORDER, PAPER_GAINS, SETTLE_BAND_M
+from .figures import REL_BAND, TINY_FRACTION
+from .inputs import IN_PAPER, LABEL, SETTLE_BAND_M
 from .tables import FLIGHT_STATUSES, sig
+from .tables_show import pct, rate
+
+PSO = ("classic", "tviw", "sapso")
 
 
-def _names(vs) -> str:
+def names(vs) -> str:
+    """'a', 'a and b', 'a, b and c' with the variants' labels."""
     vs = [LABEL.get(v, v) for v in vs]
+    if not vs:
+        return "none"
     return vs[0] if len(vs) == 1 else ", ".join(vs[:-1]) + " and " + vs[-1]
 
 
-def _stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> str:
+def stat_row(stats: pd.DataFrame, scope: str, value: str, a: str, b: str):
     r = stats[(stats.family == scope) & (stats.value == value) & (((stats.a == a) & (stats.b == b)) |
                                                                   ((stats.a == b) & (stats.b == a)))]
-    if r.empty:
+    return None if r.empty else r.iloc[0]
+
+
+def stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> str:
+    """The paired comparison of a and b in words: within numerical error beats any test result."""
+    r = stat_row(stats, scope, value, a, b)
+    if r is None:
         return ""
-    r = r.iloc[0]
+    if r.within_error and not (r.tested and r.n_nonzero == 0):
+        return (f"within numerical error (|median difference| {abs(r.median_diff):.3g} < {r.numerical_error:.3g} "
+                "m s^2): not ranked")
     if not r.tested:
         return f"too few seeds for a test, {r.note}"
-    return ("significant" if r.significant else "not significant") + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {r.effect:+.2f})"
+    weak = "" if r.can_reach else f"; {r.power_note}"
+    return (("significant" if r.significant else "not significant")
+            + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {r.effect:+.2f}{weak})")
 
 
-def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats: pd.DataFrame, f3: dict, s5: dict,
-                     s6: dict) -> list[str]:
-    lines = [narrative_statuses(df_lay, res)]
+def within(fin: dict, err: dict, a: str, b: str) -> bool:
+    """|fin[a] - fin[b]| below J's numerical error: the larger relative error times the larger value."""
+    e = rs.numerical_error(fin[a], fin[b], (err or {}).get(a, math.nan), (err or {}).get(b, math.nan))
+    return bool(math.isfinite(e) and abs(fin[a] - fin[b]) < e)
+
+
+def fig3_ranking(fin: dict, err: dict | None = None) -> str:
+    """Median final J per variant, lowest first, each marked against the lowest (and its numerical error)."""
+    order = sorted(fin, key=fin.get)
+    low = order[0]
+    parts = [f"{LABEL.get(low, low)} {fin[low]:.1f}"]
+    for v in order[1:]:
+        rel = f"+{pct((fin[v] - fin[low]) / abs(fin[low]))}" if fin[low] else ""
+        tie = f", within numerical error of {LABEL.get(low, low)}" if within(fin, err, v, low) else ""
+        parts.append(f"{LABEL.get(v, v)} {fin[v]:.1f} ({rel}{tie})")
+    return ", ".join(parts)
+
+
+def fig3_claims(fin: dict, pso: list[str], err: dict | None = None) -> str:
+    """Each of the paper's two Fig. 3 claims (classic ends highest, SAPSO lowest) checked on its own; a claim
+    whose deciding difference is below J's numerical error (``err``: variant -> relative error) is neither."""
+    top, low = max(pso, key=fin.get), min(pso, key=fin.get)
+    by_value = sorted(pso, key=fin.get)
+
+    def judge(who: str, extreme: str, runner_up: str | None):
+        rival = runner_up if who == extreme else extreme
+        if rival is not None and within(fin, err, who, rival):
+            return None, LABEL.get(rival, rival)
+        return who == extreme, None
+
+    claims = []
+    held, rival = judge("classic", top, by_value[-2] if len(by_value) > 1 else None)
+    text = ("classic PSO ends highest among the PSO variants" if top == "classic" else
+            f"classic PSO does not end highest ({LABEL.get(top, top)} does)")
+    claims.append((text, held, rival))
+    if "sapso" in pso:
+        held, rival = judge("sapso", low, by_value[1] if len(by_value) > 1 else None)
+        text = "SAPSO ends lowest" if low == "sapso" else f"SAPSO does not end lowest ({LABEL.get(low, low)} does)"
+        claims.append((text, held, rival))
+    out = "; ".join(f"{c} ({'as the paper says' if h else 'unlike the paper'})" if h is not None else
+                    f"{c} (within numerical error of {r}: cannot be told apart)" for c, h, r in claims)
+    if len(claims) < 2:
+        return out
+    n_held = sum(h is True for _, h, _ in claims)
+    n_tied = sum(h is None for _, h, _ in claims)
+    if not n_tied:
+        verdict = {2: "both claims hold", 1: "one of the two claims holds", 0: "neither claim holds"}[n_held]
+    elif n_tied == 2:
+        verdict = "both claims are within numerical error: neither can be judged"
+    else:
+        verdict = ("one claim holds" if n_held else "neither claim holds") + ", one is within numerical error"
+    return f"{out}: {verdict}"
+
+
+def _seconds(x: float) -> str:
+    return f"{x:.1f} s" if math.isfinite(x) else "never"
+
+
+def narrative_statuses(df_lay: pd.DataFrame, res: pd.DataFrame) -> str:
+    """How the final flights ended, every status counted (the results table has the same per variant), and their
+    clearance against the collision margin."""
+    counts = {s: int(res[s].sum()) for s in FLIGHT_STATUSES if s in res}
+    said = ", ".join(f"{n} {s}" for s, n in counts.items() if n) or "none"
+    failures = sum(counts.get(s, 0) for s in ("collision", "diverged", "stuck", "swing"))
+    text = (f"* **Final flights** ({len(df_lay)}, one per job): {said}"
+            + (f"; {counts.get('timeout', 0)} ended at the horizon without settling at the target"
+               if counts.get("timeout") else "")
+            + (f"; {failures} failed (penalised in J)" if failures else "") + ".")
+    margin = df_lay["collision_margin_m"].dropna().unique() if "collision_margin_m" in df_lay else []
+    clear = df_lay["min_clearance_m"]
+    if len(margin) == 1:
+        m = float(margin[0])
+        below = int(res["below_margin"].sum())
+        odd = int(res["below_margin_not_collision"].sum())
+        text += (f" Minimum clearance of the final flights: median {sig(clear.median())} m, smallest "
+                 f"{sig(clear.min())} m, against a collision margin of {sig(m)} m: "
+                 + ("every final flight kept the margin." if below == 0 else
+                    f"{below} final flight(s) came closer than the margin"
+                    + (" (each a collision, as it must be)." if odd == 0 else
+                       f", {odd} of them without the status collision (inconsistent: check the jobs).")))
+    return text
+
+
+def narrative_reference(bk, file: str | None, res: pd.DataFrame, df_lay: pd.DataFrame) -> list[str]:
+    """Where J* comes from, the success rates and the optimality gaps of one layout."""
+    r = res.set_index("variant")
+    best = max(r.index, key=lambda v: (r.loc[v, "success_rate"], -r.loc[v, "gap_median"]))
+    gaps = (df_lay["objective"] - bk.J_star) / abs(bk.J_star)
+    lines = [f"* **Best known J.** {bk.sentence(file)}.",
+             "* **Success rate** (final J within 0.1 % of J*, 95 % Wilson interval): "
+             + "; ".join(f"{LABEL.get(v, v)} " + rate(*r.loc[v, ["successes", "n", "success_low", "success_high"]])
+                         for v in r.index)
+             + (f". Highest: {LABEL.get(best, best)}" if r.loc[best, "successes"] else ". No run of any variant reached J*"
+                " within 0.1 %") + ". Median optimality gap (J - J*) / J*: "
+             + ", ".join(f"{LABEL.get(v, v)} {pct(r.loc[v, 'gap_median'])}" for v in r.index)
+             + f"; {int((gaps > 0.01).sum())} of {len(gaps)} runs end more than 1 % above J* (another basin, or not "
+             "converged: the thin lines of Fig. 3a)."]
+    return lines
+
+
+def narrative_floor(bk_row: pd.Series) -> str:
+    """The share of the optimum's J that the speed floor fixes (one sentence per layout)."""
+    if not math.isfinite(bk_row["best_run_floor_share"]):
+        return "* **Speed floor.** Not recorded by these jobs."
+    return (f"* **Speed floor.** The ideal straight flight at the leader's limits has J_floor = "
+            f"{bk_row['J_floor']:.1f} m s^2 (eq 24 alone): {pct(bk_row['best_run_floor_share'])} of the best run's "
+            f"eq (24) part of J ({bk_row['best_run']}, J_time = {bk_row['best_run_J_time']:.1f}), "
+            f"{pct(bk_row['floor_share_median'])} in the median run; the rest is what the gains decide.")
+
+
+def narrative_pruning(res: pd.DataFrame) -> str:
+    """How many flights pruning stopped, per variant, and the share of the flown particle-steps they took."""
+    r = res.set_index("variant")
+    if not r["evaluations"].sum():
+        return "* **Pruning.** Not recorded by these jobs."
+    some = [v for v in r.index if r.loc[v, "pruned_evaluations"]]
+    none = [v for v in r.index if not r.loc[v, "pruned_evaluations"]]
+    total = int(r["pruned_evaluations"].sum())
+    return ("* **Pruning** (flights stopped once their running J passed the optimiser's bound; their J is a lower "
+            f"bound, never used as a value here): {total} of {int(r['evaluations'].sum())} evaluations "
+            f"({pct(total / r['evaluations'].sum())}). "
+            + ("; ".join(f"{LABEL.get(v, v)} {int(r.loc[v, 'pruned_evaluations'])} ({pct(r.loc[v, 'pruned_share'])} of "
+                         f"its evaluations), {pct(r.loc[v, 'pruned_steps_share'])} of its flown particle-steps"
+                         for v in some) + ". " if some else "")
+            + (f"None pruned: {names(none)}." if none else ""))
+
+
+def narrative_power(layout: str, stats: pd.DataFrame, n_seeds: int) -> str:
+    """Whether the paired tests of J on this layout can reach significance at all at this number of seeds."""
+    t = stats[(stats.family == layout) & (stats.value == "J")]
+    m = int(t["tested"].sum())
+    reach = int(t["can_reach"].sum())
+    head = f"* **Power.** {n_seeds} seeds per variant, {len(t)} paired comparisons of J"
+    if m == 0:
+        return (head + f"; none can be tested (a two-sided exact Wilcoxon test needs at least {rs.MIN_PAIRS} "
+                f"non-identical pairs: its smallest p at n = {n_seeds} is 2/2^{n_seeds} = {rs.min_p(n_seeds):.3g}).")
+    thr = rs.ALPHA / m
+    return (head + f" ({m} tested, Holm over {m}: p < {rs.ALPHA:g}/{m} = {thr:.3g} needed); the smallest exact p at "
+            f"n = {n_seeds} is 2/2^{n_seeds} = {rs.min_p(n_seeds):.3g}, so {reach} of {len(t)} comparisons can reach "
+            "significance at all" + ("" if reach == len(t) else " (the others are marked in the stats table)") + ".")
+
+
+def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats: pd.DataFrame, f3: dict, f4: dict,
+                     s5: dict, s6: dict, bk, bk_row: pd.Series, file: str | None) -> list[str]:
+    r = res.set_index("variant")
+    err = {v: r.loc[v, "J_rel_error_median"] for v in r.index}
+    lines = [narrative_statuses(df_lay, res), *narrative_reference(bk, file, res, df_lay)]
     fin = f3["final_median"]
     order = sorted(fin, key=fin.get)
     spread = (fin[order[-1]] - fin[order[0]]) / abs(fin[order[0]]) if fin[order[0]] else math.nan
-    lines.append("* **Fig. 3.** Median final global-best J, lowest first: "
-                 + ", ".join(f"{LABEL.get(v, v)} {fin[v]:.1f}" for v in order)
-                 + (f" (highest minus lowest: {100 * spread:.2g} % of J)" if len(order) > 1 else "") + "."
+    lines.append("* **Fig. 3.** Median final global-best J [m s^2], lowest first: " + fig3_ranking(fin, err)
+                 + (f" (highest minus lowest: {pct(spread, 2)} of J)" if len(order) > 1 else "") + ". J's numerical "
+                 "error (median relative error against dt = 1 ms without early stop): "
+                 + ", ".join(f"{LABEL.get(v, v)} {pct(err[v])}" for v in r.index) + "."
                  + (" The y axis is logarithmic (the curves span more than a factor 10)." if f3["log"] else ""))
-    pso = [v for v in ("classic", "tviw", "sapso") if v in fin]
+    pso = [v for v in PSO if v in fin]
     if "classic" in pso and len(pso) > 1:
-        others = [v for v in pso if v != "classic"]
-        tail = "; ".join(f"classic vs {LABEL[v]}: {_stat_phrase(stats, layout, 'J', 'classic', v)}" for v in others)
+        tail = "; ".join(f"classic vs {LABEL[v]}: {stat_phrase(stats, layout, 'J', 'classic', v)}"
+                         for v in pso if v != "classic")
         lines.append("  The paper says classic PSO ends with the highest fitness and SAPSO does best. Here "
-                     + fig3_claims(fin, pso) + ". "
-                     + (f"Paired over seeds (final J of the best gains): {tail}." if tail else ""))
+                     + fig3_claims(fin, pso, err) + f". Paired over seeds (final J of the best gains): {tail}.")
     baselines = [v for v in fin if v not in IN_PAPER]
     if baselines and pso:
         best_pso = min(pso, key=fin.get)
         lines.append(f"  Baselines (not in the paper) against the best PSO variant ({LABEL[best_pso]}, "
                      f"{fin[best_pso]:.1f}): " + "; ".join(
                          f"{LABEL.get(v, v)} ends at {fin[v]:.1f}, {'below' if fin[v] < fin[best_pso] else 'above'} it, "
-                         f"{_stat_phrase(stats, layout, 'J', v, best_pso)}" for v in baselines) + ".")
-    r = res.set_index("variant")
-    grazing = int((df_lay["min_clearance_m"] < GRAZE_M).sum())
-    clear = {v: r.loc[v, "min_clearance_m_median"] for v in r.index}
-    ferr = {v: r.loc[v, "final_error_m_median"] for v in r.index}
-    paper_clear = {v: clear[v] for v in clear if v in IN_PAPER}  # the paper's claim is about its variants
-    if "sapso" in paper_clear and len(paper_clear) > 1:
-        closest = min(paper_clear, key=paper_clear.get)
-        lines.append("* **Fig. 4.** The paper says SAPSO's path passes closer to the obstacles and ends nearer the "
-                     "target. Median minimum clearance: " + ", ".join(f"{LABEL.get(v, v)} {sig(clear[v])} m" for v in clear)
-                     + f"; SAPSO {'is' if closest == 'sapso' else 'is not'} the closest of the paper's variants. Median "
-                     "final payload error: " + ", ".join(f"{LABEL.get(v, v)} {sig(ferr[v])} m" for v in ferr)
-                     + f"; SAPSO {'is' if min(paper_clear, key=ferr.get) == 'sapso' else 'is not'} the smallest of "
-                     "the paper's variants. "
-                     + f"{grazing} of {len(df_lay)} final flights pass within {GRAZE_M * 100:.0f} cm of an obstacle"
-                     + (" (J = int t |e| dt rewards reaching the target early, not clearance)." if grazing else "."))
-    for fig, settle, what in (("Fig. 5", s5, "payload"), ("Fig. 6", s6, "quadrotor")):
-        settled = [v for v in settle if all(math.isfinite(settle[v][a]) for a in "xyz")]
-        z_first = [v for v in settled if settle[v]["z"] < min(settle[v]["x"], settle[v]["y"])]
-        per = "; ".join(f"{LABEL.get(v, v)} " + ", ".join(f"{a} {_seconds(settle[v][a])}" for a in "xyz")
-                        for v in settle)
-        lines.append(f"* **{fig}.** Time after which the {what} error stays within {SETTLE_BAND_M} m per axis "
-                     f"(representative seeds): {per}. The paper says z converges faster than x and y: "
-                     f"true for {len(z_first)} of {len(settle)} variants.")
+                         f"{stat_phrase(stats, layout, 'J', v, best_pso)}" for v in baselines) + ".")
+    lines.append(narrative_power(layout, stats, int(r["n"].min())))
+    lines += [narrative_floor(bk_row), narrative_pruning(res)]
+    lines.append(_fig4_sentence(r, f4))
+    for fig, conv, what in (("Fig. 5", s5, "payload"), ("Fig. 6", s6, "quadrotor")):
+        lines.append(_convergence_sentence(fig, conv, what))
     st = {v: r.loc[v, "settling_time_s_median"] for v in r.index}
     if "classic" in st and any(v in st for v in ("tviw", "sapso")):
         both = [v for v in ("tviw", "sapso") if v in st]
@@ -82,82 +225,47 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
                                  for v in st)
                      + ". The paper says SAPSO and PSO-TVIW settle sooner than classic PSO: here "
                      + _does(less, [v for v in both if v not in less]) + ". "
-                     + "; ".join(f"{LABEL[v]} vs classic: {_stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
-                                 for v in both) + ".")
+                     + "; ".join(f"{LABEL[v]} vs classic: {stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
+                                 for v in both) + " (settling time has no measured numerical error).")
     return lines
 
 
-def fig3_claims(fin: dict, pso: list[str]) -> str:
-    """Each of the paper's two Fig. 3 claims (classic ends highest, SAPSO lowest) checked on its own."""
-    top, low = max(pso, key=fin.get), min(pso, key=fin.get)
-    claims = [("classic PSO ends highest among the PSO variants" if top == "classic" else
-               f"classic PSO does not end highest ({LABEL.get(top, top)} does)", top == "classic")]
-    if "sapso" in pso:
-        claims.append(("SAPSO ends lowest" if low == "sapso" else
-                       f"SAPSO does not end lowest ({LABEL.get(low, low)} does)", low == "sapso"))
-    text = "; ".join(f"{c} ({'as the paper says' if held else 'unlike the paper'})" for c, held in claims)
-    if len(claims) < 2:
-        return text
-    held = sum(h for _, h in claims)
-    verdict = {2: "both claims hold", 1: "one of the two claims holds", 0: "neither claim holds"}[held]
-    return f"{text}: {verdict}"
+def _fig4_sentence(r: pd.DataFrame, f4: dict) -> str:
+    clear = {v: r.loc[v, "min_clearance_m_median"] for v in r.index}
+    ferr = {v: r.loc[v, "final_error_m_median"] for v in r.index}
+    paper = {v: clear[v] for v in clear if v in IN_PAPER}  # the paper's claim is about its variants
+    text = "* **Fig. 4.**"
+    if "sapso" in paper and len(paper) > 1:
+        text += (" The paper says SAPSO's path passes closer to the obstacles and ends nearer the target. Median "
+                 "minimum clearance: " + ", ".join(f"{LABEL.get(v, v)} {sig(clear[v])} m" for v in clear)
+                 + f"; SAPSO {'is' if min(paper, key=paper.get) == 'sapso' else 'is not'} the closest of the paper's "
+                 "variants. Median final payload error: " + ", ".join(f"{LABEL.get(v, v)} {sig(ferr[v])} m" for v in ferr)
+                 + f"; SAPSO {'is' if min(paper, key=ferr.get) == 'sapso' else 'is not'} the smallest of the paper's "
+                 "variants.")
+    ca = {v: c for v, c in f4["closest"].items() if c is not None}
+    if ca:
+        text += (" Closest approach of the representative flights (zoomed panels): " + "; ".join(
+            f"{LABEL.get(v, v)} {sig(c['clearance'])} m ({c['part']}) to obstacle {c['obstacle']} ({c['kind']}, "
+            f"{'moving' if c['moving'] else 'fixed'}) at t = {c['t']:.1f} s" for v, c in ca.items()) + ".")
+    return text
 
 
-def _seconds(x: float) -> str:
-    return f"{x:.1f} s" if math.isfinite(x) else "never"
-
-
-def narrative_statuses(df_lay: pd.DataFrame, res: pd.DataFrame) -> str:
-    """How the final flights ended, every status counted (the results table has the same per variant)."""
-    counts = {s: int(res[s].sum()) for s in FLIGHT_STATUSES if s in res}
-    said = ", ".join(f"{n} {s}" for s, n in counts.items() if n) or "none"
-    failures = sum(counts.get(s, 0) for s in ("collision", "diverged", "stuck", "swing"))
-    return (f"* **Final flights** ({len(df_lay)}, one per job): {said}"
-            + (f"; {counts.get('timeout', 0)} ended at the horizon without settling at the target"
-               if counts.get("timeout") else "")
-            + (f"; {failures} failed (penalised in J)" if failures else "") + ".")
+def _convergence_sentence(fig: str, conv: dict, what: str) -> str:
+    per = "; ".join(f"{LABEL.get(v, v)} " + ", ".join(f"{a} {_seconds(conv[v][a])}" for a in "xyz") for v in conv)
+    tiny = sorted({a for c in conv.values() for a in c["tiny"]})
+    judged = [v for v in conv if all(math.isfinite(conv[v][a]) for a in "xyz")]
+    z_first = [v for v in judged if conv[v]["z"] < min(conv[v]["x"], conv[v]["y"])]
+    never = len(conv) - len(judged)
+    return (f"* **{fig}.** Per-axis convergence of the {what} error, judged relative to each axis's initial error: "
+            f"time after which |e_axis| stays within {100 * REL_BAND:.0f} % of |e_axis(0)| (representative seeds): "
+            f"{per}."
+            + (f" Axis {', '.join(tiny)} starts with an error below {100 * TINY_FRACTION:.0f} % of |e(0)| and is judged "
+               f"against {100 * REL_BAND:.0f} % of |e(0)| instead." if tiny else "")
+            + f" The paper says z converges faster than x and y: true for {len(z_first)} of {len(conv)} variants"
+            + (f" ({never} with an axis that never converges)" if never else "") + ".")
 
 
 def _does(yes: list[str], no: list[str]) -> str:
     verb = lambda vs, neg: ("do" if len(vs) > 1 else "does") + (" not" if neg else "")  # noqa: E731
-    parts = [f"{_names(vs)} {verb(vs, neg)}" for vs, neg in ((yes, False), (no, True)) if vs]
+    parts = [f"{names(vs)} {verb(vs, neg)}" for vs, neg in ((yes, False), (no, True)) if vs]
     return ", ".join(parts)
-
-
-def narrative_gains(gains: pd.DataFrame) -> list[str]:
-    g = gains[gains.variant.isin(list(PAPER_GAINS))]
-    if g.empty:
-        return []
-    ratios_m = np.concatenate([g[f"{k}_mean"] / g[f"{k}_paper"] for k in GAINS[:3]])
-    ratios_t = np.concatenate([g[f"{k}_mean"] / g[f"{k}_paper"] for k in GAINS[3:]])
-    close = lambda r: bool(np.all(np.abs(np.log(r)) < np.log(1.25)))  # noqa: E731
-    text = []
-    for name, r in (("repulsion gains k_m", ratios_m), ("attraction gains k_t", ratios_t)):
-        text.append(f"our mean {name} are {r.min():.2g} to {r.max():.2g} times the paper's "
-                    f"({'within 25 %: reproduced' if close(r) else 'not reproduced'})")
-    cvs = np.concatenate([g[f"{k}_std"] / g[f"{k}_mean"] for k in GAINS]).astype(float)
-    cv = float(np.median(cvs[np.isfinite(cvs)])) if np.isfinite(cvs).any() else math.nan  # one seed: no spread
-    spread = (f" The median coefficient of variation over seeds is {cv:.2f}" +
-              (", so the optimum is poorly identified by J." if cv > 0.25 else ".")) if math.isfinite(cv) else ""
-    return [f"* **Gains.** Over {_names(sorted(set(g.variant), key=ORDER.index))} (all layouts): " + "; ".join(text)
-            + "." + spread + " docs/model.md §2 explains why the paper's values are not expected here (they depend on "
-            "leader dynamics and units the paper does not give)."]
-
-
-def narrative_stats(stats: pd.DataFrame) -> list[str]:
-    if stats.empty:
-        return []
-    tested = stats[stats.tested]
-    sig = tested[tested.significant]
-    lines = [f"* **Statistics.** {len(stats)} paired comparisons (Wilcoxon signed-rank, two-sided, Holm-corrected "
-             f"within each scope and value; effect size = matched-pairs rank-biserial r of a - b, negative = a "
-             f"lower); {len(stats) - len(tested)} could not be tested (fewer than {rs.MIN_PAIRS} non-identical pairs), "
-             f"{len(sig)} of {len(tested)} tested are significant at {rs.ALPHA}."]
-    for r in sig.itertuples():
-        lines.append(f"  * {r.family}, {r.value}: {r.verdict} (r = {r.effect:+.2f}, {r.a_lower}/{r.n} pairs lower).")
-    if len(tested) > len(sig):
-        lines.append("  * Every other tested difference is **not significant**: the seeds do not separate those "
-                     "variants.")
-    return lines
-
-
