@@ -28,7 +28,7 @@ from pso_payload.report import text as rt
 RUN = [sys.executable, "-m", "pso_payload.run", "-m", "experiment=quick", "job.record=false", "job.progress=false"]
 FIGS = tuple(f"{f}_{lay}" for lay in ("paper", "sparse")
              for f in ("fig3_convergence", "fig4_xy", "fig5_payload_error", "fig6_quad_error"))
-TABLES = ("results", "gains", "stats", "jobs", "not_used")
+TABLES = ("results", "layouts", "gains", "stats", "jobs", "not_used")
 
 
 def _sweep(out: Path, *overrides: str, status: int = 0) -> None:
@@ -129,6 +129,100 @@ def test_readme_shows_every_figure_and_table_and_the_code_version(sweep, report)
     assert not re.search(r"\bok\b|\bnan\b", readme, re.I)
     assert "not reproduced" in readme or "reproduced" in readme  # gain sentence generated
     assert "n/a (n = 2)" in readme  # two seeds: too few for a test, said so
+
+
+def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    p = k / n
+    centre, half = (p + z * z / (2 * n)) / (1 + z * z / n), z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def test_gap_success_error_floor_pruning_and_clearance_equal_a_direct_computation(sweep, report):
+    """Issue 8.5: the success rate and optimality gap (and the other new columns) from the files only."""
+    out, _ = report
+    done = pd.DataFrame([dict(s, dir=str(p.parent)) for d in ("sweep", "sparse") for p in sorted((sweep / d).rglob(
+        "summary.json")) for s in [json.loads(p.read_text())] if s["complete"]])
+    res = pd.read_csv(out / "results.csv").set_index(["layout", "variant"])
+    lays = pd.read_csv(out / "layouts.csv").set_index("layout")
+    for lay, g_lay in done.groupby("layout"):
+        j_star = g_lay["objective"].min()
+        best = g_lay.loc[g_lay["objective"].idxmin()]
+        assert lays.loc[lay, "J_star"] == j_star and lays.loc[lay, "J_star_source"] == "runs"
+        assert lays.loc[lay, "best_run_floor_share"] == best["floor_share"] and lays.loc[lay, "J_floor"] == best["J_floor"]
+        assert lays.loc[lay, "floor_share_median"] == pytest.approx(np.median(g_lay["floor_share"]), rel=1e-12)
+        for var, g in g_lay.groupby("variant"):
+            r = res.loc[(lay, var)]
+            gap = (g["objective"] - j_star) / j_star
+            assert r.J_star == j_star and r.gap_median == pytest.approx(np.median(gap), rel=1e-12, abs=1e-15)
+            k = int((g["objective"] <= j_star * 1.001).sum())
+            assert r.successes == k and r.success_rate == k / len(g)
+            assert (r.success_low, r.success_high) == pytest.approx(_wilson(k, len(g)), abs=1e-12)
+            direct = (g["J"] - g["J_ref"]).abs() / g["J_ref"]
+            np.testing.assert_allclose(direct, g["J_rel_error"], rtol=1e-12)  # the column is what it says
+            assert r.J_rel_error_median == pytest.approx(np.median(g["J_rel_error"]), rel=1e-12)
+            assert r.J_rel_error_max == g["J_rel_error"].max()
+            assert r.floor_share_median == pytest.approx(np.median(g["floor_share"]), rel=1e-12)
+            assert r.pruned_evaluations == g["pruned_evaluations"].sum()
+            assert r.pruned_share == pytest.approx(g["pruned_evaluations"].sum() / g["evaluations"].sum(), rel=1e-12)
+            assert r.pruned_steps_share == pytest.approx(g["pruned_flight_steps"].sum() / g["flight_steps"].sum())
+            conv = sum(int(pd.read_parquet(Path(d) / "convergence.parquet")["pruned"].sum()) for d in g["dir"])
+            assert conv == r.pruned_evaluations  # the per-iteration counts agree with the summaries
+            assert r.below_margin == int((g["min_clearance_m"] < g["collision_margin_m"]).sum())
+            assert r.min_clearance_m_min == g["min_clearance_m"].min()
+    readme = (out / "README.md").read_text()
+    assert "the best J of any run in this report" in readme and "within 0.1 % of J*" in readme
+    assert "**Pruning**" in readme and "**Speed floor.**" in readme and "**Power.** 2 seeds per variant" in readme
+    summary = (out / "SUMMARY.md").read_text()
+    assert len(summary.splitlines()) <= 15 and not re.search(r"\bnan\b", summary, re.I)
+    for lay in ("paper", "sparse"):
+        assert f"**`{lay}`** (2 seeds x 2 variants): J* = {lays.loc[lay, 'J_star']:.1f} m s^2 (best run, no reference)" in summary
+    st = pd.read_csv(out / "stats.csv")
+    assert {"numerical_error", "within_error", "can_reach", "power_note"} <= set(st.columns)
+    assert not st["can_reach"].any()  # two seeds can never reach significance: said per comparison
+    assert "paper: 2 seeds per variant; sparse: 2 seeds per variant" in (out / "stats.md").read_text()
+
+
+def test_a_reference_file_gives_j_star_and_a_run_that_beats_it_is_said(sweep, report, tmp_path):
+    out, _ = report
+    lays = pd.read_csv(out / "layouts.csv").set_index("layout")
+    runs = lays["J_star"].to_dict()
+    root = tmp_path / "reports"
+    (root / "reference").mkdir(parents=True)
+    f = root / "reference" / "best_known.json"
+    f.write_text(json.dumps({"command": "test", "layouts": {"paper": {"J": 0.9 * runs["paper"], "variant": "de",
+                                                                        "seed": 0}, "sparse": {"J": 1.1 * runs["sparse"]}}}))
+    rp.build_report([sweep / "sweep", sweep / "sparse"], root / "paper")  # the default: reference/ next to the report
+    got = pd.read_csv(root / "paper" / "layouts.csv").set_index("layout")
+    assert got.loc["paper", "J_star"] == 0.9 * runs["paper"] and got.loc["paper", "J_star_source"] == "reference"
+    assert got.loc["sparse", "J_star"] == runs["sparse"] and bool(got.loc["sparse", "run_beat_reference"])
+    res = pd.read_csv(root / "paper" / "results.csv")
+    assert (res[res.layout == "paper"].successes == 0).all()  # 10 % below every run: nothing within 0.1 %
+    readme = (root / "paper" / "README.md").read_text()
+    assert "**beat** the reference optimum in" in readme and "best_known.json" in readme
+    assert "(reference)" in (root / "paper" / "SUMMARY.md").read_text()
+    proc = subprocess.run([sys.executable, "-m", "pso_payload.report", str(sweep / "sweep"), "--out",
+                           str(tmp_path / "cli"), "--best-known", str(tmp_path / "none.json")], capture_output=True,
+                          text=True)
+    assert proc.returncode == 2 and "none.json" in proc.stderr and not (tmp_path / "cli").exists()
+
+
+def test_the_report_never_reads_particle_fitness(sweep, tmp_path, monkeypatch):
+    """Pruned flights' J in particles.parquet are lower bounds: no number of the report may come from them."""
+    src = tmp_path / "jobs"
+    shutil.copytree(sweep / "sweep", src)
+    monkeypatch.chdir(tmp_path)
+    rp.build_report([Path("jobs")], tmp_path / "a")
+    from pso_payload.pipeline import manifest
+
+    for p in src.rglob("particles.parquet"):  # every fitness replaced (a consistent, resealed job)
+        parts = pd.read_parquet(p)
+        parts["fitness"] = -1e300
+        parts["pruned"] = True
+        parts.to_parquet(p)
+        m = json.loads((p.parent / "manifest.json").read_text())
+        manifest.write(p.parent, m["files"], m.get("config_hash"))
+    rp.build_report([Path("jobs")], tmp_path / "b")
+    assert _all_files(tmp_path / "a") == _all_files(tmp_path / "b")
 
 
 def _copy(sweep: Path, tmp_path: Path) -> Path:

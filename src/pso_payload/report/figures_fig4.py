@@ -123,7 +123,8 @@ def _zoom(ax, job: Job, var: str, ca: dict, margin: float, letter: str) -> None:
 
 def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
     """(a) quadrotor and (b) payload paths over the obstacles; one zoomed panel per flight at its closest
-    approach. Returns ``t_final``, ``any_moving`` and ``closest`` (variant -> :func:`closest_approach`)."""
+    approach. Returns ``t_final``, ``any_moving``, ``closest`` (variant -> :func:`closest_approach`), ``margin``
+    and the ``legend`` labels."""
     plt = pyplot()
     from matplotlib.gridspec import GridSpec
     from matplotlib.lines import Line2D
@@ -177,4 +178,4 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
     fig.legend(handles=handles, loc="lower center", ncol=4, frameon=False, bbox_to_anchor=(0.5, 0.0), fontsize=8)
     save_figure(fig, out, stem)
     return {"t_final": t_final, "any_moving": any_moving, "closest": closest,
-            "margin": margin if math.isfinite(margin) else 0.0}
+            "margin": margin if math.isfinite(margin) else 0.0, "legend": [h.get_label() for h in handles]}
