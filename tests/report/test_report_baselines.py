@@ -35,6 +35,13 @@ def test_every_variant_is_in_every_table(report):
     assert set(st.a) | set(st.b) == set(ALL)
     md = (report / "results.md").read_text()
     assert all(LABEL[v] in md for v in ALL)
+    readme = (report / "README.md").read_text()
+    success = next(line for line in readme.splitlines() if line.startswith("* **Success rate**"))
+    pruning = next(line for line in readme.splitlines() if line.startswith("* **Pruning**"))
+    for v in ALL:  # every variant in the success-rate sentence, the pruning sentence and the closest approaches
+        assert f"{LABEL[v]} " in success and LABEL[v] in pruning
+    assert "None pruned: " in pruning and "CMA-ES (baseline)" in pruning.split("None pruned: ")[1]  # ranks all: unpruned
+    assert set(pd.read_csv(report / "results.csv").query("variant == 'cmaes'").pruned_evaluations) == {0}
 
 
 def test_baselines_are_marked_not_in_the_paper(report):
