@@ -14,6 +14,11 @@ from .tables_show import pct, rate
 PSO = ("classic", "tviw", "sapso")
 
 
+def plural(n: int, word: str) -> str:
+    """'1 seed', '2 seeds'."""
+    return f"{n} {word}" + ("" if n == 1 else "s")
+
+
 def names(vs) -> str:
     """'a', 'a and b', 'a, b and c' with the variants' labels."""
     vs = [LABEL.get(v, v) for v in vs]
@@ -161,13 +166,15 @@ def narrative_pruning(res: pd.DataFrame) -> str:
     some = [v for v in r.index if r.loc[v, "pruned_evaluations"]]
     none = [v for v in r.index if not r.loc[v, "pruned_evaluations"]]
     total = int(r["pruned_evaluations"].sum())
+    parts = [f"{total} of {int(r['evaluations'].sum())} evaluations ({pct(total / r['evaluations'].sum())})."]
+    if some:
+        parts.append("; ".join(f"{LABEL.get(v, v)} {int(r.loc[v, 'pruned_evaluations'])} "
+                               f"({pct(r.loc[v, 'pruned_share'])} of its evaluations), "
+                               f"{pct(r.loc[v, 'pruned_steps_share'])} of its flown particle-steps" for v in some) + ".")
+    if none:
+        parts.append(f"None pruned: {names(none)}.")
     return ("* **Pruning** (flights stopped once their running J passed the optimiser's bound; their J is a lower "
-            f"bound, never used as a value here): {total} of {int(r['evaluations'].sum())} evaluations "
-            f"({pct(total / r['evaluations'].sum())}). "
-            + ("; ".join(f"{LABEL.get(v, v)} {int(r.loc[v, 'pruned_evaluations'])} ({pct(r.loc[v, 'pruned_share'])} of "
-                         f"its evaluations), {pct(r.loc[v, 'pruned_steps_share'])} of its flown particle-steps"
-                         for v in some) + ". " if some else "")
-            + (f"None pruned: {names(none)}." if none else ""))
+            "bound, never used as a value here): " + " ".join(parts))
 
 
 def narrative_power(layout: str, stats: pd.DataFrame, n_seeds: int) -> str:
@@ -175,7 +182,9 @@ def narrative_power(layout: str, stats: pd.DataFrame, n_seeds: int) -> str:
     t = stats[(stats.family == layout) & (stats.value == "J")]
     m = int(t["tested"].sum())
     reach = int(t["can_reach"].sum())
-    head = f"* **Power.** {n_seeds} seeds per variant, {len(t)} paired comparisons of J"
+    head = f"* **Power.** {plural(n_seeds, 'seed')} per variant, {plural(len(t), 'paired comparison')} of J"
+    if len(t) == 0:
+        return f"* **Power.** {plural(n_seeds, 'seed')} per variant, one variant: nothing to compare."
     if m == 0:
         return (head + f"; none can be tested (a two-sided exact Wilcoxon test needs at least {rs.MIN_PAIRS} "
                 f"non-identical pairs: its smallest p at n = {n_seeds} is 2/2^{n_seeds} = {rs.min_p(n_seeds):.3g}).")
@@ -196,7 +205,7 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
     lines.append("* **Fig. 3.** Median final global-best J [m s^2], lowest first: " + fig3_ranking(fin, err)
                  + (f" (highest minus lowest: {pct(spread, 2)} of J)" if len(order) > 1 else "") + ". J's numerical "
                  "error (median relative error against dt = 1 ms without early stop): "
-                 + ", ".join(f"{LABEL.get(v, v)} {pct(err[v])}" for v in r.index) + "."
+                 + ", ".join(f"{LABEL.get(v, v)} {pct(err[v])}" for v in r.index) + "." + _large_errors(df_lay)
                  + (" The y axis is logarithmic (the curves span more than a factor 10)." if f3["log"] else ""))
     pso = [v for v in PSO if v in fin]
     if "classic" in pso and len(pso) > 1:
@@ -228,6 +237,24 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
                      + "; ".join(f"{LABEL[v]} vs classic: {stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
                                  for v in both) + " (settling time has no measured numerical error).")
     return lines
+
+
+LARGE_ERROR = 0.01  # a final flight whose J differs by more than 1 % at dt = 1 ms is named in the text
+
+
+def _large_errors(df_lay: pd.DataFrame) -> str:
+    if "J_rel_error" not in df_lay:
+        return ""
+    big = df_lay[df_lay["J_rel_error"] > LARGE_ERROR].sort_values("J_rel_error", ascending=False)
+    if big.empty:
+        return ""
+    worst = big.iloc[0]
+    return (f" **{len(big)} of {plural(len(df_lay), 'final flight')} {'has' if len(big) == 1 else 'have'} a J error "
+            f"above {pct(LARGE_ERROR)}** "
+            f"(largest {pct(worst['J_rel_error'])}: {LABEL.get(worst['variant'], worst['variant'])} seed "
+            f"{int(worst['seed'])}, J = {worst['J']:.1f} against {worst['J_ref']:.1f} at dt = 1 ms without early "
+            "stop): their J is not reproducible at a smaller step (the comparisons use each cell's median error; "
+            "the results table gives the largest).")
 
 
 def _fig4_sentence(r: pd.DataFrame, f4: dict) -> str:

@@ -11,7 +11,7 @@ from . import stats as rs
 from .inputs import GAINS, LABEL, ORDER, PAPER_GAINS
 from .tables import sig
 from .tables_show import pct, rate
-from .text import PSO, fig3_claims, names
+from .text import PSO, fig3_claims, names, plural
 
 SUMMARY_FILE = "SUMMARY.md"
 
@@ -95,7 +95,7 @@ def _headline(lay: str, f: dict) -> str:
     apart = "; ".join(_order(x) for x in f["apart"].itertuples()) or "none"
     m = r["collision_margin_m"].median()
     below = int(r["below_margin"].sum())
-    return (f"* **`{lay}`** ({seeds} seeds x {len(r)} variants): J* = {row['J_star']:.1f} m s^2 ({src}); highest "
+    return (f"* **`{lay}`** ({seeds} seed{'' if seeds == '1' else 's'} x {plural(len(r), 'variant')}): J* = {row['J_star']:.1f} m s^2 ({src}); highest "
             f"success rate (within 0.1 % of J*): {top}; median gap: "
             + ", ".join(f"{LABEL.get(v, v)} {pct(r.loc[v, 'gap_median'], 2)}" for v in r.index)
             + f"; significant and outside J's numerical error (median {pct(r['J_rel_error_median'].median(), 2)}): "
