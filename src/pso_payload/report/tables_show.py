@@ -12,7 +12,7 @@ def pct(x, digits: int = 3) -> str:
     """A fraction as a percentage with ``digits`` significant digits ('–' if missing)."""
     if x is None or not math.isfinite(float(x)):
         return "–"
-    return "0 %" if x == 0 else f"{100 * float(x):.{digits}g} %"
+    return "0 %" if x == 0 else f"{sig(100 * float(x), digits)} %"
 
 
 def rate(k: int, n: int, lo: float, hi: float) -> str:

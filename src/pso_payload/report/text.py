@@ -43,6 +43,8 @@ def stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> 
                 "m s^2): not ranked")
     if not r.tested:
         return f"too few seeds for a test, {r.note}"
+    if r.n_nonzero == 0:
+        return "identical in every pair"
     weak = "" if r.can_reach else f"; {r.power_note}"
     return (("significant" if r.significant else "not significant")
             + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {r.effect:+.2f}{weak})")
@@ -125,7 +127,7 @@ def narrative_statuses(df_lay: pd.DataFrame, res: pd.DataFrame) -> str:
         text += (f" Minimum clearance of the final flights: median {sig(clear.median())} m, smallest "
                  f"{sig(clear.min())} m, against a collision margin of {sig(m)} m: "
                  + ("every final flight kept the margin." if below == 0 else
-                    f"{below} final flight(s) came closer than the margin"
+                    f"{plural(below, 'final flight')} came closer than the margin"
                     + (" (each a collision, as it must be)." if odd == 0 else
                        f", {odd} of them without the status collision (inconsistent: check the jobs).")))
     return text
@@ -186,8 +188,9 @@ def narrative_power(layout: str, stats: pd.DataFrame, n_seeds: int) -> str:
     if len(t) == 0:
         return f"* **Power.** {plural(n_seeds, 'seed')} per variant, one variant: nothing to compare."
     if m == 0:
-        return (head + f"; none can be tested (a two-sided exact Wilcoxon test needs at least {rs.MIN_PAIRS} "
-                f"non-identical pairs: its smallest p at n = {n_seeds} is 2/2^{n_seeds} = {rs.min_p(n_seeds):.3g}).")
+        return (head + f"; none could be tested: each has fewer than {rs.MIN_PAIRS} non-identical pairs (a two-sided "
+                f"exact Wilcoxon test on n pairs cannot give p below 2/2^n, {rs.min_p(rs.MIN_PAIRS - 1):.3g} at "
+                f"n = {rs.MIN_PAIRS - 1}).")
     thr = rs.ALPHA / m
     return (head + f" ({m} tested, Holm over {m}: p < {rs.ALPHA:g}/{m} = {thr:.3g} needed); the smallest exact p at "
             f"n = {n_seeds} is 2/2^{n_seeds} = {rs.min_p(n_seeds):.3g}, so {reach} of {len(t)} comparisons can reach "
