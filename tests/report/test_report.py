@@ -162,6 +162,7 @@ def test_gap_success_error_floor_pruning_and_clearance_equal_a_direct_computatio
             assert r.J_rel_error_median == pytest.approx(np.median(g["J_rel_error"]), rel=1e-12)
             assert r.J_rel_error_max == g["J_rel_error"].max()
             assert r.floor_share_median == pytest.approx(np.median(g["floor_share"]), rel=1e-12)
+            assert r.floor_share_layout_best == best["floor_share"]
             assert r.pruned_evaluations == g["pruned_evaluations"].sum()
             assert r.pruned_share == pytest.approx(g["pruned_evaluations"].sum() / g["evaluations"].sum(), rel=1e-12)
             assert r.pruned_steps_share == pytest.approx(g["pruned_flight_steps"].sum() / g["flight_steps"].sum())

@@ -73,7 +73,9 @@ def results_table(df: pd.DataFrame, not_used: list[dict], j_star: dict[str, floa
     j_star = j_star or {lay: float(g["objective"].min()) for lay, g in df.groupby("layout")}
     rows = []
     for lay in layouts_of(df):
-        for var in variants_of(df[df.layout == lay]):
+        on = df[df.layout == lay]
+        optimum = on.sort_values(["objective", "variant", "seed"]).iloc[0]  # the layout's best run (its floor share)
+        for var in variants_of(on):
             g = df[(df.layout == lay) & (df.variant == var)]
             st = g["status"].value_counts()
             J = g["J"].to_numpy()
@@ -90,6 +92,7 @@ def results_table(df: pd.DataFrame, not_used: list[dict], j_star: dict[str, floa
                 "success_low": lo, "success_high": hi,
                 "J_rel_error_median": _nanmedian(g["J_rel_error"]), "J_rel_error_max": _nanmax(g["J_rel_error"]),
                 "floor_share_median": _nanmedian(g["floor_share"]),
+                "floor_share_layout_best": float(optimum["floor_share"]),
                 "settling_time_s_median": _nanmedian(g["settling_time_s"]),
                 "not_settled": int(g["settling_time_s"].isna().sum()),
                 "min_clearance_m_median": _nanmedian(g["min_clearance_m"]),

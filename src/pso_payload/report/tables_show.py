@@ -38,7 +38,8 @@ def show_results(t: pd.DataFrame) -> pd.DataFrame:
                                                    zip(t.successes, t.n, t.success_low, t.success_high)],
         "J rel. error (median / max)": [f"{pct(a)} / {pct(b)}" for a, b in zip(t.J_rel_error_median,
                                                                               t.J_rel_error_max)],
-        "speed floor share (median)": [pct(x) for x in t.floor_share_median],
+        "speed floor share (median; the layout's best run)": [f"{pct(a)}; {pct(b)}" for a, b in
+                                                              zip(t.floor_share_median, t.floor_share_layout_best)],
         "settling [s]": [fmt(x, ".2f") + (f" ({k} not settled)" if k else "") for x, k in zip(t.settling_time_s_median,
                                                                                                t.not_settled)],
         "min clearance [m] (median / min; margin)": [f"{sig(a)} / {sig(b)}; {sig(m)}" for a, b, m in
