@@ -387,6 +387,26 @@ def test_one_seed_per_variant_and_unknown_commits(sweep, tmp_path, monkeypatch):
     assert "at commit `unknown` (2 jobs)" in text and not re.search(r"\bnan\b", text, re.I)
 
 
+def test_jobs_written_before_the_new_summary_keys_still_report(sweep, tmp_path):
+    src = tmp_path / "old"
+    shutil.copytree(sweep / "sweep", src)
+    new_keys = ("objective", "J_ref", "J_rel_error", "J_time", "barrier_s", "J_floor", "floor_share", "flight_steps",
+                "pruned_flight_steps", "pruned_evaluations", "collision_margin_m")
+    for p in src.rglob("summary.json"):
+        s = json.loads(p.read_text())
+        _rewrite_summary(p, {k: v for k, v in s.items() if k not in new_keys})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        rp.build_report([src], tmp_path / "rep")
+    readme = (tmp_path / "rep" / "README.md").read_text()
+    assert "**Speed floor.** Not recorded by these jobs." in readme and "**Pruning.** Not recorded" in readme
+    assert "final flights pass within 5 cm of an obstacle" in readme  # no margin recorded: the grazing count
+    assert not re.search(r"\bnan\b", readme + (tmp_path / "rep" / "SUMMARY.md").read_text(), re.I)
+    res = pd.read_csv(tmp_path / "rep" / "results.csv")
+    done = [json.loads(p.read_text()) for p in src.rglob("summary.json")]
+    assert res["J_star"].iloc[0] == min(s["J"] for s in done)  # J stands in for the objective
+
+
 def test_fig3_claims_are_checked_one_by_one():
     fin = {"classic": 30.0, "tviw": 10.0, "sapso": 20.0}
     text = rt.fig3_claims(fin, ["classic", "tviw", "sapso"])

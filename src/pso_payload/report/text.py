@@ -7,7 +7,7 @@ import pandas as pd
 
 from . import stats as rs
 from .figures import REL_BAND, TINY_FRACTION
-from .inputs import IN_PAPER, LABEL, SETTLE_BAND_M
+from .inputs import GRAZE_M, IN_PAPER, LABEL, SETTLE_BAND_M
 from .tables import FLIGHT_STATUSES, sig
 from .tables_show import pct, rate
 
@@ -120,6 +120,10 @@ def narrative_statuses(df_lay: pd.DataFrame, res: pd.DataFrame) -> str:
             + (f"; {failures} failed (penalised in J)" if failures else "") + ".")
     margin = df_lay["collision_margin_m"].dropna().unique() if "collision_margin_m" in df_lay else []
     clear = df_lay["min_clearance_m"]
+    if len(margin) != 1 or float(margin[0]) < GRAZE_M:  # no margin (paper_literal): how many graze an obstacle
+        grazing = int((clear < GRAZE_M).sum())
+        text += (f" {grazing} of {len(df_lay)} final flights pass within {GRAZE_M * 100:.0f} cm of an obstacle"
+                 + (" (J = int t |e| dt rewards reaching the target early, not clearance)." if grazing else "."))
     if len(margin) == 1:
         m = float(margin[0])
         below = int(res["below_margin"].sum())
@@ -160,10 +164,10 @@ def narrative_floor(bk_row: pd.Series) -> str:
             f"{pct(bk_row['floor_share_median'])} in the median run; the rest is what the gains decide.")
 
 
-def narrative_pruning(res: pd.DataFrame) -> str:
+def narrative_pruning(res: pd.DataFrame, df_lay: pd.DataFrame) -> str:
     """How many flights pruning stopped, per variant, and the share of the flown particle-steps they took."""
     r = res.set_index("variant")
-    if not r["evaluations"].sum():
+    if not r["evaluations"].sum() or df_lay["pruned_evaluations"].isna().any():
         return "* **Pruning.** Not recorded by these jobs."
     some = [v for v in r.index if r.loc[v, "pruned_evaluations"]]
     none = [v for v in r.index if not r.loc[v, "pruned_evaluations"]]
@@ -224,7 +228,7 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
                          f"{LABEL.get(v, v)} ends at {fin[v]:.1f}, {'below' if fin[v] < fin[best_pso] else 'above'} it, "
                          f"{stat_phrase(stats, layout, 'J', v, best_pso)}" for v in baselines) + ".")
     lines.append(narrative_power(layout, stats, int(r["n"].min())))
-    lines += [narrative_floor(bk_row), narrative_pruning(res)]
+    lines += [narrative_floor(bk_row), narrative_pruning(res, df_lay)]
     lines.append(_fig4_sentence(r, f4))
     for fig, conv, what in (("Fig. 5", s5, "payload"), ("Fig. 6", s6, "quadrotor")):
         lines.append(_convergence_sentence(fig, conv, what))
