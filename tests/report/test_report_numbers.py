@@ -186,3 +186,29 @@ def test_fig4_draws_a_zoom_and_no_moving_legend_on_a_static_layout(tmp_path):
     assert moving["any_moving"] and any(lab.startswith("moving, initial") for lab in moving["legend"])
     for stem in ("f4", "f4m"):
         assert (tmp_path / f"{stem}.png").stat().st_size > 10_000 and (tmp_path / f"{stem}.pdf").stat().st_size > 1000
+
+
+def test_a_reference_computed_with_other_settings_is_flagged(tmp_path):
+    def job(d, dt, particles):
+        d.mkdir(parents=True)
+        cfg = {"sim": {"dt": dt, "horizon": 60.0}, "pso": {"particles": particles}, "variant": {"name": "de"},
+               "seed": 0}
+        (d / "summary.json").write_text(json.dumps({"variant": "de", "seed": 0, "layout": "paper", "complete": True,
+                                                    "config": cfg}))
+        return Job(d, json.loads((d / "summary.json").read_text()))
+
+    from pso_payload.report.inputs import settings
+
+    ours = settings(job(tmp_path / "ours", 0.01, 50))
+    f = tmp_path / "reports" / "reference" / "best_known.json"
+    f.parent.mkdir(parents=True)
+    job(tmp_path / "multirun" / "same", 0.01, 100)  # another budget only: the same problem
+    job(tmp_path / "multirun" / "other", 0.005, 100)
+    assert ref.settings_check({"job": "multirun/same"}, f, ours) == ""  # found relative to the repository root
+    note = ref.settings_check({"job": "multirun/other"}, f, ours)
+    assert note.startswith("**computed with other settings**") and "sim.dt = 0.005 there, 0.01 here" in note
+    assert "pso." not in note
+    assert "not checked" in ref.settings_check({"job": "multirun/gone"}, f, ours)
+    df = pd.DataFrame({"layout": ["paper"], "variant": ["classic"], "seed": [0], "objective": [10.0]})
+    bk = ref.best_known(df, {"paper": {"J": 9.0, "job": "multirun/other"}}, f, {"paper": ours})
+    assert "**computed with other settings**" in bk["paper"].sentence("best_known.json")

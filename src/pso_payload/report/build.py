@@ -59,7 +59,8 @@ from .figures_fig3 import fig3
 from .figures_fig4 import fig4
 from .inputs import (  # noqa: F401  (file names and errors re-exported for callers)
     CONVERGENCE, GAINS, GRAZE_M, IN_PAPER, LABEL, OBSTACLES, ORDER, PAPER_GAINS, SETTLE_BAND_M, SUMMARY, TRAJECTORY, Inputs, Job,
-    ReportInputError, rel_path, discover, layouts_of, load, not_used_frame, settings_across_cells, variants_of,
+    ReportInputError, rel_path, discover, layouts_of, load, not_used_frame, settings, settings_across_cells,
+    variants_of,
 )
 from .tables import (  # noqa: F401  (markdown, latex re-exported)
     FLIGHT_STATUSES, STATUS_LEGEND, fmt, gains_table, jobs_frame, latex, layouts_table, markdown, representative,
@@ -164,7 +165,8 @@ def _write(inp: Inputs, out: Path, reference: dict | None = None, file: str | No
     written = {"figures": [], "tables": []}
     tables = []
     if len(df):
-        best = ref.best_known(df, reference)
+        ours = {lay: settings(next(j for j in inp.jobs if j.key[0] == lay)) for lay in layouts_of(df)}
+        best = ref.best_known(df, reference, file, ours)
         res = results_table(df, inp.not_used, {lay: b.J_star for lay, b in best.items()})
         lays = layouts_table(df, best)
         gains = gains_table(df)

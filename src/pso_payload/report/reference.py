@@ -18,10 +18,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .inputs import LABEL, ReportInputError
+from .inputs import LABEL, Job, ReportInputError, read_summary, settings
 
 TOLERANCE = 1e-3  # success: J within 0.1 % of J*
 REFERENCE_FILE = Path("reference") / "best_known.json"  # next to the report: reports/reference/best_known.json
+# settings a reference search may change without changing the problem (its optimiser and budget)
+FREE_SETTINGS = ("variant.", "pso.", "job.")
 
 
 def read_best_known(path) -> dict[str, dict]:
@@ -48,6 +50,30 @@ def default_file(out) -> Path | None:
     return p if p.is_file() else None
 
 
+def _reference_job(job: str, file) -> Path | None:
+    p = Path(job)
+    for cand in ([p] if p.is_absolute() else [Path.cwd() / p, Path(file).resolve().parents[2] / p]):
+        if (cand / "summary.json").is_file():
+            return cand
+    return None
+
+
+def settings_check(entry: dict, file, ours: dict) -> str:
+    """'' if the reference job (found from the entry's ``job`` path) solved the same problem as the report's jobs
+    (``ours``: inputs.settings of one of them), else a note: the settings that differ, or why it was not checked."""
+    d = _reference_job(str(entry["job"]), file) if entry.get("job") and file is not None else None
+    if d is None:
+        return "settings not checked: the reference job's directory is not available"
+    theirs = settings(Job(d, read_summary(d / "summary.json")))
+    keys = sorted(k for k in set(theirs) | set(ours) if not k.startswith(FREE_SETTINGS)
+                  and theirs.get(k, "(absent)") != ours.get(k, "(absent)"))
+    if not keys:
+        return ""
+    return "**computed with other settings**: " + ", ".join(f"{k} = {theirs.get(k, '(absent)')!r} there, "
+                                                           f"{ours.get(k, '(absent)')!r} here" for k in keys[:6]) + (
+        f" and {len(keys) - 6} more" if len(keys) > 6 else "")
+
+
 @dataclass(frozen=True)
 class BestKnown:
     layout: str
@@ -59,6 +85,7 @@ class BestKnown:
     best_run: str  # "classic PSO seed 3"
     best_run_variant: str
     best_run_seed: int
+    settings_note: str = ""  # '' or why the reference may not be the same problem (settings_check)
 
     @property
     def beaten(self) -> bool:
@@ -72,6 +99,8 @@ class BestKnown:
             why = f"no reference optimum for this layout in `{file}`" if file else "no reference optimum given"
             return f"J* = {self.J_star:.1f} m s^2 is the best J of any run in this report, {run} ({why})"
         ref = f"the reference optimum in `{file}`" + (f" ({self.reference_by})" if self.reference_by else "")
+        if self.settings_note:
+            ref += f" [{self.settings_note}]"
         if self.beaten:
             return (f"J* = {self.J_star:.1f} m s^2: {run} **beat** {ref} (J = {self.J_reference:.1f}) by "
                     f"{100 * (self.J_reference - self.best_run_J) / abs(self.J_reference):.3g} %, so J* is that run's J")
@@ -86,8 +115,11 @@ def _by(entry: dict) -> str:
     return ", ".join(p for p in parts if p)
 
 
-def best_known(df: pd.DataFrame, reference: dict[str, dict] | None) -> dict[str, BestKnown]:
-    """J* per layout of ``df`` (one row per job, columns layout, variant, seed, objective)."""
+def best_known(df: pd.DataFrame, reference: dict[str, dict] | None, file=None,
+               ours: dict[str, dict] | None = None) -> dict[str, BestKnown]:
+    """J* per layout of ``df`` (one row per job, columns layout, variant, seed, objective). With ``file`` (the
+    reference file) and ``ours`` (layout -> inputs.settings of one report job) each reference is checked against
+    the report's settings (settings_check)."""
     out = {}
     for lay, g in df.groupby("layout", sort=False):
         best = g.sort_values(["objective", "variant", "seed"]).iloc[0]
@@ -98,7 +130,8 @@ def best_known(df: pd.DataFrame, reference: dict[str, dict] | None) -> dict[str,
         out[lay] = BestKnown(lay, J_ref if use_ref else run_J, "reference" if use_ref else "runs", J_ref,
                              _by(ref) if ref else "", run_J,
                              f"{LABEL.get(best['variant'], best['variant'])} seed {int(best['seed'])}",
-                             str(best["variant"]), int(best["seed"]))
+                             str(best["variant"]), int(best["seed"]),
+                             settings_check(ref, file, ours[lay]) if ref and ours and lay in ours else "")
     return out
 
 
