@@ -72,3 +72,45 @@ def test_paper_sweep_joblib_launcher(benchmark, tmp_path):
     wall = benchmark.pedantic(_sweep, args=(out, ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]),
                               rounds=1, iterations=1)
     _report(benchmark, out, wall, "joblib launcher (2 workers)")
+
+
+def test_per_flight_cost_of_a_job_next_to_the_kernel(benchmark, tmp_path):
+    """Issue 11.3: a pipeline job's cost per flight against the same optimisation in-process (same budget, threads).
+
+    The job (one ``python -m pso_payload.run`` process, classic PSO, default settings) is timed from start-up
+    to exit and by its own wall time; the in-process run is ``optim.registry.optimise`` on
+    ``sim.fitness.Fitness`` with the job's settings (what bench_closed_loop.py times).
+    """
+    import numpy as np
+
+    from pso_payload.optim.base import Budget
+    from pso_payload.optim.registry import optimise
+    from pso_payload.sim.closed_loop import Setup
+    from pso_payload.sim.fitness import Fitness
+    from pso_payload.sim.layouts import make_layout
+    from pso_payload.sim.settings import GAIN_BOUNDS
+
+    fit = Fitness(make_layout("paper"), Setup())
+    fit(np.full((2, 6), 0.5))  # compile / load the cache
+    t0 = time.perf_counter()
+    res = optimise("classic", fit, np.array([GAIN_BOUNDS] * 6), Budget(50, 100), np.random.default_rng(0))
+    kernel = time.perf_counter() - t0
+    out = tmp_path / "one"
+
+    def job():
+        t = time.perf_counter()
+        p = subprocess.run([sys.executable, "-m", "pso_payload.run", "job.progress=false", f"hydra.run.dir={out}"],
+                           capture_output=True, text=True, timeout=1800)
+        assert p.returncode == 0, p.stderr[-3000:]
+        return time.perf_counter() - t
+
+    process = benchmark.pedantic(job, rounds=1, iterations=1)
+    s = tk.read_json(out / tk.SUMMARY)
+    assert s["J"] == res.best_fitness  # the same optimisation
+    n = s["evaluations"]
+    per = {"kernel (in-process optimise)": kernel / n, "job (its wall time)": s["wall_time_s"] / n,
+           "process (start-up to exit)": process / n}
+    benchmark.extra_info.update({k: v * 1e3 for k, v in per.items()})
+    print()
+    for k, v in per.items():
+        print(f"  {k:30s} {v * 1e3:.3f} ms per flight ({v / per['kernel (in-process optimise)']:.3f} x the kernel's)")
