@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import shutil
 import sys
 from pathlib import Path
 
@@ -41,6 +39,7 @@ from .budget_data import (  # noqa: F401  (the numbers' API re-exported for call
 )
 from .budget_text import readme
 from .inputs import COLOR, LABEL, LINESTYLE, ReportInputError, layouts_of, rel_path, variants_of
+from .output import atomic_dir
 from .tables import fmt, write_table
 
 
@@ -101,11 +100,7 @@ def build_budget_report(roots, out, budgets, best_known_file: str | None = None,
     res = summarise(df, jstar, tolerance)
     need = evaluations_needed(res, targets)
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".tmp-{out.name}-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
-    try:
+    with atomic_dir(out) as tmp:
         figs = [figure(tmp, lay, res, tolerance, paper_budget) for lay in layouts_of(res)]
         shown = show_results(res)
         nu = pd.DataFrame(not_used, columns=["layout", "variant", "seed", "particles", "iterations", "path", "reason"])
@@ -119,13 +114,6 @@ def build_budget_report(roots, out, budgets, best_known_file: str | None = None,
         text = readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, figs, tables,
                       [rel_path(r) for r in roots], paper_budget)
         (tmp / "README.md").write_text(text)
-        old = out.parent / f".old-{out.name}-{os.getpid()}"
-        if out.exists():
-            os.replace(out, old)
-        os.replace(tmp, out)
-        shutil.rmtree(old, ignore_errors=True)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return {"jobs": len(jobs), "values": len(df), "not_used": len(not_used), "figures": figs, "tables": list(tables)}
 
 

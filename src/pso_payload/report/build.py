@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import sys
 from pathlib import Path
 
@@ -62,6 +61,7 @@ from .inputs import (  # noqa: F401  (file names and errors re-exported for call
     ReportInputError, rel_path, discover, layouts_of, load, not_used_frame, settings, settings_across_cells,
     variants_of,
 )
+from .output import atomic_dir
 from .tables import (  # noqa: F401  (markdown, latex re-exported)
     FLIGHT_STATUSES, STATUS_LEGEND, fmt, gains_table, jobs_frame, latex, layouts_table, markdown, representative,
     results_table, sig, stats_table, wall_times, write_table,
@@ -93,19 +93,8 @@ def build_report(roots, out, best_known: str | os.PathLike | None = None) -> dic
     file = Path(best_known) if best_known is not None else ref.default_file(out)
     reference = ref.read_best_known(file) if file is not None else None
     inp = load(discover(roots))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".tmp-{out.name}-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
-    try:
+    with atomic_dir(out) as tmp:
         info = _write(inp, tmp, reference, rel_path(file) if file is not None else None)
-        old = out.parent / f".old-{out.name}-{os.getpid()}"
-        if out.exists():
-            os.replace(out, old)
-        os.replace(tmp, out)
-        shutil.rmtree(old, ignore_errors=True)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return info
 
 

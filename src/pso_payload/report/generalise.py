@@ -19,8 +19,6 @@ directory and renamed into place):
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
 import sys
 from pathlib import Path
 
@@ -31,6 +29,7 @@ from .generalise_data import REFERENCE_LABEL, find_jobs, jobs_frame, mode_name
 from .generalise_stats import ALPHA, comparisons, reference_rows, summary_table
 from .generalise_text import answer, comparison_lines, design_line, gap_lines, provenance, reference_lines
 from .inputs import LABEL, ReportInputError, rel_path
+from .output import atomic_dir
 from .tables import fmt, write_table
 
 FIGURE = "generalise"
@@ -191,11 +190,7 @@ def build_generalise_report(roots, out) -> dict:
                                + ")")
     table, comp, per_job = summary_table(jobs), comparisons(jobs), jobs_frame(jobs)
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".tmp-{out.name}-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
-    try:
+    with atomic_dir(out) as tmp:
         fig = figure(tmp, jobs, table, per_job)
         nu = pd.DataFrame(not_used, columns=["kind", "layout", "variant", "seed", "K", "path", "reason"])
         tables = {"generalisation": write_table(tmp, "generalisation", table, show_table(table),
@@ -208,13 +203,6 @@ def build_generalise_report(roots, out) -> dict:
                   "not_used": write_table(tmp, "not_used", nu, nu, "Jobs not used and why.")}
         (tmp / "README.md").write_text(readme(jobs, not_used, table, comp, per_job, fig, tables,
                                               [rel_path(r) for r in roots]))
-        old = out.parent / f".old-{out.name}-{os.getpid()}"
-        if out.exists():
-            os.replace(out, old)
-        os.replace(tmp, out)
-        shutil.rmtree(old, ignore_errors=True)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return {"jobs": len(jobs), "not_used": len(not_used), "rows": len(table), "tests": len(comp), "figure": fig}
 
 
