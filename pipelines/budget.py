@@ -4,7 +4,7 @@
                                [--particles 50] [--variants classic,tviw,sapso,de,cmaes,random,lhs,ngopt]
                                [--experiment paper] [--workers 2] [--sweep-dir multirun/budget]
                                [--out reports/budget] [--best-known FILE] [--paper-budget 5000]
-                               [--skip-sweep] [--dry-run]
+                               [--reuse SWEEP_DIR ...] [--skip-sweep] [--dry-run]
 
 Hydra sweeps of ``python -m pso_payload.run`` (``experiment=paper`` settings, joblib launcher,
 ``job.record=false``: the study needs no recording), one job directory per override set:
@@ -18,7 +18,13 @@ Hydra sweeps of ``python -m pso_payload.run`` (``experiment=paper`` settings, jo
    nevergrad/numpy (``optim.ngopt.choice_for``; with nevergrad 1.0.12 and numpy 2.4: 5,000,
    10,000, 20,000 at 50 particles); skipped if nevergrad is not installed;
 
-then ``python -m pso_payload.report.budget <the sweeps> --out reports/budget``. A budget is
+``--reuse DIR`` (repeatable, e.g. the paper pipeline's ``multirun/paper/paper`` and
+``multirun/paper/others``): a planned job for which DIR holds a complete, intact job (manifest
+checked) with the same ``config_hash`` (the same settings, variant, layout, seed and budget; only
+``job.*`` output switches may differ) is not run again; the report reads that job instead. Jobs
+there that the study did not plan (other seeds, layouts, budgets) are not used.
+
+then ``python -m pso_payload.report.budget <the sweeps> [reused jobs] --out reports/budget``. A budget is
 ``particles x iterations``, so every budget must be a multiple of ``--particles``. Resumable:
 rerunning skips every complete job of the same config (more seeds run only the new ones). The
 cost in evaluations is printed first (``--dry-run``: only that).
@@ -28,12 +34,14 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 from pso_payload.optim.base import Budget
+from pso_payload.pipeline import manifest
 from pso_payload.optim.registry import entry
 from pso_payload.sim.settings import GAIN_NAMES
 
@@ -48,9 +56,67 @@ def run(cmd: list[str]) -> None:
     subprocess.run(cmd, cwd=ROOT, check=True)
 
 
-def sweep(sweep_dir: str, variants: list[str], layouts: list[str], seeds: int, iterations: list[int], a) -> None:
+def overrides(a, variant: str, layout: str, seed: int, iterations: int) -> list[str]:
+    """The task overrides of one planned job (what its config_hash depends on)."""
+    return [f"experiment={a.experiment}", f"variant={variant}", f"layout={layout}", f"seed={seed}",
+            f"pso.particles={a.particles}", f"pso.iterations={iterations}"]
+
+
+def reusable(dirs: list[str]) -> dict[str, Path]:
+    """config_hash -> job directory, for every complete and intact job (manifest checked) under ``dirs``."""
+    found = {}
+    for d in dirs:
+        root = ROOT / d
+        if not root.is_dir():
+            raise SystemExit(f"budget pipeline: --reuse {d}: no such directory")
+        for summ in sorted(root.rglob("summary.json")):
+            job = summ.parent
+            if any(p.startswith(".tmp-") for p in job.parts) or manifest.check(job):
+                continue
+            try:
+                h = json.loads(summ.read_text()).get("config_hash")
+            except (OSError, ValueError, AttributeError):
+                continue
+            if isinstance(h, str):
+                found.setdefault(h, job)
+    return found
+
+
+def split_reused(sweeps, layouts, seeds, a, index: dict[str, Path]):
+    """(sweep name -> [(variants, layouts, seeds, iterations)] still to run, reused job directories).
+
+    A job whose config_hash ``index`` holds is dropped from the plan; what is left is regrouped into
+    Hydra sweeps (products of variants x layouts x seeds x iterations)."""
+    from pso_payload.pipeline.config import compose, config_hash
+
+    todo, reused = {}, []
+    for name, (vs, iters) in sweeps.items():
+        groups: dict[tuple, list] = {}
+        for v in vs:
+            for k in iters:
+                left = {}
+                for lay in layouts:
+                    for s in range(seeds):
+                        h = config_hash(compose(overrides(a, v, lay, s, k))) if index else None
+                        if h in index:
+                            reused.append(index[h])
+                        else:
+                            left.setdefault(lay, []).append(s)
+                by_seeds = {}
+                for lay, ss in left.items():
+                    by_seeds.setdefault(tuple(ss), []).append(lay)
+                for ss, lays in by_seeds.items():
+                    groups.setdefault((v, tuple(lays), ss), []).append(k)
+        merged: dict[tuple, list] = {}
+        for (v, lays, ss), ks in groups.items():
+            merged.setdefault((lays, ss, tuple(ks)), []).append(v)
+        todo[name] = [(vs_, list(lays), list(ss), list(ks)) for (lays, ss, ks), vs_ in merged.items()]
+    return todo, sorted(set(reused))
+
+
+def sweep(sweep_dir: str, variants: list[str], layouts: list[str], seeds: list[int], iterations: list[int], a) -> None:
     run([sys.executable, "-m", "pso_payload.run", "-m", f"experiment={a.experiment}", "variant=" + ",".join(variants),
-         "layout=" + ",".join(layouts), "seed=" + ",".join(map(str, range(seeds))), f"pso.particles={a.particles}",
+         "layout=" + ",".join(layouts), "seed=" + ",".join(map(str, seeds)), f"pso.particles={a.particles}",
          "pso.iterations=" + ",".join(map(str, iterations)), "hydra/launcher=joblib",
          f"hydra.launcher.n_jobs={a.workers}", f"hydra.sweep.dir={sweep_dir}", "job.progress=false",
          "job.record=false"])
@@ -88,8 +154,9 @@ def plan(a) -> tuple[dict[str, tuple[list[str], list[int]]], list[str]]:
     return sweeps, notes
 
 
-def cost(sweeps, layouts, seeds, particles) -> int:
-    return sum(len(vs) * sum(iters) * particles * len(layouts) * seeds for vs, iters in sweeps.values())
+def cost(todo, particles) -> int:
+    return sum(len(vs) * sum(ks) * particles * len(lays) * len(ss)
+               for groups in todo.values() for vs, lays, ss, ks in groups)
 
 
 def main(argv=None) -> int:
@@ -105,6 +172,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="reports/budget", help="report directory")
     ap.add_argument("--best-known", help="JSON file {layout: best known J} for the success criterion")
     ap.add_argument("--paper-budget", type=int, default=5000, help="the README picks an optimiser at this and 4x it")
+    ap.add_argument("--reuse", action="append", default=[], metavar="SWEEP_DIR",
+                    help="sweep directory whose complete jobs of identical config are used instead of running them "
+                         "again (repeatable), e.g. multirun/paper/paper")
     ap.add_argument("--skip-sweep", action="store_true", help="only rebuild the report from existing jobs")
     ap.add_argument("--dry-run", action="store_true", help="print the plan and its cost, run nothing")
     a = ap.parse_args(argv)
@@ -114,21 +184,26 @@ def main(argv=None) -> int:
         ap.error(f"--budgets must be multiples of --particles={a.particles} (got {bad}) and --seeds >= 1")
     layouts = [x for x in a.layouts.split(",") if x]
     sweeps, notes = plan(a)
-    for name, (vs, iters) in sweeps.items():
-        print(f"sweep {name}: {','.join(vs)} x iterations {','.join(map(str, iters))} x {len(layouts)} layout(s) x "
-              f"{a.seeds} seed(s) = {len(vs) * len(iters) * len(layouts) * a.seeds} jobs")
+    todo, reused = split_reused(sweeps, layouts, a.seeds, a, reusable(a.reuse) if a.reuse else {})
+    for name, groups in todo.items():
+        for vs, lays, ss, ks in groups:
+            print(f"sweep {name}: {','.join(vs)} x iterations {','.join(map(str, ks))} x layout(s) {','.join(lays)} "
+                  f"x {len(ss)} seed(s) = {len(vs) * len(ks) * len(lays) * len(ss)} jobs")
+    if a.reuse:
+        print(f"reused: {len(reused)} complete jobs of identical config from {', '.join(a.reuse)}")
     for n in notes:
         print("note:", n)
-    total = cost(sweeps, layouts, a.seeds, a.particles)
+    total = cost(todo, a.particles)
     print(f"budget study: {total:,} evaluations (closed-loop flights) in the optimisers, plus one re-flight per job")
     if a.dry_run:
         return 0
     t0 = time.perf_counter()
     dirs = [f"{a.sweep_dir}/{name}" for name in sweeps]
     if not a.skip_sweep:
-        for name, (vs, iters) in sweeps.items():
-            sweep(f"{a.sweep_dir}/{name}", vs, layouts, a.seeds, iters, a)
-    dirs = [d for d in dirs if (ROOT / d).is_dir()]
+        for name, groups in todo.items():
+            for vs, lays, ss, ks in groups:
+                sweep(f"{a.sweep_dir}/{name}", vs, lays, ss, ks, a)
+    dirs = [d for d in dirs if (ROOT / d).is_dir()] + [str(j) for j in reused]
     if not dirs:
         print(f"budget pipeline: no sweep directory under {a.sweep_dir}", file=sys.stderr)
         return 2

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -123,7 +124,9 @@ def test_ngopt_budgets_follow_its_choice():
     assert sweeps["prefix"] == (["classic"], [400]) and sweeps["budgets"] == (["tviw"], [10, 20, 40, 100, 200, 400])
     assert sweeps["ngopt"][1] == ([10, 20, 40, 100, 200, 400] if metamodel_works() else [100, 200, 400])
     # the cost printed by the pipeline: classic 20,000 + TVIW 38,500 + NGOpt (35,000 here) per layout and seed
-    assert pipe.cost(sweeps, ["paper", "dense"], 10, 50) == 20 * (20000 + 38500 + 50 * sum(sweeps["ngopt"][1]))
+    todo, reused = pipe.split_reused(sweeps, ["paper", "dense"], 10, args, {})  # nothing to reuse: the plan as is
+    assert reused == [] and todo["prefix"] == [(["classic"], ["paper", "dense"], list(range(10)), [400])]
+    assert pipe.cost(todo, 50) == 20 * (20000 + 38500 + 50 * sum(sweeps["ngopt"][1]))
 
 
 # --------------------------------------------------------------------------- end to end
@@ -195,3 +198,30 @@ def test_report_with_a_best_known_file(study, tmp_path):
     assert (res.successes == 0).all() and (res.J_star == 1.0).all()
     assert "reference optima in" in (out / "README.md").read_text()
     assert B.main([str(tmp_path / "nothing"), "--out", str(out)]) == 2
+
+
+def test_reuse_runs_only_what_is_not_there_with_the_same_config(study, tmp_path):
+    """--reuse: identical-config jobs are read, not rerun; a new seed runs; a tampered job is not trusted."""
+    root, _ = study
+    shutil.copytree(root / "sweeps", tmp_path / "old")
+    tampered = next(p.parent for p in (tmp_path / "old" / "prefix").rglob("summary.json")
+                    if json.loads(p.read_text())["variant"] == "cmaes" and json.loads(p.read_text())["seed"] == 1)
+    (tampered / "summary.json").write_text((tampered / "summary.json").read_text().replace('"J"', '"J" ', 1))
+    cmd = [sys.executable, str(ROOT / "pipelines" / "budget.py"), "--experiment", "quick", "--particles", "6",
+           "--budgets", "6,24", "--paper-budget", "6", "--seeds", "3", "--layouts", "paper",
+           "--variants", "classic,cmaes,lhs", "--workers", "1", "--sweep-dir", str(tmp_path / "new"),
+           "--out", str(tmp_path / "report"), "--reuse", str(tmp_path / "old")]
+    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    assert "reused: 7 complete jobs of identical config" in p.stdout  # 8 old jobs, one tampered
+    # run: seed 2 of every job (classic 24, CMA-ES 24, LHS 6 + 24) and the tampered CMA-ES seed 1
+    assert "budget study: 102 evaluations" in p.stdout
+    new = {(s["variant"], s["seed"], s["iterations"]) for s in
+           (json.loads(f.read_text()) for f in (tmp_path / "new").rglob("summary.json"))}
+    assert new == {("classic", 2, 4), ("cmaes", 2, 4), ("lhs", 2, 1), ("lhs", 2, 4), ("cmaes", 1, 4)}
+    runs = pd.read_csv(tmp_path / "report" / "runs.csv")
+    first = pd.read_csv(root / "report" / "runs.csv")
+    assert len(runs) == 18 and set(runs.seed) == {0, 1, 2}
+    key = ["variant", "seed", "evaluations"]
+    both = runs.merge(first, on=key, suffixes=("", "_first"))
+    assert len(both) == 12 and (both.J == both.J_first).all()  # reused or rerun, the same J bitwise
