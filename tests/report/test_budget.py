@@ -83,7 +83,10 @@ def test_best_known_file_is_used_and_checked(tmp_path):
     f = tmp_path / "ref.json"
     f.write_text(json.dumps({"paper": 4.0, "dense": 5.5}))
     jstar, source = B.best_known(df, str(f))
-    assert jstar == {"paper": 4.0, "dense": 5.5} and "ref.json" in source
+    assert jstar == {"paper": 4.0, "dense": 5.5} and "ref.json" in source and "except" not in source
+    f.write_text(json.dumps({"paper": 4.0, "dense": 7.0}))  # a run beat the reference on dense: J* is that run
+    jstar, source = B.best_known(df, str(f))
+    assert jstar == {"paper": 4.0, "dense": 6.0} and "`dense`: 6.0 against the reference's 7.0" in source
     f.write_text(json.dumps({"paper": 4.0}))
     with pytest.raises(B.ReportInputError, match="dense"):
         B.best_known(df, str(f))

@@ -91,14 +91,25 @@ def best_at_budgets(jobs: list[dict], budgets, not_used: list[dict] | None = Non
 
 
 def best_known(df: pd.DataFrame, path: str | None) -> tuple[dict[str, float], str]:
-    """J* per layout and where it comes from."""
-    if path:
-        ref = {lay: v["J"] for lay, v in read_best_known(path).items()}  # {layout: J} or reference.py's file
-        missing = sorted(set(df["layout"]) - set(ref))
-        if missing:
-            raise ReportInputError(f"{path}: no best known J for layout(s) {missing}")
-        return ref, f"the reference optima in `{path}`"
-    return {lay: float(g["J"].min()) for lay, g in df.groupby("layout")}, "the best J of any run in this study"
+    """J* per layout and where it comes from: the reference file's J, or a run of the study that beat it.
+
+    A reference optimum is a best *known* J: when a run of the study is below it, that run's J is J*
+    (as in the paper report), and the source says so per layout."""
+    best_run = {lay: float(g["J"].min()) for lay, g in df.groupby("layout")}
+    if not path:
+        return best_run, "the best J of any run in this study"
+    ref = {lay: v["J"] for lay, v in read_best_known(path).items()}  # {layout: J} or reference.py's file
+    missing = sorted(set(df["layout"]) - set(ref))
+    if missing:
+        raise ReportInputError(f"{path}: no best known J for layout(s) {missing}")
+    beaten = {lay: j for lay, j in best_run.items() if j < ref[lay]}
+    jstar = {lay: min(ref[lay], best_run[lay]) for lay in best_run}
+    source = f"the reference optima in `{path}`"
+    if beaten:
+        source += " except where a run of this study was lower (" + "; ".join(
+            f"`{lay}`: {beaten[lay]:.1f} against the reference's {ref[lay]:.1f}" for lay in sorted(beaten)) + \
+            "), where J* is that run's J"
+    return jstar, source
 
 
 def summarise(df: pd.DataFrame, jstar: dict[str, float], tolerance: float = TOLERANCE) -> pd.DataFrame:
