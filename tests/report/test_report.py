@@ -490,3 +490,14 @@ def test_file_names_are_the_writers():
     assert (rp.SUMMARY, rp.CONVERGENCE, rp.TRAJECTORY, rp.OBSTACLES) == (tk.SUMMARY, tk.CONVERGENCE, tk.TRAJECTORY,
                                                                           tk.OBSTACLES)
     assert rp.GAINS == tk.GAIN_COLUMNS
+
+
+def test_thesetting_line_says_which_of_the_two_settings_the_jobs_ran(report, tmp_path):
+    out, _ = report
+    assert ("**Setting:** the safety-aware benchmark (cost `safe`, collision margin 0.5 m"
+            in (out / "README.md").read_text())
+    job = lambda cost, margin: rp.Job(tmp_path, {"cost": cost, "collision_margin_m": margin})  # noqa: E731
+    assert "the paper taken literally" in rp.setting_line([job("time", 0.0), job("time", 0.0)])
+    assert "safety-aware benchmark (cost `time`, collision margin 0.3 m" in rp.setting_line([job("time", 0.3)])
+    assert "do not share one setting" in rp.setting_line([job("safe", 0.5), job("time", 0.0)])
+    assert "do not record their collision margin" in rp.setting_line([job("safe", None)])

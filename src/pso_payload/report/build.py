@@ -114,6 +114,28 @@ def _command(inp: Inputs, file: str | None) -> str:
             + (f" --best-known {file}" if file else ""))
 
 
+LITERAL_TESTS = "tests/sim/test_reference.py, tests/pipeline/test_paper_literal.py"
+
+
+def setting_line(jobs: list[Job]) -> str:
+    """Which of the two settings the jobs ran: the paper taken literally or the safety-aware benchmark."""
+    kinds = sorted({(str(j.summary.get("cost", "not recorded")), j.summary.get("collision_margin_m"))
+                    for j in jobs}, key=str)
+    if len(kinds) != 1:
+        return ("**Setting:** mixed: " + "; ".join(f"cost `{k}`, margin {m} m" for k, m in kinds)
+                + " **(the jobs do not share one setting)**.")
+    kind, margin = kinds[0]
+    if margin is None:
+        return f"**Setting:** cost `{kind}`; the jobs do not record their collision margin (written before it was)."
+    if kind == "time" and not margin:
+        return ("**Setting:** the paper taken literally (J alone, no collision margin: `experiment=paper_literal`), "
+                f"whose flights are bitwise those of the project's first version ({LITERAL_TESTS}).")
+    return (f"**Setting:** the safety-aware benchmark (cost `{kind}`, collision margin {margin:g} m; docs/model.md "
+            "§8-§12), not the paper's literal experiment: that is `experiment=paper_literal`, whose flights are "
+            f"bitwise those of the project's first version ({LITERAL_TESTS}), so the earlier literal results stay "
+            "reachable.")
+
+
 def _write(inp: Inputs, out: Path, reference: dict | None = None, file: str | None = None) -> dict:
     df = jobs_frame(inp) if inp.jobs else pd.DataFrame(columns=["layout", "variant", "seed", "J", "objective"])
     command = _command(inp, file)
@@ -136,6 +158,7 @@ def _write(inp: Inputs, out: Path, reference: dict | None = None, file: str | No
                + (". Every job of a table cell has the same settings (all but the seed); **settings that differ "
                   "between cells:** " + " | ".join(differ) if differ else
                   ". Every job has the same settings except seed, variant and layout") + ".", ""]
+        md += [setting_line(inp.jobs), ""]
         present = variants_of(df)
         ours = [LABEL.get(v, v) for v in present if v in IN_PAPER]
         base = [LABEL.get(v, v) for v in present if v not in IN_PAPER]
