@@ -20,3 +20,21 @@ def test_a_flight_below_the_margin_is_named():
 
 def test_nothing_flown_says_nothing():
     assert sm.clearance_lines([row("c", None, complete=False)]) == []
+
+
+def test_every_status_meaning_names_real_config_keys():
+    """The legends the runs table, the end-of-run summary and the report print name keys that exist."""
+    import re
+
+    from omegaconf import OmegaConf
+
+    from pso_payload.pipeline.config import compose
+    from pso_payload.pipeline.summary import STATUS_MEANING
+    from pso_payload.sim.settings import STATUS
+
+    cfg = compose([])
+    for status, text in STATUS_MEANING.items():
+        for key in re.findall(r"\b(?:sim|planner|cost|pso|layout|vehicle)\.[a-z_]+", text):
+            assert OmegaConf.select(cfg, key) is not None, (status, key)
+    assert set(STATUS) <= set(STATUS_MEANING)  # every flight status is explained
+    assert "sim.swing_limit" in STATUS_MEANING["swing"]

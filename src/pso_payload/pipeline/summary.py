@@ -34,7 +34,7 @@ STATUS_MEANING = {
     "diverged": "non-finite state, tilt beyond sim.tilt_limit or position beyond sim.position_limit",
     "stuck": "the virtual leader stalled away from the target (slower than planner.stuck_speed for "
              "planner.stuck_time)",
-    "swing": "reserved for a cable-swing limit (the current simulator never ends a flight on swing)",
+    "swing": "the cable swung beyond sim.swing_limit from the vertical (quadrotor to payload), a failure",
     "pruned": "stopped early by the optimiser's bound (J is a lower bound); never a recorded flight",
     "failed": "the job raised an error (see its error); no flight was recorded",
     "incomplete": "no summary.json or no manifest.json: the job was killed or is still running",
