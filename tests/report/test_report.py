@@ -411,11 +411,12 @@ def test_fig3_claims_are_checked_one_by_one():
     fin = {"classic": 30.0, "tviw": 10.0, "sapso": 20.0}
     text = rt.fig3_claims(fin, ["classic", "tviw", "sapso"])
     assert text == ("classic PSO ends highest among the PSO variants (as the paper says); SAPSO does not end lowest "
-                    "(PSO-TVIW does) (unlike the paper): one of the two claims holds")
+                    "(PSO-TVIW does) (unlike the paper): one of the two claims holds on the medians (whether the seeds "
+        "separate them: the paired tests)")
     assert rt.fig3_claims({"classic": 30.0, "tviw": 20.0, "sapso": 10.0}, ["classic", "tviw", "sapso"]).endswith(
-        "both claims hold")
+        "both claims hold on the medians (whether the seeds separate them: the paired tests)")
     assert rt.fig3_claims({"classic": 5.0, "tviw": 20.0, "sapso": 10.0}, ["classic", "tviw", "sapso"]).endswith(
-        "neither claim holds")
+        "neither claim holds on the medians (whether the seeds separate them: the paired tests)")
     assert "matches" not in text
 
 

@@ -48,9 +48,9 @@ def test_fig3_sentences_say_within_numerical_error_instead_of_matches():
     text = rt.fig3_claims(fin, ["classic", "tviw", "sapso"], err)
     assert "classic PSO ends highest among the PSO variants (within numerical error of PSO-TVIW" in text
     assert "SAPSO ends lowest (as the paper says)" in text
-    assert text.endswith("one claim holds, one is within numerical error")
+    assert text.endswith("one claim holds on the medians, one is within numerical error")
     clear = rt.fig3_claims(fin, ["classic", "tviw", "sapso"], {v: 1e-5 for v in fin})
-    assert clear.endswith("both claims hold")  # 0.001 % of 100 < 0.06: now ranked
+    assert clear.endswith("both claims hold on the medians (whether the seeds separate them: the paired tests)")  # 0.001 % of 100 < 0.06: now ranked
     ranking = rt.fig3_ranking(fin, err)
     assert ranking.startswith("SAPSO 90.0, PSO-TVIW 100.0 (+11.1 %), classic PSO 100.1 (+11.2 %)")
     assert rt.fig3_ranking({"a": 100.0, "b": 100.05}, {"a": 1e-3, "b": 1e-3}).endswith("within numerical error of a)")

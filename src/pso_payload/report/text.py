@@ -96,11 +96,13 @@ def fig3_claims(fin: dict, pso: list[str], err: dict | None = None) -> str:
     n_held = sum(h is True for _, h, _ in claims)
     n_tied = sum(h is None for _, h, _ in claims)
     if not n_tied:
-        verdict = {2: "both claims hold", 1: "one of the two claims holds", 0: "neither claim holds"}[n_held]
+        verdict = {2: "both claims hold", 1: "one of the two claims holds", 0: "neither claim holds"}[n_held] + \
+            " on the medians (whether the seeds separate them: the paired tests)"
     elif n_tied == 2:
         verdict = "both claims are within numerical error: neither can be judged"
     else:
-        verdict = ("one claim holds" if n_held else "neither claim holds") + ", one is within numerical error"
+        verdict = ("one claim holds on the medians" if n_held else "neither claim holds on the medians") + \
+            ", one is within numerical error"
     return f"{out}: {verdict}"
 
 
