@@ -13,6 +13,7 @@ import os
 import numpy as np
 
 from ..sim.obstacles import CYLINDER
+from .recording import write_stream
 from .tracking import atomic_path
 
 STATUS_COLOURS = {"reached": (40, 180, 60), "timeout": (240, 160, 20)}
@@ -26,7 +27,9 @@ def write_heldout_recording(path: str | os.PathLike, scenarios, trajectories, st
 
     with atomic_path(path) as tmp:
         rec = rr.RecordingStream("pso_payload", recording_id=f"heldout-{title}", send_properties=False)
-        rec.save(tmp, default_blueprint=rrb.Blueprint(rrb.Spatial3DView(origin="heldout", name="Held-out flights")))
+        stream = rec.binary_stream()  # in memory: a file sink can hang on a full disk (recording.write_stream)
+        rec.set_sinks(stream, default_blueprint=rrb.Blueprint(rrb.Spatial3DView(origin="heldout",
+                                                                                name="Held-out flights")))
         if title:
             rec.send_recording_name(title)
         rec.log("heldout", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
@@ -53,5 +56,4 @@ def write_heldout_recording(path: str | os.PathLike, scenarios, trajectories, st
             tc = rr.TimeColumn("sim_time", duration=np.asarray(tr.t, dtype=np.float64))
             rec.send_columns(f"{base}/payload", indexes=[tc], columns=rr.Points3D.columns(positions=tr.payload_pos))
             rec.log(f"{base}/payload", rr.Points3D.from_fields(radii=[0.1], colors=[colour]), static=True)
-        rec.flush()
-        rec.disconnect()
+        write_stream(rec, stream, tmp, path)

@@ -204,14 +204,22 @@ def write_recording(path: str | os.PathLike, scenario, traj, result, *, payload_
         bj = np.log10(result.best_fitness) if np.isfinite(result.best_fitness) and result.best_fitness > 0 else worst
         rec.log("optimiser/swarm/best", rr.Points3D([[best[:3].mean(), best[3:].mean(), bj]], radii=0.02,
                                                     colors=[(255, 40, 40)], labels=["best"]), static=True)
-        try:
-            data = stream.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S)
-        except Exception as exc:  # noqa: BLE001 (rerun raises its own types)
-            raise RuntimeError(f"{path}: rerun did not encode the recording within {FLUSH_TIMEOUT_S} s: {exc}") from exc
-        finally:
-            rec.disconnect()
-        with open(tmp, "wb") as f:  # a full disk raises OSError (ENOSPC) here, at once
-            f.write(data or b"")
+        write_stream(rec, stream, tmp, path)
+
+
+def write_stream(rec, stream, tmp: str | os.PathLike, path: str | os.PathLike) -> None:
+    """Encode ``rec``'s in-memory ``stream`` (a bounded wait) and write the bytes to ``tmp``; disconnects ``rec``.
+
+    Recordings are built in memory and written by us because a file sink (``rec.save``) can hang in
+    flush on a full disk; here a full disk raises OSError (ENOSPC) at once."""
+    try:
+        data = stream.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S)
+    except Exception as exc:  # noqa: BLE001 (rerun raises its own types)
+        raise RuntimeError(f"{path}: rerun did not encode the recording within {FLUSH_TIMEOUT_S} s: {exc}") from exc
+    finally:
+        rec.disconnect()
+    with open(tmp, "wb") as f:
+        f.write(data or b"")
 
 
 def read_recording(path: str | os.PathLike) -> dict[str, Any]:
