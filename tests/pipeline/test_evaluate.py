@@ -114,3 +114,25 @@ def test_a_matching_evaluation_is_skipped_and_force_redoes_it(robust_job):
     p = subprocess.run([sys.executable, "-m", "pso_payload.evaluate", str(robust_job), "--scenarios", "3"],
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0 and "skipped" in p.stdout and "0 of 1 job(s) evaluated, 1 skipped" in p.stdout
+
+
+def test_a_job_held_by_another_process_is_not_evaluated(robust_job, capsys, tmp_path):
+    """The evaluation takes the job's lock: while another live process holds it, nothing is written."""
+    import shutil
+
+    robust_job = shutil.copytree(robust_job, tmp_path / robust_job.name)  # the module's job stays as it is
+    before = {p.name: p.stat().st_mtime_ns for p in robust_job.iterdir()}
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from pso_payload.pipeline.locks import JobLock; "
+                               f"JobLock({str(robust_job)!r}).acquire(); print('held', flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        assert ev.main([str(robust_job), "--scenarios", "2", "--force"]) == 1
+        err = capsys.readouterr().err
+        assert "not evaluated: locked by pid" in err and "rerun after it ends" in err
+        after = {p.name: p.stat().st_mtime_ns for p in robust_job.iterdir() if p.name != ".lock"}
+        assert after == {k: v for k, v in before.items() if k != ".lock"}  # nothing rewritten
+    finally:
+        holder.kill()
+        holder.wait()
+    assert ev.main([str(robust_job), "--scenarios", "2", "--force"]) == 0  # the lock died with its process

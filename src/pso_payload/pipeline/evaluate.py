@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from . import manifest
+from .locks import JobLock, LockHeld
 from . import tracking as tk
 
 EVALUATION = "evaluation.parquet"
@@ -123,7 +124,13 @@ def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", 
                  force: bool = False) -> dict:
     """Fly the job's best gains and the references on its M held-out scenarios; write the job's evaluation files.
 
-    Skipped (returns the stored evaluation with ``skipped: True``) when :func:`is_current`, unless ``force``."""
+    Skipped (returns the stored evaluation with ``skipped: True``) when :func:`is_current`, unless ``force``.
+    The job directory is locked meanwhile (locks.py): :class:`LockHeld` if a job or another evaluation holds it."""
+    with JobLock(job).acquire():  # LockHeld: a job or another evaluation runs in this directory now
+        return _evaluate_locked(job, m, distribution, record, force)
+
+
+def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, force: bool) -> dict:
     import dataclasses
 
     from ..sim.closed_loop import simulate
@@ -194,10 +201,14 @@ def main(argv=None) -> int:
     if not jobs:
         print(f"pso_payload.evaluate: no complete job under {', '.join(a.dirs)}", file=sys.stderr)
         return 1
-    failed = skipped = 0
+    failed = skipped = busy = 0
     for job in jobs:
         try:
             out = evaluate_job(job, a.scenarios, a.distribution, a.record, a.force)
+        except LockHeld as exc:
+            busy += 1
+            print(f"evaluate {job}: not evaluated: {exc}; rerun after it ends", file=sys.stderr)
+            continue
         except Exception as exc:  # noqa: BLE001 (one bad job must not stop the others)
             failed += 1
             print(f"evaluate {job}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
@@ -211,9 +222,10 @@ def main(argv=None) -> int:
         print(f"evaluate {job}: {out['held_out']} held-out scenarios, median J {t['J_median']:.1f}, collision "
               f"probability {t['collision_probability']:.2f} [{lo:.2f}, {hi:.2f}], success {t['success_rate']:.2f} "
               f"({out['wall_time_s']:.1f} s)")
-    print(f"{len(jobs) - failed - skipped} of {len(jobs)} job(s) evaluated" + (f", {skipped} skipped" if skipped else "")
+    print(f"{len(jobs) - failed - skipped - busy} of {len(jobs)} job(s) evaluated"
+          + (f", {skipped} skipped" if skipped else "") + (f", {busy} held by another process" if busy else "")
           + (f", {failed} failed" if failed else ""))
-    return 1 if failed else 0
+    return 1 if failed or busy else 0
 
 
 if __name__ == "__main__":
