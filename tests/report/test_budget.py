@@ -228,3 +228,16 @@ def test_reuse_runs_only_what_is_not_there_with_the_same_config(study, tmp_path)
     key = ["variant", "seed", "evaluations"]
     both = runs.merge(first, on=key, suffixes=("", "_first"))
     assert len(both) == 12 and (both.J == both.J_first).all()  # reused or rerun, the same J bitwise
+
+
+def test_a_damaged_job_is_not_used_and_named(study, tmp_path):
+    root, _ = study
+    shutil.copytree(root / "sweeps", tmp_path / "s")
+    conv = next((tmp_path / "s" / "prefix").rglob("convergence.parquet"))
+    conv.write_bytes(conv.read_bytes()[:-10])  # truncated
+    assert B.main([str(tmp_path / "s"), "--out", str(tmp_path / "rep"), "--budgets", "6,24",
+                   "--paper-budget", "6"]) == 0
+    nu = pd.read_csv(tmp_path / "rep" / "not_used.csv")
+    bad = nu[nu.reason.str.contains("damaged or incomplete outputs", na=False)]
+    assert len(bad) == 1 and "convergence.parquet" in bad.reason.iloc[0]
+    assert len(pd.read_csv(tmp_path / "rep" / "runs.csv")) == 10  # 12 values less the damaged job's two budgets

@@ -17,6 +17,7 @@ import pytest
 from scipy import stats as sst
 
 from pso_payload.pipeline import evaluate as ev
+from pso_payload.pipeline import manifest
 from pso_payload.pipeline import tracking as tk
 from pso_payload.report import generalise as G
 from pso_payload.report import generalise_stats as GS
@@ -48,6 +49,7 @@ def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_co
     if K > 1:
         summary.update(train_J=train_J, train_status=["reached"] * K, train_seeds=list(range(K)))
     tk.write_json(d / tk.SUMMARY, summary)
+    manifest.write(d, [tk.SUMMARY], summary["config_hash"])  # as the job writes it, last
     if not evaluated:
         return d
     seeds = HELD_OUT_BASE + np.arange(m)
@@ -207,6 +209,9 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     s = json.loads((other / tk.SUMMARY).read_text())
     s["config_hash"] = "changed"
     (other / tk.SUMMARY).write_text(json.dumps(s))
+    manifest.write(other, [tk.SUMMARY], "changed")  # a rerun job (new manifest) whose evaluation is stale
+    damaged = write_job(root, "paper", "cmaes", 8, 0, coll(100, []), np.ones(100))
+    (damaged / tk.SUMMARY).write_text((damaged / tk.SUMMARY).read_text().replace('"seed": 0', '"seed": 7'))
     failed = root / "failed"
     failed.mkdir()
     (failed / tk.SUMMARY).write_text(json.dumps({"variant": "classic", "seed": 9, "layout": "paper", "complete": False,
@@ -214,13 +219,13 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     (root / "killed" / ".hydra").mkdir(parents=True)
     text = readme(root, tmp_path / "rep")
     nu = pd.read_csv(tmp_path / "rep" / "not_used.csv")
-    assert len(nu) == 5 and set(nu.kind) == {"not evaluated", "failed", "missing"}
+    assert len(nu) == 6 and set(nu.kind) == {"not evaluated", "failed", "missing", "corrupt"}
     assert "without summary.json" in nu[nu.kind == "missing"].reason.iloc[0]
     nu = nu[nu.kind != "missing"]
     why = dict(zip(nu.variant, nu.reason))
     assert "no held-out evaluation" in why["de"] and "SHA-256" in why["sapso"] and "config hash" in why["tviw"]
-    assert "boom" in why["classic"]
-    assert "6 jobs used, 5 not used" in text and "no held-out evaluation (evaluation.json and evaluation.parquet" in text
+    assert "boom" in why["classic"] and "summary.json" in why["cmaes"]  # the damaged file named
+    assert "6 jobs used, 6 not used" in text and "no held-out evaluation (evaluation.json and evaluation.parquet" in text
     assert len(pd.read_csv(tmp_path / "rep" / "jobs.csv")) == 6
     assert (tmp_path / "rep" / "generalise.png").stat().st_size > 0 and (tmp_path / "rep" / "generalise.pdf").is_file()
     only = tmp_path / "only"

@@ -15,6 +15,7 @@ import pandas as pd
 from scipy import stats
 
 from ..optim.registry import REGISTRY
+from ..pipeline import manifest
 from .inputs import CONVERGENCE, SUMMARY, ReportInputError, layouts_of, read_parquet, read_summary, rel_path
 from .inputs import variants_of
 from .reference import read_best_known
@@ -50,8 +51,8 @@ def find_jobs(roots) -> tuple[list[dict], list[dict]]:
             row["path"] = rel_path(path.parent)
             if s.get("complete") is not True:
                 not_used.append({**row, "reason": str(s.get("error") or "complete = false")})
-            elif not (path.parent / CONVERGENCE).is_file():
-                not_used.append({**row, "reason": f"missing {CONVERGENCE}"})
+            elif problems := manifest.check(path.parent, (CONVERGENCE,)):
+                not_used.append({**row, "reason": "damaged or incomplete outputs: " + "; ".join(problems)})
             else:
                 conv = read_parquet(path.parent / CONVERGENCE, ["iteration", "gbest"]).sort_values("iteration")
                 jobs.append({**row, "seed": int(s["seed"]), "particles": int(s["particles"]),

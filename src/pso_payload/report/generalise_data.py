@@ -24,7 +24,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..pipeline import manifest
 from ..pipeline.evaluate import EVALUATION, EVALUATION_SUMMARY
+from ..pipeline.tracking import MANIFEST
 from .inputs import SUMMARY, ReportInputError, read_parquet, read_summary, rel_path
 
 REFERENCES = ("hand_set", "paper_sapso")
@@ -157,6 +159,10 @@ def find_jobs(roots) -> tuple[list[Evaluated], list[dict]]:
             continue
         if s.get("complete") is not True:
             not_used.append(_row(s, d, "failed", str(s.get("error") or f"status {s.get('status')}, complete = false")))
+            continue
+        if problems := manifest.check(d):
+            not_used.append(_row(s, d, "corrupt" if (d / MANIFEST).exists() else "incomplete outputs",
+                                 "; ".join(problems)))
             continue
         ev, flights, why = _evaluation(d, s)
         if ev is None:
