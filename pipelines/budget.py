@@ -1,6 +1,6 @@
-"""Budget study pipeline: every optimiser at 500 to 20,000 evaluations on `paper` and `dense`, then reports/budget/.
+"""Budget study pipeline: every optimiser at 500 to 20,000 evaluations on `paper` and `static`, then reports/budget/.
 
-    python pipelines/budget.py [--seeds 10] [--layouts paper,dense] [--budgets 500,1000,2000,5000,10000,20000]
+    python pipelines/budget.py [--seeds 10] [--layouts paper,static] [--budgets 500,1000,2000,5000,10000,20000]
                                [--particles 50] [--variants classic,tviw,sapso,de,cmaes,random,lhs,ngopt]
                                [--experiment paper] [--workers 2] [--sweep-dir multirun/budget]
                                [--out reports/budget] [--best-known FILE] [--paper-budget 5000]
@@ -162,7 +162,9 @@ def cost(todo, particles) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1 on every layout")
-    ap.add_argument("--layouts", default="paper,dense", help="comma-separated layouts (dense: the multimodal one)")
+    ap.add_argument("--layouts", default="paper,static",
+                    help="comma-separated layouts (static: the multimodal one whose tuned flights settle; on dense "
+                         "none settles within the 60 s horizon and J's numerical error is ~19 %%: reports/paper)")
     ap.add_argument("--budgets", default=BUDGETS, help="comma-separated evaluation budgets")
     ap.add_argument("--particles", type=int, default=50, help="batch size (pso.particles); budgets are multiples")
     ap.add_argument("--variants", default=VARIANTS, help="comma-separated variants")
