@@ -176,7 +176,12 @@ def test_gap_success_error_floor_pruning_and_clearance_equal_a_direct_computatio
     summary = (out / "SUMMARY.md").read_text()
     assert len(summary.splitlines()) <= 15 and not re.search(r"\bnan\b", summary, re.I)
     for lay in ("paper", "sparse"):
-        assert f"**`{lay}`** (2 seeds x 2 variants): J* = {lays.loc[lay, 'J_star']:.1f} m s^2 (best run, no reference)" in summary
+        done = [s for s in _summaries(sweep) if s["complete"] and s["layout"] == lay]
+        reached = sum(s["status"] == "reached" for s in done)
+        assert (f"**`{lay}`** (2 seeds x 2 variants): final flights that settle at the target: {reached} of "
+                f"{len(done)}") in summary
+        assert f"J* = {lays.loc[lay, 'J_star']:.1f} m s^2 (best run, no reference)" in summary
+        assert ("(**none**: every J here" in summary.split(f"**`{lay}`**")[1].split("\n")[0]) == (reached == 0)
     st = pd.read_csv(out / "stats.csv")
     assert {"numerical_error", "within_error", "can_reach", "power_note"} <= set(st.columns)
     assert not st["can_reach"].any()  # two seeds can never reach significance: said per comparison

@@ -95,7 +95,11 @@ def _headline(lay: str, f: dict) -> str:
     apart = "; ".join(_order(x) for x in f["apart"].itertuples()) or "none"
     m = r["collision_margin_m"].median()
     below = int(r["below_margin"].sum())
-    return (f"* **`{lay}`** ({seeds} seed{'' if seeds == '1' else 's'} x {plural(len(r), 'variant')}): J* = {row['J_star']:.1f} m s^2 ({src}); highest "
+    reached, n_final = int(r["reached"].sum()), int(r["n"].sum())
+    arrive = (f"final flights that settle at the target: {reached} of {n_final}"
+              + (" (**none**: every J here is that of a flight still under way at the horizon)" if not reached else ""))
+    return (f"* **`{lay}`** ({seeds} seed{'' if seeds == '1' else 's'} x {plural(len(r), 'variant')}): {arrive}; "
+            f"J* = {row['J_star']:.1f} m s^2 ({src}); highest "
             f"success rate (within 0.1 % of J*): {top}; median gap: "
             + ", ".join(f"{LABEL.get(v, v)} {pct(r.loc[v, 'gap_median'], 2)}" for v in r.index)
             + f"; significant and outside J's numerical error (median {pct(r['J_rel_error_median'].median(), 2)}): "
