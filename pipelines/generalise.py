@@ -29,7 +29,7 @@ Default choice (to fit about 30 minutes on a 2-core machine): classic PSO (the p
 CMA-ES (the strongest baseline; it does not prune, so it is the dearer one), 3 seeds, `paper` and
 `static`, K in {1, 8}, the paper's budget (``experiment=paper``: 50 particles x 100 iterations
 = 5,000 evaluations per job), M = 100: 24 jobs, 12 x 5,000 + 12 x 40,000 = 540,000 tuning
-flights (1.08x the 500,000 of the four-variant paper pipeline) and 7,200 held-out flights; the
+flights (0.36x the 1,500,000 of the paper pipeline's 300 jobs) and 7,200 held-out flights; the
 robust jobs fly 89 % of the tuning flights. ``--dry-run`` prints the plan and this cost. Resumable:
 rerunning skips complete jobs (Hydra resume) and matching evaluations; more seeds run only the
 new ones.
@@ -106,7 +106,7 @@ def print_plan(p: dict, a) -> None:
     print(f"  held-out evaluation: {p['jobs']} jobs x {a.scenarios} scenarios x 3 gain vectors = {p['held_out']:,} "
           "flights")
     print(f"  re-flights and the 1 ms assessment of the best gains: ~{p['extra']:,} flight-equivalents")
-    print(f"generalise: ~{p['total']:,} closed-loop flights in all (the paper pipeline: 500,000)")
+    print(f"generalise: ~{p['total']:,} closed-loop flights in all (the paper pipeline: 1,500,000)")
 
 
 def sweep(p: dict, a) -> None:
