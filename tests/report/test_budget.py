@@ -241,3 +241,11 @@ def test_a_damaged_job_is_not_used_and_named(study, tmp_path):
     bad = nu[nu.reason.str.contains("damaged or incomplete outputs", na=False)]
     assert len(bad) == 1 and "convergence.parquet" in bad.reason.iloc[0]
     assert len(pd.read_csv(tmp_path / "rep" / "runs.csv")) == 10  # 12 values less the damaged job's two budgets
+
+
+def test_many_reused_job_directories_are_counted_in_the_header():
+    from pso_payload.report.budget_text import shown_roots
+
+    assert shown_roots(["a/prefix", "a/budgets"]) == "a/prefix a/budgets"
+    roots = ["m/budget/prefix", "m/budget/ngopt"] + [f"m/paper/others/layout=static,seed={i},variant=de" for i in range(9)]
+    assert shown_roots(roots) == "m/budget/prefix m/budget/ngopt m/paper/others/<9 job directories>"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pandas as pd
 
@@ -82,12 +83,23 @@ def pick_at(res: pd.DataFrame, budget: int) -> list[str]:
     return lines
 
 
+def shown_roots(roots: list[str], limit: int = 6) -> str:
+    """The report's input directories for its header; many job directories of one sweep are counted, not listed."""
+    if len(roots) <= limit:
+        return " ".join(roots)
+    groups: dict[str, int] = {}
+    for r in roots:
+        parent = str(Path(r).parent) if "=" in Path(r).name else r  # a Hydra job directory: name holds overrides
+        groups[parent] = groups.get(parent, 0) + (1 if parent != r else 0)
+    return " ".join(f"{g}/<{n} job directories>" if n else g for g, n in groups.items())
+
+
 def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, figs, tables, roots,
            paper_budget: int) -> str:
     budgets = sorted(set(res.evaluations))
     commits = pd.Series([j.get("git_commit") for j in jobs]).value_counts(dropna=False)
     md = ["# Budget study: best J and success rate against evaluations", "",
-          f"Built by `python -m pso_payload.report.budget {' '.join(roots)} --out ...` from the jobs' files only "
+          f"Built by `python -m pso_payload.report.budget {shown_roots(roots)} --out ...` from the jobs' files only "
           f"(summary.json, convergence.parquet; no flight rerun), pso-payload {__version__}. Jobs from commit(s): "
           + "; ".join(f"`{c}` ({n})" for c, n in commits.items()) + ("" if len(commits) == 1 else
                                                                      " **(mixed code versions)**") + ".", "",
