@@ -208,6 +208,26 @@ def fill(path: Path, leave: int = 0) -> None:
             f.truncate(max(0, filler.stat().st_size - leave))
 
 
+def _fails_at_once_with_enospc(write, what: str) -> None:
+    """``write()`` on a full disk raises ENOSPC within 15 s (run in a thread: a hang fails the test)."""
+    outcome = {}
+
+    def run():
+        try:
+            write()
+        except BaseException as exc:  # noqa: BLE001
+            outcome["error"] = exc
+
+    t0 = time.monotonic()
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    th.join(timeout=60)
+    assert not th.is_alive(), f"{what} hangs on a full disk"
+    assert time.monotonic() - t0 < 15
+    err = outcome.get("error")
+    assert isinstance(err, OSError) and err.errno == errno.ENOSPC, err
+
+
 def test_heldout_recording_on_a_full_disk_fails_at_once(tmp_path):
     """heldout.rrd (the evaluation stage's recording) is built in memory too: ENOSPC at once, no hang."""
     from pso_payload.pipeline.heldout_recording import write_heldout_recording
@@ -218,23 +238,9 @@ def test_heldout_recording_on_a_full_disk_fails_at_once(tmp_path):
     traj = simulate(sc, np.full((1, 6), 0.5), setup=spec.setup(), record=[0]).trajectories[0]
     with tmpfs(tmp_path / "disk") as disk:
         fill(disk)
-        outcome = {}
-
-        def write():
-            try:
-                write_heldout_recording(disk / "heldout.rrd", [sc] * 3, [traj] * 3, ["reached"] * 3, title="t")
-            except BaseException as exc:  # noqa: BLE001
-                outcome["error"] = exc
-
-        t0 = time.monotonic()
-        th = threading.Thread(target=write, daemon=True)
-        th.start()
-        th.join(timeout=60)
-        assert not th.is_alive(), "the held-out recording hangs on a full disk"
-        assert time.monotonic() - t0 < 15
-        err = outcome.get("error")
-        assert isinstance(err, OSError) and err.errno == errno.ENOSPC, err
-        assert not list(disk.glob("*heldout*"))  # no partial file left
+        _fails_at_once_with_enospc(lambda: write_heldout_recording(disk / "heldout.rrd", [sc] * 3, [traj] * 3,
+                                                                   ["reached"] * 3, title="t"), "heldout.rrd")
+        assert sorted(p.name for p in disk.iterdir()) == ["filler"]  # no temp file left
 
 
 def test_recording_on_a_full_disk_fails_at_once(tmp_path):
@@ -252,22 +258,8 @@ def test_recording_on_a_full_disk_fails_at_once(tmp_path):
     traj = simulate(sc, np.asarray(res.best_position)[None], setup=spec.setup(), record=[0]).trajectories[0]
     with tmpfs(tmp_path / "disk") as disk:
         fill(disk)
-        outcome = {}
-
-        def write():
-            try:
-                recording.write_recording(disk / tk.RECORDING, sc, traj, res)
-            except BaseException as exc:  # noqa: BLE001
-                outcome["error"] = exc
-
-        t0 = time.monotonic()
-        th = threading.Thread(target=write, daemon=True)
-        th.start()
-        th.join(timeout=60)
-        assert not th.is_alive(), "the recording hangs on a full disk"
-        assert time.monotonic() - t0 < 15
-        err = outcome.get("error")
-        assert isinstance(err, OSError) and err.errno == errno.ENOSPC, err
+        _fails_at_once_with_enospc(lambda: recording.write_recording(disk / tk.RECORDING, sc, traj, res),
+                                   "the recording")
         assert sorted(p.name for p in disk.iterdir()) == ["filler"]  # no temp file left
 
 
