@@ -238,3 +238,21 @@ def test_the_viewer_starts_in_headless_chromium(jobs):
     assert not errors, errors
     bad = [t for kind, t in console if kind == "error"]
     assert not bad, (bad[:5], external)
+
+
+def test_ctrl_c_stops_it_even_when_started_with_sigint_ignored(jobs):
+    """A background job of a non-interactive shell inherits SIGINT ignored; Ctrl-C (SIGINT) must still stop it."""
+    import sys as _sys
+
+    ignore = "import signal, runpy, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); " \
+             "sys.argv = ['pso_payload.view'] + sys.argv[1:]; runpy.run_module('pso_payload.view', run_name='__main__')"
+    proc = subprocess.Popen([_sys.executable, "-c", ignore, str(jobs / "seed=0"), "--web-port", "0", "--grpc-port",
+                             "0"], cwd=jobs, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    out, deadline = "", time.monotonic() + 60
+    while "Ctrl-C" not in out and time.monotonic() < deadline and proc.poll() is None:
+        if select.select([proc.stdout], [], [], 0.5)[0]:
+            out += os.read(proc.stdout.fileno(), 65536).decode()
+    assert "Ctrl-C" in out, out
+    web = urlparse(re.search(r"open:\s+(\S+)", out).group(1)).port
+    code, text = stop(proc)  # SIGINT
+    assert code == 0 and "stopped" in text and not rerun_pids(web)

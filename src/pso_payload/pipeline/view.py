@@ -219,6 +219,9 @@ def main(argv=None) -> int:
         raise KeyboardInterrupt
 
     old = signal.signal(signal.SIGTERM, on_term)
+    # Ctrl-C stops the server even when this process was started with SIGINT ignored (a background job of a
+    # non-interactive shell inherits SIG_IGN, and Python then installs no KeyboardInterrupt handler)
+    old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     server = None
     try:
         server = Server(find_recordings(a.paths), a.web_port, a.grpc_port).start()
@@ -236,6 +239,7 @@ def main(argv=None) -> int:
         if server is not None:
             server.stop()
         signal.signal(signal.SIGTERM, old)
+        signal.signal(signal.SIGINT, old_int)
 
 
 if __name__ == "__main__":
