@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import json
 import subprocess
 import sys
 import time
@@ -64,21 +63,14 @@ def overrides(a, variant: str, layout: str, seed: int, iterations: int) -> list[
 
 def reusable(dirs: list[str]) -> dict[str, Path]:
     """config_hash -> job directory, for every complete and intact job (manifest checked) under ``dirs``."""
-    found = {}
-    for d in dirs:
-        root = ROOT / d
-        if not root.is_dir():
-            raise SystemExit(f"budget pipeline: --reuse {d}: no such directory")
-        for summ in sorted(root.rglob("summary.json")):
-            job = summ.parent
-            if any(p.startswith(".tmp-") for p in job.parts) or manifest.check(job):
-                continue
-            try:
-                h = json.loads(summ.read_text()).get("config_hash")
-            except (OSError, ValueError, AttributeError):
-                continue
-            if isinstance(h, str):
-                found.setdefault(h, job)
+    try:
+        jobs = manifest.complete_summaries([ROOT / d for d in dirs])  # an absolute directory stays absolute
+    except FileNotFoundError as exc:
+        raise SystemExit(f"budget pipeline: --reuse: {exc}") from None
+    found: dict[str, Path] = {}
+    for job, s in jobs:
+        if isinstance(s.get("config_hash"), str):
+            found.setdefault(s["config_hash"], job)
     return found
 
 

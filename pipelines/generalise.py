@@ -136,7 +136,7 @@ def recorded_jobs(jobs: list[Path], variants: list[str]) -> set[Path]:
 
 def evaluate(p: dict, a) -> int:
     """Held-out evaluation of every complete job; returns the number of evaluate calls that failed."""
-    from pso_payload.pipeline.evaluate import complete_jobs
+    from pso_payload.pipeline.manifest import complete_jobs
 
     if not (ROOT / a.sweep_dir).is_dir():
         print(f"generalise pipeline: no sweep directory {a.sweep_dir}", file=sys.stderr)

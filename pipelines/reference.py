@@ -59,23 +59,20 @@ def best_known(sweep_dirs: list[Path], layouts: list[str]) -> tuple[dict, list[s
     best: dict[str, dict] = {}
     defaults = {lay: default_settings(lay) for lay in layouts}
     skipped: dict[tuple[str, str], int] = {}
-    for p in sorted(q for d in sweep_dirs for q in d.rglob("summary.json")):
-        s = json.loads(p.read_text())
-        if not isinstance(s, dict) or s.get("complete") is not True or s.get("layout") not in layouts:
-            continue
+    for job, s in manifest.complete_summaries(sweep_dirs):
         J = s.get("objective", s.get("J"))
-        if J is None or manifest.check(p.parent):
+        if s.get("layout") not in layouts or J is None:
             continue
         cfg = {k: v for k, v in (s.get("config") or {}).items() if k not in SEARCH_KEYS}
         if cfg != defaults[s["layout"]]:
-            key = (_rel(p.parent.parent), "settings other than the defaults")
+            key = (_rel(job.parent), "settings other than the defaults")
             skipped[key] = skipped.get(key, 0) + 1
             continue
         cur = best.get(s["layout"])
         if cur is None or J < cur["J"]:
             best[s["layout"]] = {"J": float(J), "variant": s["variant"], "seed": s["seed"], "gains": s["gains"],
                                  "evaluations": s.get("evaluations"), "status": s.get("status"),
-                                 "min_clearance_m": s.get("min_clearance_m"), "job": _rel(p.parent),
+                                 "min_clearance_m": s.get("min_clearance_m"), "job": _rel(job),
                                  "git_commit": s.get("git_commit")}
     return best, [f"{n} job(s) under {d} not used: {why}" for (d, why), n in sorted(skipped.items())]
 
@@ -101,7 +98,7 @@ def write_report(out: Path, best: dict, command: str, minutes: float | None, fac
              "against it (`best_known.json`) and use a run of theirs instead when it is lower.", "",
              "| layout | best known J [m s^2] | found by | evaluations | status | min clearance [m] | job |",
              "|---|---|---|---|---|---|---|"]
-    for lay, b in best.items():
+    for lay, b in sorted(best.items()):
         lines.append(f"| {lay} | {b['J']:.1f} | {b['variant']} seed {b['seed']} | {b['evaluations']} | {b['status']} "
                      f"| {b['min_clearance_m']:.3g} | `{b['job']}` |")
     commits = sorted({str(b.get('git_commit')) for b in best.values()})

@@ -5,6 +5,7 @@ from pathlib import Path
 
 from pso_payload.pipeline import manifest
 from pso_payload.pipeline.config import compose, resolved_config
+from pso_payload.sim.settings import GAIN_NAMES
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -20,7 +21,7 @@ def _job(d: Path, J: float, overrides: list[str]) -> Path:
     d.mkdir(parents=True)
     cfg = resolved_config(compose(overrides))
     s = {"layout": cfg["layout"]["name"], "variant": cfg["variant"]["name"], "seed": cfg["seed"], "J": J,
-         "objective": J, "gains": [0.5] * 6, "evaluations": 100, "status": "reached", "min_clearance_m": 0.6,
+         "objective": J, "gains": {g: 0.5 for g in GAIN_NAMES}, "evaluations": 100, "status": "reached", "min_clearance_m": 0.6,
          "git_commit": "abc", "complete": True, "config": cfg}
     (d / "summary.json").write_text(json.dumps(s))
     manifest.write(d, ["summary.json"], None)

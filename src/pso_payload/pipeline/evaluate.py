@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import manifest
+from .manifest import complete_jobs
 from .locks import JobLock, LockHeld
 from . import tracking as tk
 
@@ -68,25 +68,6 @@ def statistics(J, status, clearance=None) -> dict:
     if clearance is not None and n:
         out["min_clearance_m_median"] = float(np.median(clearance))
     return out
-
-
-def complete_jobs(roots) -> list[Path]:
-    """Job directories under ``roots`` whose summary.json says complete and whose manifest matches their files."""
-    found = []
-    for root in map(Path, roots):
-        if not root.is_dir():
-            raise FileNotFoundError(f"no such directory: {root}")
-        for p in sorted(root.rglob(tk.SUMMARY)):
-            if any(part.startswith(tk.TMP_PREFIX) for part in p.parts):
-                continue
-            try:
-                s = tk.read_json(p)
-            except (OSError, ValueError):
-                continue
-            if (isinstance(s, dict) and s.get("complete") is True and isinstance(s.get("gains"), dict)
-                    and not manifest.check(p.parent)):
-                found.append(p.parent)
-    return found
 
 
 def job_spec(job: Path):

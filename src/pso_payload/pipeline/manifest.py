@@ -88,3 +88,29 @@ def check(out_dir: str | os.PathLike, required=()) -> list[str]:
         elif file_entry(path)["sha256"] != entry.get("sha256"):
             problems.append(f"{name}: SHA-256 differs from the manifest (content changed)")
     return problems
+
+
+def complete_summaries(roots) -> list[tuple[Path, dict]]:
+    """(job directory, its summary) for every job under ``roots`` that is complete: summary.json says so, has
+    the best gains, and the manifest matches every file (:func:`check`). Temporary directories are skipped;
+    FileNotFoundError names a root that does not exist."""
+    found = []
+    for root in map(Path, roots):
+        if not root.is_dir():
+            raise FileNotFoundError(f"no such directory: {root}")
+        for p in sorted(root.rglob(tk.SUMMARY)):
+            if any(part.startswith(tk.TMP_PREFIX) for part in p.parts):
+                continue
+            try:
+                s = tk.read_json(p)
+            except (OSError, ValueError):
+                continue
+            if isinstance(s, dict) and s.get("complete") is True and isinstance(s.get("gains"), dict) \
+                    and not check(p.parent):
+                found.append((p.parent, s))
+    return found
+
+
+def complete_jobs(roots) -> list[Path]:
+    """The directories of :func:`complete_summaries`."""
+    return [d for d, _ in complete_summaries(roots)]
