@@ -4,7 +4,7 @@
                                [--particles 50] [--variants classic,tviw,sapso,de,cmaes,random,lhs,ngopt]
                                [--experiment paper] [--workers 2] [--sweep-dir multirun/budget]
                                [--out reports/budget] [--best-known FILE] [--paper-budget 5000]
-                               [--reuse SWEEP_DIR ...] [--skip-sweep] [--dry-run]
+                               [--report-budgets B,...] [--reuse SWEEP_DIR ...] [--skip-sweep] [--dry-run]
 
 Hydra sweeps of ``python -m pso_payload.run`` (``experiment=paper`` settings, joblib launcher,
 ``job.record=false``: the study needs no recording), one job directory per override set:
@@ -24,7 +24,10 @@ checked) with the same ``config_hash`` (the same settings, variant, layout, seed
 ``job.*`` output switches may differ) is not run again; the report reads that job instead. Jobs
 there that the study did not plan (other seeds, layouts, budgets) are not used.
 
-then ``python -m pso_payload.report.budget <the sweeps> [reused jobs] --out reports/budget``. A budget is
+then ``python -m pso_payload.report.budget <the sweeps> [reused jobs] --out reports/budget --budgets
+<--report-budgets>``. ``--report-budgets`` (default: ``--budgets``) may name budgets that only the
+prefix variants give (they are read off their longest job), e.g. 10,000 when TVIW, LHS and NGOpt
+ran at 20,000 but not 10,000; the report lists the budgets a variant has no run at. A budget is
 ``particles x iterations``, so every budget must be a multiple of ``--particles``. Resumable:
 rerunning skips every complete job of the same config (more seeds run only the new ones). The
 cost in evaluations is printed first (``--dry-run``: only that).
@@ -165,6 +168,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep-dir", default="multirun/budget", help="root of the sweep directories")
     ap.add_argument("--out", default="reports/budget", help="report directory")
     ap.add_argument("--best-known", help="JSON file {layout: best known J} for the success criterion")
+    ap.add_argument("--report-budgets", help="comma-separated budgets the report reads (default: --budgets); "
+                    "the prefix variants give every one up to the largest of --budgets")
     ap.add_argument("--paper-budget", type=int, default=5000, help="the README picks an optimiser at this and 4x it")
     ap.add_argument("--reuse", action="append", default=[], metavar="SWEEP_DIR",
                     help="sweep directory whose complete jobs of identical config are used instead of running them "
@@ -173,9 +178,11 @@ def main(argv=None) -> int:
     ap.add_argument("--dry-run", action="store_true", help="print the plan and its cost, run nothing")
     a = ap.parse_args(argv)
     a.budgets = sorted({int(b) for b in a.budgets.split(",") if b})
-    bad = [b for b in a.budgets if b < a.particles or b % a.particles]
+    a.report_budgets = sorted({int(b) for b in a.report_budgets.split(",") if b}) if a.report_budgets else a.budgets
+    bad = [b for b in a.budgets + a.report_budgets if b < a.particles or b % a.particles]
     if bad or a.seeds < 1:
-        ap.error(f"--budgets must be multiples of --particles={a.particles} (got {bad}) and --seeds >= 1")
+        ap.error(f"--budgets and --report-budgets must be multiples of --particles={a.particles} (got {bad}) and "
+                 "--seeds >= 1")
     layouts = [x for x in a.layouts.split(",") if x]
     sweeps, notes = plan(a)
     todo, reused = split_reused(sweeps, layouts, a.seeds, a, reusable(a.reuse) if a.reuse else {})
@@ -203,7 +210,7 @@ def main(argv=None) -> int:
         return 2
     t1 = time.perf_counter()
     run([sys.executable, "-m", "pso_payload.report.budget", *dirs, "--out", a.out,
-         "--budgets", ",".join(map(str, a.budgets)), "--paper-budget", str(a.paper_budget),
+         "--budgets", ",".join(map(str, a.report_budgets)), "--paper-budget", str(a.paper_budget),
          *(["--best-known", a.best_known] if a.best_known else [])])
     t2 = time.perf_counter()
     print(f"budget pipeline: sweeps {(t1 - t0) / 60:.1f} min, report {t2 - t1:.0f} s -> {a.out}/README.md")

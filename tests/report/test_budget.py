@@ -249,3 +249,49 @@ def test_many_reused_job_directories_are_counted_in_the_header():
     assert shown_roots(["a/prefix", "a/budgets"]) == "a/prefix a/budgets"
     roots = ["m/budget/prefix", "m/budget/ngopt"] + [f"m/paper/others/layout=static,seed={i},variant=de" for i in range(9)]
     assert shown_roots(roots) == "m/budget/prefix m/budget/ngopt m/paper/others/<9 job directories>"
+
+
+def test_a_budget_not_run_below_the_first_success_makes_it_an_upper_bound():
+    """TVIW has no run at 20: its 100 % at 40 is '≤ 40 (20 not run)'; classic, run at every budget, reaches it at 20."""
+    from pso_payload.report.budget import show_needed
+    from pso_payload.report.budget_text import readme
+
+    res = pd.concat([_res({"classic": (0, 10), "tviw": (0, 10), "ngopt": (0, 10)}, budget=10),
+                     _res({"classic": (10, 10), "ngopt": (0, 10)}, budget=20),
+                     _res({"classic": (10, 10), "tviw": (10, 10), "ngopt": (0, 10)}, budget=40),
+                     _res({"classic": (10, 10), "tviw": (10, 10)}, budget=80)], ignore_index=True)
+    res["J_q25"] = res["J_q75"] = res["J_median"]
+    res["stopped_early"] = res["from_prefix"] = 0
+    need = B.evaluations_needed(res, targets=(0.5,)).set_index("variant")
+    assert need.loc["classic", "not_run_below_0.5"] == "" and need.loc["tviw", "not_run_below_0.5"] == "20"
+    shown = show_needed(need.reset_index(), (0.5,)).set_index("variant")["evaluations for 50 % success"]
+    assert shown["classic PSO"] == "20" and shown["PSO-TVIW"] == "≤ 40 (20 not run)" and shown["NGOpt (baseline)"] == "> 40"
+    picks = "\n".join(pick_at(res, 80))
+    assert "no run at this budget: NGOpt (baseline, not in the paper) (not ranked)" in picks
+    assert "no run at this budget" not in "\n".join(pick_at(res, 40))
+    df = pd.DataFrame({"J": [1.0]})
+    text = readme(res, need.reset_index(), df, [{"git_commit": "abc"}], [], {"paper": 1.0}, "x", 0.001, (0.5,), [],
+                  {"evaluations_needed": "", "budget_results": "", "not_used": ""}, ["d"], 10)
+    assert "PSO-TVIW on `paper` has no run at 20" in text and "NGOpt (baseline) on `paper` has no run at 80" in text
+    assert "only an upper bound (marked ≤)" in text and "MetaModel" not in text  # NGOpt's gap is above its runs
+    assert "* `paper`, 50 %: classic PSO 20, PSO-TVIW ≤ 40; never within the study: NGOpt (baseline)." in text
+
+
+def test_report_budgets_reads_a_budget_only_the_prefix_variants_ran(study, tmp_path):
+    """--report-budgets 6,24 with --budgets 24: classic and CMA-ES give 6 from their 24-evaluation jobs, LHS
+    (no 6-evaluation job left) is listed as not run there."""
+    root, _ = study
+    shutil.copytree(root / "sweeps", tmp_path / "sweeps")
+    for s in list((tmp_path / "sweeps" / "budgets").rglob("summary.json")):
+        if json.loads(s.read_text())["iterations"] == 1:
+            shutil.rmtree(s.parent)
+    cmd = [sys.executable, str(ROOT / "pipelines" / "budget.py"), "--experiment", "quick", "--particles", "6",
+           "--budgets", "24", "--report-budgets", "6,24", "--paper-budget", "6", "--seeds", "2", "--layouts", "paper",
+           "--variants", "classic,cmaes,lhs", "--sweep-dir", str(tmp_path / "sweeps"), "--out", str(tmp_path / "rep"),
+           "--skip-sweep"]
+    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    runs = pd.read_csv(tmp_path / "rep" / "runs.csv")
+    assert set(runs[runs.evaluations == 6].variant) == {"classic", "cmaes"} and len(runs) == 10
+    readme = (tmp_path / "rep" / "README.md").read_text()
+    assert "Latin hypercube (baseline) on `paper` has no run at 6" in readme and "not run (machine time" in readme

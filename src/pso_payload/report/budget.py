@@ -127,12 +127,19 @@ def show_results(res: pd.DataFrame) -> pd.DataFrame:
     })
 
 
+def needed_cell(x: float, not_run: str, most: int) -> str:
+    """``5000``; ``≤ 20000 (10000 not run)`` where a smaller study budget was not run; ``> most`` if never."""
+    if not math.isfinite(x):
+        return f"> {most}"
+    return f"≤ {x:.0f} ({', '.join(not_run.split(','))} not run)" if not_run else fmt(x, ".0f")
+
+
 def show_needed(need: pd.DataFrame, targets) -> pd.DataFrame:
     shown = pd.DataFrame({"layout": need.layout, "variant": need.variant.map(lambda v: LABEL.get(v, v))})
     for t in targets:
-        shown[f"evaluations for {100 * t:g} % success"] = [fmt(x, ".0f") if math.isfinite(x) else f"> {m}"
-                                                           for x, m in zip(need[f"evaluations_for_{t:g}"],
-                                                                           need.max_evaluations)]
+        shown[f"evaluations for {100 * t:g} % success"] = [
+            needed_cell(x, nr, m) for x, nr, m in zip(need[f"evaluations_for_{t:g}"], need[f"not_run_below_{t:g}"],
+                                                      need.max_evaluations)]
     return shown
 
 

@@ -133,14 +133,20 @@ def summarise(df: pd.DataFrame, jstar: dict[str, float], tolerance: float = TOLE
 
 
 def evaluations_needed(res: pd.DataFrame, targets=TARGETS) -> pd.DataFrame:
-    """Smallest study budget at which each (layout, variant) reaches each target success rate (NaN: none)."""
+    """Smallest study budget at which each (layout, variant) reaches each target success rate (NaN: none).
+
+    ``not_run_below_<t>``: the study budgets below that one at which the variant has no run (comma-
+    separated; empty if none); where there are any, the budget found is only an upper bound."""
+    study = sorted(set(res["evaluations"]))
     rows = []
     for (lay, var), g in res.groupby(["layout", "variant"], sort=False):
         g = g.sort_values("evaluations")
         row = {"layout": lay, "variant": var}
         for t in targets:
             hit = g[g.success_rate >= t]
-            row[f"evaluations_for_{t:g}"] = float(hit["evaluations"].iloc[0]) if len(hit) else math.nan
+            first = float(hit["evaluations"].iloc[0]) if len(hit) else math.nan
+            row[f"evaluations_for_{t:g}"] = first
+            row[f"not_run_below_{t:g}"] = ",".join(str(b) for b in study if b < first and b not in set(g.evaluations))
         row["max_evaluations"] = int(g["evaluations"].max())
         rows.append(row)
     return pd.DataFrame(rows)

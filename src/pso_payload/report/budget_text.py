@@ -52,6 +52,9 @@ def pick_at(res: pd.DataFrame, budget: int) -> list[str]:
     if at.empty:
         return [f"* **{budget:,} evaluations:** not in this study."]
     lines = [f"* **{budget:,} evaluations**"]
+    absent = [v for v in variants_of(res) if v not in set(at.variant)]
+    if absent:
+        lines.append(f"  * no run at this budget: {', '.join(_lab(v) for v in absent)} (not ranked)")
     final = []
     for lay, g in at.groupby("layout", sort=False):
         final = list(_ranked(g).itertuples())
@@ -112,15 +115,20 @@ def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, fig
           f"**Success** = best J within {100 * tolerance:g} % of the layout's best known J*, taken from {source}: "
           + ", ".join(f"`{lay}` J* = {v:.2f}" for lay, v in jstar.items()) + ". Intervals: 95 % Wilson score "
           "intervals. Baselines not in the paper are marked so, and dashed in the figures.", ""]
-    gaps = []
+    gaps, ngopt_small, others = [], False, False
     for (lay, var), g in res.groupby(["layout", "variant"], sort=False):
         missing = [b for b in budgets if b not in set(g.evaluations)]
         if missing:
             gaps.append(f"{LABEL.get(var, var)} on `{lay}` has no run at {', '.join(f'{b:,}' for b in missing)}")
+            small = [b for b in missing if var == "ngopt" and b < g.evaluations.min()]  # where its choice fails
+            ngopt_small, others = ngopt_small or bool(small), others or len(small) < len(missing)
     if gaps:
-        md += ["**Missing budgets:** " + "; ".join(gaps) + " (NGOpt runs only where its choice works here: below "
-               "5,000 evaluations with 50 workers it picks MetaModel, which fails with nevergrad 1.0.12 on numpy >= "
-               "2.4; see docs/model.md §7).", ""]
+        why = ((["NGOpt runs only where its choice works here: below 5,000 evaluations with 50 workers it picks "
+                 "MetaModel, which fails with nevergrad 1.0.12 on numpy >= 2.4; see docs/model.md §7"] if ngopt_small
+                else [])
+               + (["the other missing budgets were not run (machine time; pipelines/README.md), so an evaluations-"
+                   "needed figure above one of them is only an upper bound (marked ≤)"] if others else []))
+        md += ["**Missing budgets:** " + "; ".join(gaps) + " (" + "; ".join(why) + ").", ""]
     early = res[(res.stopped_early > 0) & (res.evaluations == res.evaluations.max())]
     if len(early):
         md += ["**Stopped early** (the optimiser's own termination, the rest of the budget unused): "
@@ -136,8 +144,10 @@ def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, fig
         col = f"evaluations_for_{t:g}"
         for lay, g in need.groupby("layout", sort=False):
             ok = g[g[col].apply(math.isfinite)].sort_values(col)
-            md.append(f"* `{lay}`, {100 * t:g} %: " + (", ".join(f"{LABEL.get(r.variant, r.variant)} {r[col]:,.0f}"
-                                                               for _, r in ok.iterrows()) or "no optimiser")
+            nr = f"not_run_below_{t:g}"
+            md.append(f"* `{lay}`, {100 * t:g} %: " + (", ".join(
+                f"{LABEL.get(r.variant, r.variant)} {'≤ ' if r[nr] else ''}{r[col]:,.0f}" for _, r in ok.iterrows())
+                or "no optimiser")
                       + (f"; never within the study: {', '.join(LABEL.get(v, v) for v in g[~g.variant.isin(ok.variant)].variant)}"
                          if len(ok) < len(g) else "") + ".")
     md += [""]
