@@ -124,11 +124,12 @@ def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, fig
             ngopt_small, others = ngopt_small or bool(small), others or len(small) < len(missing)
     if gaps:
         why = ((["NGOpt runs only where its choice works here: below 5,000 evaluations with 50 workers it picks "
-                 "MetaModel, which fails with nevergrad 1.0.12 on numpy >= 2.4; see docs/model.md §7"] if ngopt_small
+                 "MetaModel, which fails with nevergrad 1.0.12 on numpy >= 2.4 (docs/model.md §7)."] if ngopt_small
                 else [])
-               + (["the other missing budgets were not run (machine time; pipelines/README.md), so an evaluations-"
-                   "needed figure above one of them is only an upper bound (marked ≤)"] if others else []))
-        md += ["**Missing budgets:** " + "; ".join(gaps) + " (" + "; ".join(why) + ").", ""]
+               + (["The other missing budgets were not run, for lack of machine time (pipelines/README.md); an "
+                   "evaluations-needed figure above one of them is only an upper bound (marked ≤), and a variant with "
+                   "no run at a budget is not ranked there."] if others else []))
+        md += ["**Missing budgets:** " + "; ".join(gaps) + ". " + " ".join(why), ""]
     early = res[(res.stopped_early > 0) & (res.evaluations == res.evaluations.max())]
     if len(early):
         md += ["**Stopped early** (the optimiser's own termination, the rest of the budget unused): "
