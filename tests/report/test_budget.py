@@ -294,4 +294,4 @@ def test_report_budgets_reads_a_budget_only_the_prefix_variants_ran(study, tmp_p
     runs = pd.read_csv(tmp_path / "rep" / "runs.csv")
     assert set(runs[runs.evaluations == 6].variant) == {"classic", "cmaes"} and len(runs) == 10
     readme = (tmp_path / "rep" / "README.md").read_text()
-    assert "Latin hypercube (baseline) on `paper` has no run at 6" in readme and "not run, for lack of machine time" in readme
+    assert "Latin hypercube (baseline) on `paper` has no run at 6" in readme and "were not run in this study" in readme

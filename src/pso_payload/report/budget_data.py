@@ -141,12 +141,13 @@ def evaluations_needed(res: pd.DataFrame, targets=TARGETS) -> pd.DataFrame:
     rows = []
     for (lay, var), g in res.groupby(["layout", "variant"], sort=False):
         g = g.sort_values("evaluations")
+        ran = set(g.evaluations)
         row = {"layout": lay, "variant": var}
         for t in targets:
             hit = g[g.success_rate >= t]
             first = float(hit["evaluations"].iloc[0]) if len(hit) else math.nan
             row[f"evaluations_for_{t:g}"] = first
-            row[f"not_run_below_{t:g}"] = ",".join(str(b) for b in study if b < first and b not in set(g.evaluations))
+            row[f"not_run_below_{t:g}"] = ",".join(str(b) for b in study if b < first and b not in ran)
         row["max_evaluations"] = int(g["evaluations"].max())
         rows.append(row)
     return pd.DataFrame(rows)

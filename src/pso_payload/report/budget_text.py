@@ -126,9 +126,9 @@ def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, fig
         why = ((["NGOpt runs only where its choice works here: below 5,000 evaluations with 50 workers it picks "
                  "MetaModel, which fails with nevergrad 1.0.12 on numpy >= 2.4 (docs/model.md §7)."] if ngopt_small
                 else [])
-               + (["The other missing budgets were not run, for lack of machine time (pipelines/README.md); an "
-                   "evaluations-needed figure above one of them is only an upper bound (marked ≤), and a variant with "
-                   "no run at a budget is not ranked there."] if others else []))
+               + (["The other missing budgets were not run in this study (for the committed study pipelines/README.md "
+                   "says why); an evaluations-needed figure above one of them is only an upper bound (marked ≤), and a "
+                   "variant with no run at a budget is not ranked there."] if others else []))
         md += ["**Missing budgets:** " + "; ".join(gaps) + ". " + " ".join(why), ""]
     early = res[(res.stopped_early > 0) & (res.evaluations == res.evaluations.max())]
     if len(early):
