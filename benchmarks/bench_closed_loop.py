@@ -19,7 +19,8 @@ from pso_payload.optim.registry import optimise
 from pso_payload.sim.closed_loop import simulate
 from pso_payload.sim.fitness import make_fitness
 from pso_payload.sim.layouts import make_layout
-from pso_payload.sim.settings import GAIN_BOUNDS, SimConfig
+from pso_payload.sim.gains import GAIN_BOUNDS
+from pso_payload.sim.sim_config import SimConfig
 
 SCENARIO = make_layout("paper")
 GAINS = np.random.default_rng(0).uniform(0.001, 1.0, (50, 6))

@@ -88,7 +88,7 @@ def test_per_flight_cost_of_a_job_next_to_the_kernel(benchmark, tmp_path):
     from pso_payload.sim.closed_loop import Setup
     from pso_payload.sim.fitness import Fitness
     from pso_payload.sim.layouts import make_layout
-    from pso_payload.sim.settings import GAIN_BOUNDS
+    from pso_payload.sim.gains import GAIN_BOUNDS
 
     fit = Fitness(make_layout("paper"), Setup())
     fit(np.full((2, 6), 0.5))  # compile / load the cache

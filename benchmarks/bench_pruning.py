@@ -17,7 +17,7 @@ from pso_payload.optim.registry import optimise
 from pso_payload.sim.closed_loop import Setup
 from pso_payload.sim.fitness import Fitness
 from pso_payload.sim.layouts import make_layout
-from pso_payload.sim.settings import GAIN_BOUNDS
+from pso_payload.sim.gains import GAIN_BOUNDS
 
 BOUNDS = np.array([GAIN_BOUNDS] * 6)
 

@@ -10,7 +10,7 @@ mass-matrix form of eqs (4)-(12); errors are the largest point-position error ag
 import numpy as np
 from scipy.integrate import solve_ivp
 from pso_payload.sim.plant import VehicleParams, derivative, hanging_state, slices, project
-from pso_payload.sim.plant_reference import point_positions, reference_accelerations
+from pso_payload.sim.plant_massmatrix import point_positions, massmatrix_accelerations
 
 params = VehicleParams(); n = params.n; sl = slices(n); veh = params.record()
 def swinging_state(rng, swing=0.8, rate=3.0):
@@ -26,7 +26,7 @@ f = params.total_mass * params.g; tau = (0.0, 0.0, 0.0)
 def rhs(_t, y):
     ds = np.zeros_like(y); derivative(y, f, *tau, 0.0, 0.0, 0.0, veh, ds, np.zeros(3*n), np.zeros(3*n)); return ds
 def rhs_mm(y):
-    a, wd, Od = reference_accelerations(params, y, f, tau)
+    a, wd, Od = massmatrix_accelerations(params, y, f, tau)
     ds = np.zeros_like(y)
     q = y[sl["q"]].reshape(n, 3); w = y[sl["w"]].reshape(n, 3); R = y[sl["R"]].reshape(3, 3); Om = y[sl["Omega"]]
     ds[0:3] = y[3:6]; ds[3:6] = a; ds[sl["q"]] = np.cross(w, q).ravel(); ds[sl["w"]] = wd.ravel()

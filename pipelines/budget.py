@@ -45,7 +45,7 @@ from pathlib import Path
 from pso_payload.optim.base import Budget
 from pso_payload.pipeline import manifest
 from pso_payload.optim.registry import entry
-from pso_payload.sim.settings import GAIN_NAMES
+from pso_payload.sim.gains import GAIN_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -5,7 +5,7 @@
 """
 import numpy as np, itertools
 from pso_payload.sim.closed_loop import simulate
-from pso_payload.sim.scenarios import ScenarioConfig, draw
+from pso_payload.sim.scenario_draws import ScenarioConfig, draw
 from pso_payload.sim.plant import VehicleParams
 V = VehicleParams()
 cfg = ScenarioConfig(distribution="family")

@@ -8,7 +8,7 @@ from pso_payload.optim.registry import VARIANTS, optimise
 from pso_payload.sim.closed_loop import simulate
 from pso_payload.sim.fitness import make_fitness
 from pso_payload.sim.layouts import make_layout
-from pso_payload.sim.settings import GAIN_BOUNDS
+from pso_payload.sim.gains import GAIN_BOUNDS
 
 BOUNDS = np.array([GAIN_BOUNDS] * 6)
 

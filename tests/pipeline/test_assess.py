@@ -9,7 +9,7 @@ from pso_payload.pipeline import config as C
 from pso_payload.pipeline import job as J
 from pso_payload.sim.closed_loop import simulate
 from pso_payload.sim.limits import speed_floor_J
-from pso_payload.sim.settings import GAIN_NAMES
+from pso_payload.sim.gains import GAIN_NAMES
 
 
 @pytest.fixture(scope="module")

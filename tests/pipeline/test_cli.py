@@ -17,7 +17,7 @@ from pso_payload.pipeline import run as R
 from pso_payload.pipeline import schema as S
 from pso_payload.pipeline import summary as sm
 from pso_payload.pipeline import tracking as tk
-from pso_payload.sim.settings import STATUS
+from pso_payload.sim.statuses import STATUS
 
 QUICK = ["experiment=quick", "job.progress=false", "job.record=false"]
 # must not be imported by --help or a config error (scipy.optimize comes with optim.de, see the README)

@@ -28,7 +28,7 @@ from pso_payload.sim.layouts import LAYOUTS, LayoutParams
 from pso_payload.sim.leader import LeaderParams
 from pso_payload.sim.plant import VehicleParams
 from pso_payload.sim.position_control import PositionControlParams
-from pso_payload.sim.settings import SimConfig
+from pso_payload.sim.sim_config import SimConfig
 
 CONF = C.CONF_DIR
 GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "experiment")

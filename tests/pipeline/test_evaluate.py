@@ -12,8 +12,8 @@ from pso_payload.pipeline import evaluate as ev
 from pso_payload.pipeline import tracking as tk
 from pso_payload.pipeline.recording import verify_recording
 from pso_payload.sim.closed_loop import simulate
-from pso_payload.sim.scenarios import HELD_OUT_BASE, held_out, training_seeds
-from pso_payload.sim.settings import GAIN_NAMES
+from pso_payload.sim.scenario_draws import HELD_OUT_BASE, held_out, training_seeds
+from pso_payload.sim.gains import GAIN_NAMES
 
 
 def test_wilson_interval_known_values():

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from pso_payload.pipeline import manifest
 from pso_payload.pipeline.config import compose, resolved_config
-from pso_payload.sim.settings import GAIN_NAMES
+from pso_payload.sim.gains import GAIN_NAMES
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -248,7 +248,7 @@ def test_recording_on_a_full_disk_fails_at_once(tmp_path):
     from pso_payload.pipeline import recording
     from pso_payload.sim.closed_loop import simulate
     from pso_payload.sim.fitness import make_fitness
-    from pso_payload.sim.settings import GAIN_BOUNDS
+    from pso_payload.sim.gains import GAIN_BOUNDS
 
     spec = C.build(C.compose(QUICK))
     sc = spec.scenario()

@@ -30,7 +30,7 @@ def test_every_status_meaning_names_real_config_keys():
 
     from pso_payload.pipeline.config import compose
     from pso_payload.pipeline.summary import STATUS_MEANING
-    from pso_payload.sim.settings import STATUS
+    from pso_payload.sim.statuses import STATUS
 
     cfg = compose([])
     for status, text in STATUS_MEANING.items():

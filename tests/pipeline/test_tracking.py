@@ -17,7 +17,7 @@ from pso_payload.pipeline import tracking as tk
 from pso_payload.sim.closed_loop import simulate
 from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.obstacles import Obstacles
-from pso_payload.sim.settings import SimConfig
+from pso_payload.sim.sim_config import SimConfig
 
 GOOD_GAINS = np.array([[0.006, 0.046, 0.936, 0.229, 0.995, 0.652]])  # fly the paper layout to the target (defaults)
 

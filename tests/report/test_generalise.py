@@ -23,8 +23,8 @@ from pso_payload.report import generalise as G
 from pso_payload.report import generalise_stats as GS
 from pso_payload.report.generalise_data import find_jobs
 from pso_payload.report.stats import holm
-from pso_payload.sim.scenarios import HELD_OUT_BASE
-from pso_payload.sim.settings import GAIN_NAMES
+from pso_payload.sim.scenario_draws import HELD_OUT_BASE
+from pso_payload.sim.gains import GAIN_NAMES
 
 ROOT = Path(__file__).resolve().parents[2]
 NOISE = {"distribution": "family", "train": 8, "aggregate": "cvar", "alpha": 0.75, "position_noise": 0.3,

@@ -12,8 +12,10 @@ from pso_payload.optim.base import Budget
 from pso_payload.optim.registry import optimise
 from pso_payload.sim.closed_loop import Setup, pack, simulate
 from pso_payload.sim.fitness import Fitness, aggregate_costs, tail_count
+from pso_payload.sim.gains import GAIN_BOUNDS
 from pso_payload.sim.layouts import make_layout
-from pso_payload.sim.settings import COLLISION, FAILURES, GAIN_BOUNDS, PRUNED, STATUS, SimConfig
+from pso_payload.sim.sim_config import SimConfig
+from pso_payload.sim.statuses import COLLISION, FAILURES, PRUNED, STATUS
 
 GAINS = np.random.default_rng(5).uniform(0.001, 1.0, (6, 6))
 GAINS[0] = [0.006, 0.046, 0.936, 0.229, 0.995, 0.652]

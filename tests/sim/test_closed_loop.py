@@ -5,12 +5,14 @@ import numpy as np
 import pytest
 
 from pso_payload.sim.closed_loop import simulate
-from pso_payload.sim.fitness import make_fitness
 from pso_payload.sim.control import paper_printed_control
-from pso_payload.sim.layouts import Scenario, make_layout
+from pso_payload.sim.fitness import make_fitness
+from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.obstacles import Obstacles, distances
 from pso_payload.sim.presets import paper_literal
-from pso_payload.sim.settings import COLLISION, DIVERGED, REACHED, STUCK, SimConfig
+from pso_payload.sim.scenario import Scenario
+from pso_payload.sim.sim_config import SimConfig
+from pso_payload.sim.statuses import COLLISION, DIVERGED, REACHED, STUCK
 
 GOOD = np.array([0.006, 0.046, 0.936, 0.229, 0.995, 0.652])  # flies `paper` with the defaults (a DE optimum)
 GOOD_LITERAL = np.array([1.0, 1.0, 1.0, 0.2357, 0.2357, 0.2357])  # flies `paper` in the paper-literal setting
@@ -178,7 +180,7 @@ def test_collision_margin_makes_near_misses_collisions(paper):
 
 
 def test_gusts_are_an_ornstein_uhlenbeck_process_with_the_stated_std_and_correlation():
-    from pso_payload.sim.settings import disturbance_series
+    from pso_payload.sim.sim_config import disturbance_series
 
     sim = SimConfig(disturbance="gusts", gust_std=0.8, gust_tau=2.0, horizon=4000.0, force_dis=(1.0, 0.0, 0.0))
     g = disturbance_series(sim)[:, :3]

@@ -11,7 +11,7 @@ from pso_payload.sim.attitude_control import AttitudeControlParams, euler_rates,
 from pso_payload.sim.control import ControlParams, paper_printed_control
 from pso_payload.sim.plant import VehicleParams
 from pso_payload.sim.position_control import PositionControlParams, smc_force, thrust_and_attitude
-from pso_payload.sim.settings import SimConfig
+from pso_payload.sim.sim_config import SimConfig
 from pso_payload.sim.stability import linearise_hover
 
 MT = VehicleParams().total_mass

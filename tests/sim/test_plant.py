@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from pso_payload.sim.plant import (
     VehicleParams, derivative, fast_accelerations, hanging_state, simulate_open_loop, slices, state_size,
 )
-from pso_payload.sim.plant_reference import energy, mass_matrix, point_positions, reference_accelerations
+from pso_payload.sim.plant_massmatrix import energy, mass_matrix, point_positions, massmatrix_accelerations
 
 E3 = np.array([0.0, 0.0, 1.0])
 
@@ -57,7 +57,7 @@ def test_fast_form_equals_lagrangian_mass_matrix_form(params):
         f = rng.uniform(0, 20)
         tau = rng.normal(scale=0.05, size=3)
         Fd = rng.normal(size=3)
-        a_ref, wd_ref, Od_ref = reference_accelerations(params, s, f, tau, F_dis=Fd)
+        a_ref, wd_ref, Od_ref = massmatrix_accelerations(params, s, f, tau, F_dis=Fd)
         a, wd, Od = fast_accelerations(params, s, f, tau, F_dis=Fd)
         np.testing.assert_allclose(a, a_ref, atol=1e-9 * (1 + np.abs(a_ref).max()))
         np.testing.assert_allclose(wd, wd_ref, atol=1e-9 * (1 + np.abs(wd_ref).max()))

@@ -9,14 +9,16 @@ import pytest
 
 from pso_payload.sim.closed_loop import Setup, simulate
 from pso_payload.sim.cost import CostConfig
-from pso_payload.sim.layouts import Scenario, make_layout
+from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.leader import LeaderParams
 from pso_payload.sim.limits import leader_acceleration_limit, speed_floor_J, straight_line_profile, travelled
 from pso_payload.sim.obstacles import Obstacles
 from pso_payload.sim.plant import VehicleParams, hanging_state
 from pso_payload.sim.position_control import PositionControlParams
 from pso_payload.sim.presets import paper_literal
-from pso_payload.sim.settings import COLLISION, REACHED, SWING, TIMEOUT, SimConfig
+from pso_payload.sim.scenario import Scenario
+from pso_payload.sim.sim_config import SimConfig
+from pso_payload.sim.statuses import COLLISION, REACHED, SWING, TIMEOUT
 from pso_payload.sim.steps import advance_leader, barrier
 
 GOOD = np.array([0.006, 0.046, 0.936, 0.229, 0.995, 0.652])  # flies `paper` with the defaults

@@ -33,8 +33,8 @@ from ..sim.layouts import LayoutParams
 from ..sim.leader import LeaderParams
 from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
-from ..sim.scenarios import ScenarioConfig
-from ..sim.settings import SimConfig
+from ..sim.scenario_draws import ScenarioConfig
+from ..sim.sim_config import SimConfig
 from .schema import (  # noqa: F401  (CONF_DIR, GROUPS, check_overrides: the config API in one place)
     CONF_DIR, GROUPS, PSO_GROUP_FIELDS, ConfigError, PipelineConf, check_overrides, schema_child, schema_fields,
 )
@@ -75,7 +75,7 @@ class JobSpec:
 
     def training_scenarios(self) -> list:
         """The job's K training scenarios (sim.scenarios.training; K = 1, fixed: the layout itself)."""
-        from ..sim.scenarios import training
+        from ..sim.scenario_draws import training
 
         return training(self.layout, self.seed, self.scenario_config, self.vehicle, self.layout_seed,
                         self.layout_overrides)

@@ -115,8 +115,9 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     import dataclasses
 
     from ..sim.closed_loop import simulate
-    from ..sim.scenarios import held_out
-    from ..sim.settings import GAIN_NAMES, STATUS
+    from ..sim.scenario_draws import held_out
+    from ..sim.gains import GAIN_NAMES
+    from ..sim.statuses import STATUS
 
     t0 = time.perf_counter()
     spec = job_spec(job)

@@ -220,7 +220,8 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     from ..sim.assess import assess
     from ..sim.closed_loop import simulate
     from ..sim.fitness import make_fitness
-    from ..sim.settings import GAIN_BOUNDS, GAIN_NAMES, STATUS
+    from ..sim.gains import GAIN_BOUNDS, GAIN_NAMES
+    from ..sim.statuses import STATUS
 
     scenarios = spec.training_scenarios()
     scenario = scenarios[0]  # recorded and described below; the objective is over all of them

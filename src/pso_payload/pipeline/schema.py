@@ -30,8 +30,8 @@ from ..sim.layouts import LAYOUTS, LayoutParams
 from ..sim.leader import FEEDBACK, LeaderParams
 from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
-from ..sim.scenarios import AGGREGATES, DISTRIBUTIONS, ScenarioConfig
-from ..sim.settings import DISTURBANCES, SimConfig
+from ..sim.scenario_draws import AGGREGATES, DISTRIBUTIONS, ScenarioConfig
+from ..sim.sim_config import DISTURBANCES, SimConfig
 
 SCHEMA_NAME = "pso_payload_schema"
 # The shipped configs: src/pso_payload/conf is a symlink to the repository's conf/ (package data

@@ -25,7 +25,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..sim.obstacles import CYLINDER, Obstacles
-from ..sim.settings import GAIN_NAMES as GAIN_COLUMNS
+from ..sim.gains import GAIN_NAMES as GAIN_COLUMNS
 
 TMP_PREFIX = ".tmp-"
 SUMMARY = "summary.json"

@@ -1,6 +1,6 @@
 """What a job reports about its best gains beyond J (docs/model.md, numerical error and speed floor).
 
-* ``J_ref``: the same objective flown at ``REFERENCE_DT`` = 1 ms without early stop (the error of
+* ``J_ref`` (its summary.json key): the same objective flown at ``FINE_DT`` = 1 ms without early stop (the error of
   the production J comes from the 10 ms step, first order through the controller's sampling and
   the leader's Euler step, and from the early-stop tail); ``J_rel_error`` = |J - J_ref| / J_ref.
   A difference between two optimisers smaller than this is within numerical error.
@@ -20,10 +20,10 @@ from .closed_loop import Setup, simulate
 from .fitness import aggregate_costs
 from .limits import speed_floor_J
 
-REFERENCE_DT = 1e-3  # [s]
+FINE_DT = 1e-3  # [s]: the fine step at which J_ref is flown
 
 
-def reference_setup(setup: Setup, dt: float = REFERENCE_DT) -> Setup:
+def fine_step_setup(setup: Setup, dt: float = FINE_DT) -> Setup:
     """The setup at step ``dt`` without early stop (and without recording rows beyond the bound)."""
     return dataclasses.replace(setup, sim=dataclasses.replace(setup.sim, dt=dt, early_stop=False))
 
@@ -39,8 +39,8 @@ def assess(gains, scenarios, setup: Setup, aggregate: str = "mean", alpha: float
     scenarios = list(scenarios)
     k = len(scenarios)
     prod = simulate(scenarios, g, setup=setup)
-    ref = simulate(scenarios, g, setup=reference_setup(setup))
-    J, J_ref = objective(prod, k, aggregate, alpha), objective(ref, k, aggregate, alpha)
+    fine = simulate(scenarios, g, setup=fine_step_setup(setup))
+    J, J_ref = objective(prod, k, aggregate, alpha), objective(fine, k, aggregate, alpha)
     weight = setup.cost.weight if setup.cost.kind == "safe" else 0.0
     J_time = np.atleast_2d(prod.J)[:, 0] - weight * np.atleast_2d(prod.barrier)[:, 0]
     first = scenarios[0]
@@ -48,11 +48,11 @@ def assess(gains, scenarios, setup: Setup, aggregate: str = "mean", alpha: float
                           setup.planner.v_max, setup.planner.a_max, setup.sim.horizon)
     out = {
         "objective": J, "J_ref": J_ref, "J_rel_error": abs(J - J_ref) / abs(J_ref) if J_ref else float("nan"),
-        "reference_dt_s": REFERENCE_DT, "J_time": float(J_time[0]), "barrier_s": float(np.atleast_2d(prod.barrier)[0, 0]),
+        "reference_dt_s": FINE_DT, "J_time": float(J_time[0]), "barrier_s": float(np.atleast_2d(prod.barrier)[0, 0]),
         "J_floor": floor, "floor_share": floor / float(J_time[0]) if J_time[0] > 0 else float("nan"),
     }
     if k > 1:
-        from .settings import STATUS
+        from .statuses import STATUS
 
         out["train_J"] = [float(x) for x in np.atleast_2d(prod.J)[:, 0]]
         out["train_status"] = [STATUS[int(s)] for s in np.atleast_2d(prod.status)[:, 0]]

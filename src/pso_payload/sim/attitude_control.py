@@ -15,17 +15,19 @@ from dataclasses import dataclass
 from numba import njit
 
 from .position_control import vec3
+from .records import B1, KernelRecord, kernel_field
 
 SCALINGS = ("inertia", "torque")
 
 
 @dataclass(frozen=True)
-class AttitudeControlParams:
-    kp: tuple[float, float, float] = (1600.0, 1600.0, 400.0)
-    kd: tuple[float, float, float] = (64.0, 64.0, 32.0)
-    ki: tuple[float, float, float] = (800.0, 800.0, 100.0)
-    scaling: str = "inertia"
-    integral_limit: float = 0.5  # |int(eta_d - eta)| <= limit [rad s] (anti-windup)
+class AttitudeControlParams(KernelRecord):
+    kp: tuple[float, float, float] = kernel_field((1600.0, 1600.0, 400.0), shape=(3,))
+    kd: tuple[float, float, float] = kernel_field((64.0, 64.0, 32.0), shape=(3,))
+    ki: tuple[float, float, float] = kernel_field((800.0, 800.0, 100.0), shape=(3,))
+    # tau = J U (the record's inertia_scaling True) or tau = U
+    scaling: str = kernel_field("inertia", B1, name="inertia_scaling", convert=lambda s: s == "inertia")
+    integral_limit: float = kernel_field(0.5)  # |int(eta_d - eta)| <= limit [rad s] (anti-windup)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kp", vec3("control.attitude.kp", self.kp))
@@ -35,12 +37,6 @@ class AttitudeControlParams:
             raise ValueError(f"control.attitude.scaling must be one of {SCALINGS}, got {self.scaling!r}")
         if not (self.integral_limit > 0):
             raise ValueError(f"control.attitude.integral_limit must be > 0 [rad s], got {self.integral_limit}")
-
-    def record(self):
-        """The named record the numba kernels read (records.ATTITUDE_DTYPE)."""
-        from .records import attitude_record
-
-        return attitude_record(self)
 
 
 @njit(cache=True)
@@ -80,7 +76,7 @@ def _pid_axis(err, rate, integ, a, ap, Ja, dt):
 def pid_torque(phi, theta, psi, phi_d, theta_d, psi_d, dphi, dtheta, dpsi, integ, ap, J, dt):
     """Eqs (44)-(46); updates the integrator ``integ`` (3,) in place; returns (tx, ty, tz) [N m].
 
-    ap = a records.ATTITUDE_DTYPE record; J = the diagonal inertia (3,) [kg m^2].
+    ap = an AttitudeControlParams record; J = the diagonal inertia (3,) [kg m^2].
     """
     epsi = psi_d - psi
     epsi = math.atan2(math.sin(epsi), math.cos(epsi))  # wrap the yaw error

@@ -17,12 +17,14 @@ from . import plant as _plant
 from .control import ControlParams
 from .cost import CostConfig
 from .kernel import FLIGHT_DTYPE, fly_batch, record_dtype
-from .layouts import Scenario
 from .leader import LeaderParams
 from .obstacles import OBSTACLE_DTYPE, Obstacles
 from .plant import VehicleParams, hanging_state
+from .gains import GAIN_BOUNDS, GAIN_NAMES
 from .records import kernel_params
-from .settings import GAIN_BOUNDS, GAIN_NAMES, STATUS, SimConfig, disturbance_series
+from .scenario import Scenario
+from .sim_config import SimConfig, disturbance_series
+from .statuses import STATUS
 
 
 @dataclass(frozen=True)

@@ -20,17 +20,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .records import I8, KernelRecord, choice_code, kernel_field
+
 COST_KINDS = ("time", "safe")
 
 
 @dataclass(frozen=True)
-class CostConfig:
+class CostConfig(KernelRecord):
     """kind: time (the paper's J) or safe (J + weight x int barriers dt); band [m], swing_band [rad], weight [m s]."""
 
-    kind: str = "safe"  # paper_literal: time
-    band: float = 1.0  # the clearance barrier acts between the margin and margin + band [m]
-    swing_band: float = 0.2  # the swing barrier acts within this of sim.swing_limit [rad]
-    weight: float = 300.0  # W: J per second of barrier value 1 [m s]
+    kind: str = kernel_field("safe", I8, convert=choice_code(COST_KINDS))  # paper_literal: time; record: 0 time, 1 safe
+    band: float = kernel_field(1.0)  # the clearance barrier acts between the margin and margin + band [m]
+    swing_band: float = kernel_field(0.2)  # the swing barrier acts within this of sim.swing_limit [rad]
+    weight: float = kernel_field(300.0)  # W: J per second of barrier value 1 [m s]
 
     def __post_init__(self) -> None:
         if self.kind not in COST_KINDS:
@@ -44,9 +46,3 @@ class CostConfig:
         if isinstance(self.weight, bool) or not isinstance(self.weight, (int, float)) or not (
                 math.isfinite(self.weight) and self.weight >= 0):
             raise ValueError(f"cost.weight must be a finite number >= 0 [m s], got {self.weight!r}")
-
-    def record(self):
-        """The named record the numba kernels read (records.COST_DTYPE)."""
-        from .records import cost_record
-
-        return cost_record(self)

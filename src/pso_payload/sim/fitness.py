@@ -24,7 +24,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .closed_loop import Setup, pack, simulate
-from .settings import GAIN_BOUNDS, PRUNED
+from .gains import GAIN_BOUNDS
+from .statuses import PRUNED
 
 AGGREGATES = ("mean", "cvar", "worst")
 

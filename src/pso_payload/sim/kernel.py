@@ -4,7 +4,7 @@
 Per step of dt (zero-order hold): fitness, clearance and the safety barrier on the current state
 -> IAPF leader -> sliding-mode + PID control -> RK4 plant step -> termination (diverged, stuck,
 swing, pruned, settled). Every flight is independent. Parameters arrive as one nested named record
-(records.params_dtype: ``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``,
+(records.kernel_params: ``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``,
 ``p.cost``); per-flight results go into a record of :data:`FLIGHT_DTYPE`, recorded steps into
 records of :func:`record_dtype`.
 """
@@ -18,7 +18,7 @@ from numba import njit, prange
 
 from .control import control_step
 from .plant import plant_work, rk4_step
-from .settings import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
+from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
 from .steps import (
     advance_leader, barrier, below_ground, clearance, diverged, payload_position, payload_speed, record_step,
     stuck_timer, swing_and_tilt, trapezoid,
@@ -27,7 +27,7 @@ from .steps import (
 # one row per flight
 FLIGHT_DTYPE = np.dtype([
     ("J", np.float64),  # fitness, eq (24) (+ the clearance barrier), penalised for failures [m s^2]; a lower bound if pruned
-    ("status", np.int64),  # code into settings.STATUS
+    ("status", np.int64),  # code into statuses.STATUS
     ("t_end", np.float64),  # time the flight ended [s]
     ("min_clearance", np.float64),  # [m], capped at sim.clearance_cap
     ("settling_time", np.float64),  # last time |e| > settle_radius [s]; NaN if not settled
@@ -53,7 +53,7 @@ def record_dtype(n: int) -> np.dtype:
 @njit(cache=True)
 def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
     """One closed-loop flight of ``gains`` [k_mx, k_my, k_mz, k_tx, k_ty, k_tz] with parameters ``p``
-    (records.params_dtype) from the plant state ``init`` with the payload nominally at ``start``;
+    (records.kernel_params) from the plant state ``init`` with the payload nominally at ``start``;
     stops as soon as the running J exceeds ``bound`` (status pruned; inf = never). Fills the record
     ``out`` (FLIGHT_DTYPE) and the first rows of ``rec`` (record_dtype; may be empty)."""
     veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost
@@ -139,7 +139,7 @@ def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
         tx += dist[di, 3]
         ty += dist[di, 4]
         tz += dist[di, 5]
-        if rec.shape[0] > 0 and k % sim.record_every == 0 and nrec < rec.shape[0]:
+        if rec.shape[0] > 0 and k % sim.record_stride == 0 and nrec < rec.shape[0]:
             record_step(rec[nrec], t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear)
             nrec += 1
         # ---- plant
@@ -190,7 +190,7 @@ def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
 def fly_batch(gains, params, obs, n_obs, start, target, init, dist, bound, slot, rec, out):
     """Scenarios x particles in one parallel loop: flight (j, i) flies ``gains[i]`` on scenario j.
 
-    gains (N, 6); params (1,) records.params_dtype; per scenario j: obs[j, :n_obs[j]] obstacles,
+    gains (N, 6); params (1,) records.kernel_params; per scenario j: obs[j, :n_obs[j]] obstacles,
     start[j], target[j] (3,), init[j] the initial plant state, dist[j] (T, 6) [F_dis, tau_dis] per
     step (T = 1: constant); bound (S, N) pruning bounds (inf = none); flight (j, i) records into
     rec[slot[j, i]] if slot[j, i] >= 0; out (S, N) FLIGHT_DTYPE.

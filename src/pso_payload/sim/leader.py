@@ -23,25 +23,28 @@ import numpy as np
 from numba import njit
 
 from .obstacles import distances, lower_bound, signed_distance
+from .records import I8, KernelRecord, choice_code, kernel_field
 
 N_EXPONENTS = (0.0, 0.5, 1.0, 2.0)
 FEEDBACK = ("leader", "vehicle")
 
 
 @dataclass(frozen=True)
-class LeaderParams:
+class LeaderParams(KernelRecord):
     """IAPF and leader-dynamics parameters (SI units)."""
 
-    rho0: float = 5.0  # obstacle influence distance rho_0 [m]
-    n_exp: float = 1.0  # goal-distance exponent n, one of 0, 0.5, 1, 2
-    damping: float = 1.0  # leader damping c [1/s]; 0 = eq (19) as printed
-    v_max: float = 3.0  # leader speed limit [m/s]; inf = none (paper_literal: 2; docs/model.md, leader limits)
-    a_max: float = 3.36  # leader acceleration limit [m/s^2] = limits.leader_acceleration_limit (paper_literal: 2)
-    rho_min: float = 0.05  # floor on rho in the 1/rho terms [m] (keeps the force finite inside)
-    stuck_speed: float = 0.02  # leader slower than this ... [m/s]
-    stuck_time: float = 5.0  # ... for this long [s] ...
-    stuck_radius: float = 1.0  # ... while farther than this from the target [m] = stuck
-    feedback: str = "vehicle"  # field at the payload estimated from the vehicle (r_q + L e3), or at the leader (paper_literal)
+    rho0: float = kernel_field(5.0)  # obstacle influence distance rho_0 [m]
+    n_exp: float = kernel_field(1.0)  # goal-distance exponent n, one of 0, 0.5, 1, 2
+    damping: float = kernel_field(1.0)  # leader damping c [1/s]; 0 = eq (19) as printed
+    v_max: float = kernel_field(3.0)  # leader speed limit [m/s]; inf = none (paper_literal: 2; docs/model.md, leader limits)
+    a_max: float = kernel_field(3.36)  # leader acceleration limit [m/s^2] = limits.leader_acceleration_limit (paper_literal: 2)
+    rho_min: float = kernel_field(0.05)  # floor on rho in the 1/rho terms [m] (keeps the force finite inside)
+    stuck_speed: float = kernel_field(0.02)  # leader slower than this ... [m/s]
+    stuck_time: float = kernel_field(5.0)  # ... for this long [s] ...
+    stuck_radius: float = kernel_field(1.0)  # ... while farther than this from the target [m] = stuck
+    # field at the payload estimated from the vehicle (r_q + L e3), or at the leader (paper_literal); the record
+    # holds its index in FEEDBACK (0 the leader, 1 the vehicle)
+    feedback: str = kernel_field("vehicle", I8, convert=choice_code(FEEDBACK))
 
     def __post_init__(self) -> None:
         if self.feedback not in FEEDBACK:
@@ -59,19 +62,13 @@ class LeaderParams:
         if self.rho_min >= self.rho0:
             raise ValueError(f"planner.rho_min ({self.rho_min}) must be < planner.rho0 ({self.rho0})")
 
-    def record(self):
-        """The named record the numba kernels read (records.LEADER_DTYPE)."""
-        from .records import leader_record
-
-        return leader_record(self)
-
 
 @njit(cache=True)
 def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
     """Total IAPF force per unit mass at the leader position [m/s^2], eqs (14)-(18).
 
     gains = [k_mx, k_my, k_mz, k_tx, k_ty, k_tz]; obs = packed obstacles (Obstacles.packed());
-    lp = a records.LEADER_DTYPE record. Returns (Fx, Fy, Fz).
+    lp = a LeaderParams record. Returns (Fx, Fy, Fz).
     """
     rho0 = lp.rho0
     n = lp.n_exp

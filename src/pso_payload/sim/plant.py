@@ -8,12 +8,12 @@ dq_i/dt = omega_i x q_i.
 
 Two implementations of the same Euler-Lagrange dynamics exist:
 
-* ``plant_reference.mass_matrix`` / ``reference_accelerations``: the paper's form M dX/dt = T - C
+* ``plant_massmatrix.mass_matrix`` / ``massmatrix_accelerations``: the paper's form M dX/dt = T - C
   (eqs 4-12) with the corrected signs (see docs/model.md), in plain numpy. Used by tests.
 * :func:`derivative` (numba, here): an O(n) form that solves the link tensions of the same
   constrained system with a tridiagonal (Thomas) solve. It is what the simulator runs; the tests
   show that both give the same accelerations for random states. Kernels read the vehicle from a
-  named record (``VehicleParams.record()``, records.vehicle_dtype).
+  named record (``VehicleParams.record()``, records.py).
 
 State vector layout (float64, size 18 + 6n), see :func:`state_size`::
 
@@ -28,21 +28,25 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .records import F8, I8, PER_LINK, KernelRecord, kernel_field
+
 
 G = 9.81  # m/s^2
 
 
 @dataclass(frozen=True)
-class VehicleParams:
+class VehicleParams(KernelRecord):
     """Quadrotor and cable parameters (paper §IV defaults), SI units."""
 
-    m_q: float = 0.775  # quadrotor mass [kg]
-    inertia: tuple[float, float, float] = (0.577e-2, 0.577e-2, 1.05e-2)  # diag J [kg m^2]
-    link_masses: tuple[float, ...] = (0.05, 0.05, 0.25)  # m_1..m_n [kg], last = payload
-    link_lengths: tuple[float, ...] = (0.25, 0.25, 0.25)  # l_1..l_n [m]
-    g: float = G  # gravity [m/s^2]
-    body_radius: float = 0.25  # quadrotor collision sphere [m]
-    payload_radius: float = 0.05  # payload collision sphere [m]
+    KERNEL_DERIVED = (("n", I8), ("total_mass", F8), ("cable_length", F8), ("f_max", F8))
+
+    m_q: float = kernel_field(0.775)  # quadrotor mass [kg]
+    inertia: tuple[float, float, float] = kernel_field((0.577e-2, 0.577e-2, 1.05e-2), shape=(3,))  # diag J [kg m^2]
+    link_masses: tuple[float, ...] = kernel_field((0.05, 0.05, 0.25), shape=PER_LINK)  # m_1..m_n [kg], last = payload
+    link_lengths: tuple[float, ...] = kernel_field((0.25, 0.25, 0.25), shape=PER_LINK)  # l_1..l_n [m]
+    g: float = kernel_field(G)  # gravity [m/s^2]
+    body_radius: float = kernel_field(0.25)  # quadrotor collision sphere [m]
+    payload_radius: float = kernel_field(0.05)  # payload collision sphere [m]
     max_thrust_to_weight: float = 2.5  # f_max = ratio * M_T * g
 
     def __post_init__(self) -> None:
@@ -79,19 +83,24 @@ class VehicleParams:
 
     @property
     def total_mass(self) -> float:
-        """M_T = m_q + sum m_i [kg]."""
-        return self.m_q + sum(self.link_masses)
+        """M_T = m_q + sum m_i [kg], summed left to right (as the kernel's record holds it)."""
+        total = self.m_q
+        for m in self.link_masses:
+            total += m
+        return total
 
     @property
     def cable_length(self) -> float:
-        """L = sum l_i [m]."""
-        return sum(self.link_lengths)
+        """L = sum l_i [m], summed left to right."""
+        length = 0.0
+        for li in self.link_lengths:
+            length += li
+        return length
 
-    def record(self):
-        """The named record the numba kernels read (records.vehicle_dtype)."""
-        from .records import vehicle_record
-
-        return vehicle_record(self)
+    @property
+    def f_max(self) -> float:
+        """Thrust limit max_thrust_to_weight x M_T x g [N]."""
+        return self.max_thrust_to_weight * self.total_mass * self.g
 
 
 def _positive(name: str, value: float) -> None:
@@ -152,7 +161,7 @@ def plant_work(n):
 @njit(cache=True)
 def derivative(s, f, tx, ty, tz, fdx, fdy, fdz, veh, ds, tens, work):
     """ds/dt of the state for thrust f [N], body torque (tx,ty,tz) [N m] incl. tau_dis and
-    quadrotor force disturbance F_dis [N]; ``veh`` a records.vehicle_dtype record. ``tens`` and ``work`` are scratch arrays of size >= 3n.
+    quadrotor force disturbance F_dis [N]; ``veh`` a VehicleParams record. ``tens`` and ``work`` are scratch arrays of size >= 3n.
 
     Link tensions T_i solve the tridiagonal system from the rigid-link constraints
     q_i . (a_i - a_{i-1}) = -l_i |omega_i|^2; see docs/model.md.

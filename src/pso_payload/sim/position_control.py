@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 from numba import njit
 
+from .records import KernelRecord, kernel_field
+
 
 def vec3(name: str, v, allow_zero: bool = False) -> tuple[float, float, float]:
     t = tuple(float(x) for x in v)
@@ -31,13 +33,13 @@ def vec3(name: str, v, allow_zero: bool = False) -> tuple[float, float, float]:
 
 
 @dataclass(frozen=True)
-class PositionControlParams:
+class PositionControlParams(KernelRecord):
     """Sliding-mode gains: Lambda [1/s], K [m/s^2], boundary layer phi [m/s], tilt limit [rad]."""
 
-    lam: tuple[float, float, float] = (0.8, 0.8, 1.2)
-    k_switch: tuple[float, float, float] = (1.5, 1.5, 3.0)
-    phi: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    max_tilt: float = 0.6
+    lam: tuple[float, float, float] = kernel_field((0.8, 0.8, 1.2), shape=(3,))  # Lambda [1/s]
+    k_switch: tuple[float, float, float] = kernel_field((1.5, 1.5, 3.0), shape=(3,))  # K [m/s^2]
+    phi: tuple[float, float, float] = kernel_field((1.0, 1.0, 1.0), shape=(3,))  # boundary layer [m/s]
+    max_tilt: float = kernel_field(0.6)  # [rad]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lam", vec3("control.position.lam", self.lam))
@@ -45,12 +47,6 @@ class PositionControlParams:
         object.__setattr__(self, "phi", vec3("control.position.phi", self.phi))
         if not (0 < self.max_tilt < math.pi / 2):
             raise ValueError(f"control.position.max_tilt must be in (0, pi/2) rad, got {self.max_tilt}")
-
-    def record(self):
-        """The named record the numba kernels read (records.POSITION_DTYPE)."""
-        from .records import position_record
-
-        return position_record(self)
 
 
 @njit(cache=True)
@@ -60,7 +56,7 @@ def _sat(x):
 
 @njit(cache=True)
 def smc_force(ex, ey, ez, evx, evy, evz, apx, apy, apz, cp, MT, g):
-    """Desired thrust vector U = -f R e3 [N] from eq (31, corrected); cp = a records.POSITION_DTYPE record."""
+    """Desired thrust vector U = -f R e3 [N] from eq (31, corrected); cp = a PositionControlParams record."""
     lam, K, phi = cp.lam, cp.k_switch, cp.phi
     sx = lam[0] * ex + evx
     sy = lam[1] * ey + evy

@@ -1,163 +1,96 @@
-"""Named records the numba kernels read, built in one place from the parameter dataclasses.
+"""Named records the numba kernels read, generated from the parameter dataclasses.
 
 The kernels never index packed parameter arrays by position: they read ``veh.link_lengths[i]``,
 ``sim.settle_radius``, ``pos.lam[0]``. Each record is a numpy structured scalar (numba types it
 as a ``Record`` with named, typed fields; structured arrays, unlike tuples holding arrays, also
 pass into ``prange`` loops). :func:`kernel_params` nests the six of them into one record
-(``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``, ``p.cost``). The derived
-quantities (total mass, cable length, thrust limit) are computed here exactly as the kernel
-used to (left-to-right sums), so results stay bitwise identical.
+(``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``, ``p.cost``).
+
+One declaration per parameter: a dataclass field the kernels read is declared with
+:func:`kernel_field` (its numpy type and shape, optionally a record name and a conversion), and
+the record's dtype is generated from those fields (:func:`dtype_of`). Quantities derived from
+several fields (total mass, cable length, thrust limit, the recording stride) are properties of
+their dataclass, listed in its ``KERNEL_DERIVED`` as (property, numpy type): computed in one place,
+the property, for Python and kernels alike.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+from typing import Callable, ClassVar, NamedTuple
+
 import numpy as np
 
 F8, I8, B1 = np.float64, np.int64, np.bool_
+PER_LINK = "n"  # the shape of a field with one entry per cable link
+_KEY = "kernel"
 
 
-def vehicle_dtype(n: int) -> np.dtype:
-    """Quadrotor and cable (plant.VehicleParams) plus derived totals; SI units."""
-    return np.dtype([
-        ("m_q", F8),  # [kg]
-        ("inertia", F8, (3,)),  # diagonal J [kg m^2]
-        ("g", F8),  # [m/s^2]
-        ("n", I8),  # links
-        ("link_masses", F8, (n,)),  # [kg], last = payload
-        ("link_lengths", F8, (n,)),  # [m]
-        ("total_mass", F8),  # M_T = m_q + sum m_i [kg]
-        ("cable_length", F8),  # L = sum l_i [m]
-        ("f_max", F8),  # thrust limit [N]
-        ("body_radius", F8),  # [m]
-        ("payload_radius", F8),  # [m]
-    ], align=True)
+class KernelField(NamedTuple):
+    """How a dataclass field reaches the kernels: numpy type, shape ((), (3,) or PER_LINK), record name,
+    and a conversion of the value (e.g. a choice string to its code), None = as it is."""
+
+    kind: type
+    shape: tuple | str
+    name: str | None
+    convert: Callable | None
 
 
-POSITION_DTYPE = np.dtype([  # position_control.PositionControlParams
-    ("lam", F8, (3,)),  # Lambda [1/s]
-    ("k_switch", F8, (3,)),  # K [m/s^2]
-    ("phi", F8, (3,)),  # boundary layer [m/s]
-    ("max_tilt", F8),  # [rad]
-], align=True)
-
-ATTITUDE_DTYPE = np.dtype([  # attitude_control.AttitudeControlParams
-    ("kp", F8, (3,)),
-    ("kd", F8, (3,)),
-    ("ki", F8, (3,)),
-    ("integral_limit", F8),  # [rad s]
-    ("inertia_scaling", B1),  # tau = J U (True) or tau = U
-], align=True)
-
-LEADER_DTYPE = np.dtype([  # leader.LeaderParams
-    ("rho0", F8),  # [m]
-    ("n_exp", F8),
-    ("damping", F8),  # [1/s]
-    ("v_max", F8),  # [m/s]
-    ("a_max", F8),  # [m/s^2]
-    ("rho_min", F8),  # [m]
-    ("stuck_speed", F8),  # [m/s]
-    ("stuck_time", F8),  # [s]
-    ("stuck_radius", F8),  # [m]
-    ("feedback", I8),  # where the field is evaluated: 0 the leader, 1 the payload estimated from the vehicle
-], align=True)
-
-COST_DTYPE = np.dtype([  # cost.CostConfig
-    ("kind", I8),  # 0 time (eq 24), 1 safe (+ clearance barrier)
-    ("band", F8),  # [m]
-    ("swing_band", F8),  # [rad]
-    ("weight", F8),  # [m s]
-], align=True)
-
-SIM_DTYPE = np.dtype([  # settings.SimConfig
-    ("dt", F8),  # [s]
-    ("horizon", F8),  # [s]
-    ("stop_radius", F8),  # [m]
-    ("stop_speed", F8),  # [m/s]
-    ("stop_hold", F8),  # [s]
-    ("settle_radius", F8),  # [m]
-    ("tilt_limit", F8),  # [rad]
-    ("position_limit", F8),  # [m]
-    ("clearance_cap", F8),  # [m]
-    ("penalty_scale", F8),
-    ("collision_margin", F8),  # [m]
-    ("swing_limit", F8),  # [rad]
-    ("ground_tolerance", F8),  # [m]
-    ("record_every", I8),  # the stride actually used (SimConfig.record_stride)
-    ("early_stop", B1),
-    ("ground", B1),
-], align=True)
+def kernel_field(default, kind=F8, shape=(), *, name: str | None = None, convert: Callable | None = None):
+    """A dataclass field (``default``) that is also a field of the class's kernel record."""
+    return dataclasses.field(default=default, metadata={_KEY: KernelField(kind, shape, name, convert)})
 
 
-def params_dtype(n: int) -> np.dtype:
-    """The nested record of everything a flight reads besides the gains and the scenario."""
-    return np.dtype([("vehicle", vehicle_dtype(n)), ("position", POSITION_DTYPE), ("attitude", ATTITUDE_DTYPE),
-                     ("leader", LEADER_DTYPE), ("sim", SIM_DTYPE), ("cost", COST_DTYPE)], align=True)
+def choice_code(choices: tuple) -> Callable:
+    """Conversion of a choice string to its index in ``choices`` (the kernel's code)."""
+    return choices.index
 
 
-def _fill(rec, values: dict) -> None:
-    for name, value in values.items():
-        rec[name] = value
+class KernelRecord:
+    """Base of a parameter dataclass with a kernel record: fields from :func:`kernel_field`, derived
+    quantities from ``KERNEL_DERIVED``."""
+
+    KERNEL_DERIVED: ClassVar[tuple] = ()  # (property name, numpy type), appended after the fields
+
+    def record(self) -> np.void:
+        """The named record the numba kernels read (:func:`dtype_of`)."""
+        rec = np.zeros((), dtype=dtype_of(self))
+        for name, value in record_values(self):
+            rec[name] = value
+        return rec[()]
 
 
-def vehicle_record(v) -> np.void:
-    rec = np.zeros((), dtype=vehicle_dtype(v.n))
-    total = float(v.m_q)
-    for m in v.link_masses:  # the kernel's order of summation
-        total += float(m)
-    cable = 0.0
-    for li in v.link_lengths:
-        cable += float(li)
-    _fill(rec, dict(m_q=v.m_q, inertia=v.inertia, g=v.g, n=v.n, link_masses=v.link_masses,
-                    link_lengths=v.link_lengths, total_mass=total, cable_length=cable,
-                    f_max=float(v.max_thrust_to_weight) * total * float(v.g), body_radius=v.body_radius,
-                    payload_radius=v.payload_radius))
-    return rec[()]
+@functools.lru_cache(maxsize=None)
+def _spec(cls: type) -> tuple:
+    """(attribute, record name, numpy type, shape, conversion) of every kernel field of ``cls``, then its derived ones."""
+    out = []
+    for f in dataclasses.fields(cls):
+        k = f.metadata.get(_KEY)
+        if k is not None:
+            out.append((f.name, k.name or f.name, k.kind, k.shape, k.convert))
+    out += [(name, name, kind, (), None) for name, kind in cls.KERNEL_DERIVED]
+    return tuple(out)
 
 
-def position_record(p) -> np.void:
-    rec = np.zeros((), dtype=POSITION_DTYPE)
-    _fill(rec, dict(lam=p.lam, k_switch=p.k_switch, phi=p.phi, max_tilt=p.max_tilt))
-    return rec[()]
+def dtype_of(obj) -> np.dtype:
+    """The record dtype of the parameter dataclass instance ``obj`` (PER_LINK fields take its value's length)."""
+    return np.dtype([(rec, kind, (len(getattr(obj, attr)),) if shape == PER_LINK else shape)
+                     for attr, rec, kind, shape, _ in _spec(type(obj))], align=True)
 
 
-def attitude_record(a) -> np.void:
-    rec = np.zeros((), dtype=ATTITUDE_DTYPE)
-    _fill(rec, dict(kp=a.kp, kd=a.kd, ki=a.ki, integral_limit=a.integral_limit,
-                    inertia_scaling=a.scaling == "inertia"))
-    return rec[()]
-
-
-def leader_record(p) -> np.void:
-    rec = np.zeros((), dtype=LEADER_DTYPE)
-    _fill(rec, {name: getattr(p, name) for name in LEADER_DTYPE.names if name != "feedback"})
-    rec["feedback"] = FEEDBACK_CODES[p.feedback]
-    return rec[()]
-
-
-FEEDBACK_CODES = {"leader": 0, "vehicle": 1}
-COST_CODES = {"time": 0, "safe": 1}
-
-
-def cost_record(c) -> np.void:
-    rec = np.zeros((), dtype=COST_DTYPE)
-    _fill(rec, dict(kind=COST_CODES[c.kind], band=c.band, swing_band=c.swing_band, weight=c.weight))
-    return rec[()]
-
-
-def sim_record(s) -> np.void:
-    rec = np.zeros((), dtype=SIM_DTYPE)
-    _fill(rec, {name: getattr(s, name) for name in SIM_DTYPE.names if name != "record_every"})
-    rec["record_every"] = s.record_stride
-    return rec[()]
+def record_values(obj) -> list[tuple[str, object]]:
+    """(record name, value) of every field of ``obj``'s record."""
+    return [(rec, getattr(obj, attr) if convert is None else convert(getattr(obj, attr)))
+            for attr, rec, _, _, convert in _spec(type(obj))]
 
 
 def kernel_params(vehicle, control, planner, sim, cost) -> np.ndarray:
-    """(1,) array of :func:`params_dtype` from the dataclasses (kernels read element 0)."""
-    out = np.zeros(1, dtype=params_dtype(vehicle.n))
-    out[0]["cost"] = cost_record(cost)
-    out[0]["vehicle"] = vehicle_record(vehicle)
-    out[0]["position"] = position_record(control.position)
-    out[0]["attitude"] = attitude_record(control.attitude)
-    out[0]["leader"] = leader_record(planner)
-    out[0]["sim"] = sim_record(sim)
+    """(1,) array of the nested record of everything a flight reads besides the gains and the scenario
+    (kernels read element 0)."""
+    parts = {"vehicle": vehicle, "position": control.position, "attitude": control.attitude, "leader": planner,
+             "sim": sim, "cost": cost}
+    out = np.zeros(1, dtype=np.dtype([(name, dtype_of(obj)) for name, obj in parts.items()], align=True))
+    for name, obj in parts.items():
+        out[0][name] = obj.record()
     return out

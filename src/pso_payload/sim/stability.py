@@ -15,7 +15,7 @@ import numpy as np
 
 from .control import ControlParams, control_step
 from .plant import VehicleParams, hanging_state, plant_work, rk4_step, state_size
-from .settings import SimConfig
+from .sim_config import SimConfig
 
 
 @dataclass

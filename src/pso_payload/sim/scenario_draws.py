@@ -1,4 +1,4 @@
-"""Scenario distributions (conf group ``scenario``): training draws, held-out draws, initial-state noise.
+"""Scenario draws (conf group ``scenario``): training draws, held-out draws, initial-state noise.
 
 A scenario is drawn from (layout family, scenario seed). The seed, through one
 ``numpy.random.SeedSequence``, drives three independent streams: the obstacle field (the family's
@@ -26,8 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layouts import PAPER_START, PAPER_TARGET, Scenario, layout_params, make_layout, random_layout
+from .layouts import PAPER_START, PAPER_TARGET, layout_params, make_layout, random_layout
 from .plant import hanging_state, slices
+from .scenario import Scenario
 
 HELD_OUT_BASE = 1_000_000_000
 TRAINING_STREAM = 20_251_213  # mixes the job seed into its own stream (not the optimiser's)

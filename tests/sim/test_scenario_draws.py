@@ -1,4 +1,4 @@
-"""Scenario distributions (sim/scenarios.py): seeds, splits, redraws, noise, failures."""
+"""Scenario draws (sim/scenario_draws.py): seeds, splits, redraws, noise, failures."""
 
 import dataclasses
 
@@ -8,8 +8,8 @@ import pytest
 from pso_payload.sim.closed_loop import Setup, simulate
 from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.plant import VehicleParams, slices
-from pso_payload.sim.plant_reference import point_positions
-from pso_payload.sim.scenarios import (
+from pso_payload.sim.plant_massmatrix import point_positions
+from pso_payload.sim.scenario_draws import (
     HELD_OUT_BASE, SWING_LIFT, ScenarioConfig, ScenarioError, draw, held_out, held_out_seeds, training, training_seeds,
 )
 

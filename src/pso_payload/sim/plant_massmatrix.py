@@ -1,6 +1,6 @@
 """The paper's mass-matrix form of the plant (§II, eqs 4-12, corrected) in plain numpy, plus energy.
 
-Reference implementation for tests and docs: ``plant.derivative`` (the O(n) tension form the
+A second implementation, for tests and docs: ``plant.derivative`` (the O(n) tension form the
 simulator runs) must give the same accelerations. State layout: ``plant.slices``.
 """
 
@@ -46,7 +46,7 @@ def mass_matrix(params: VehicleParams, q: np.ndarray) -> np.ndarray:
     return M
 
 
-def reference_accelerations(params: VehicleParams, state: np.ndarray, f: float, tau, F_dis=(0, 0, 0), tau_dis=(0, 0, 0)):
+def massmatrix_accelerations(params: VehicleParams, state: np.ndarray, f: float, tau, F_dis=(0, 0, 0), tau_dis=(0, 0, 0)):
     """Solve M dX/dt = T - C (eqs 4, 9-12, corrected) and eq (3) with the right gyroscopic sign.
 
     Returns (a_quad (3,), omega_dot (n,3), Omega_dot (3,)).

@@ -1,10 +1,10 @@
-"""Bitwise regression: closed-loop results equal stored references.
+"""Bitwise regression: closed-loop results equal stored regression data.
 
-``tests/data/closed_loop_reference.npz`` was computed by the simulator *before* the issue-12
+``tests/data/closed_loop_regression.npz`` was computed by the simulator *before* the issue-12
 refactor (commit 3f46e09: flat package, packed parameter arrays, one 200-line ``_fly``) for the
 cases below: every per-flight output exactly, every recorded trajectory as a SHA-256 of its
 float64 bytes. Any change to the kernel that changes a single bit of a result fails here; a
-deliberate change of results needs new references (``python tests/sim/test_reference.py
+deliberate change of results needs new regression data (``python tests/sim/test_regression.py
 --write``) and a reason in the commit. The cases pin the settings of that time explicitly
 (:func:`literal`), so later changes of the defaults do not touch them: they are the
 ``experiment=paper_literal`` setting.
@@ -22,14 +22,16 @@ import pytest
 
 from pso_payload.sim.closed_loop import simulate
 from pso_payload.sim.control import paper_printed_control
-from pso_payload.sim.layouts import Scenario, make_layout
+from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.leader import LeaderParams
 from pso_payload.sim.obstacles import Obstacles
-from pso_payload.sim.presets import paper_literal
 from pso_payload.sim.plant import VehicleParams
-from pso_payload.sim.settings import REACHED, TIMEOUT, SimConfig
+from pso_payload.sim.presets import paper_literal
+from pso_payload.sim.scenario import Scenario
+from pso_payload.sim.sim_config import SimConfig
+from pso_payload.sim.statuses import REACHED, TIMEOUT
 
-REF = Path(__file__).resolve().parents[1] / "data" / "closed_loop_reference.npz"
+STORED = Path(__file__).resolve().parents[1] / "data" / "closed_loop_regression.npz"
 OUTPUTS = ("J", "status", "t_end", "min_clearance", "settling_time", "max_swing", "final_error", "max_tilt",
            "path_length")
 TRAJ = ("t", "quad_pos", "quad_vel", "R", "omega_body", "link_pos", "leader_pos", "leader_vel", "thrust", "torque",
@@ -112,19 +114,19 @@ def compute(name: str) -> dict[str, np.ndarray]:
 
 
 @pytest.fixture(scope="module")
-def reference():
-    with np.load(REF) as z:
+def stored():
+    with np.load(STORED) as z:
         return {k: z[k] for k in z.files}
 
 
 @pytest.mark.parametrize("name", list(cases()))
-def test_closed_loop_is_bitwise_identical_to_the_stored_reference(name, reference):
+def test_closed_loop_is_bitwise_identical_to_the_stored_results(name, stored):
     got = compute(name)
-    want = {k: v for k, v in reference.items() if k.startswith(f"{name}/")}
+    want = {k: v for k, v in stored.items() if k.startswith(f"{name}/")}
     assert set(got) == set(want)
     status, ferr = got[f"{name}/status"], got[f"{name}/final_error"]
     settle = literal(cases()[name][3])["sim"].settle_radius
-    # the reference commit had one status "ok" (0) for both; timeout = not within settle_radius at the end
+    # the commit that stored them had one status "ok" (0) for both; timeout = not within settle_radius at the end
     assert np.all((status == TIMEOUT) == ((want[f"{name}/status"] == 0) & (ferr > settle)))
     got[f"{name}/status"] = np.where(status == TIMEOUT, REACHED, status)
     for k, v in want.items():
@@ -139,5 +141,5 @@ if __name__ == "__main__" and "--write" in sys.argv:
     out = {}
     for n in cases():
         out.update(compute(n))
-    np.savez_compressed(REF, **out)
-    print(f"wrote {len(out)} arrays to {REF}")
+    np.savez_compressed(STORED, **out)
+    print(f"wrote {len(out)} arrays to {STORED}")

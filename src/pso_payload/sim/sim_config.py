@@ -1,8 +1,5 @@
-"""Closed-loop simulation settings (§IV): step, horizon, termination, penalties, disturbances.
-
-``SimConfig`` is the ``sim`` config group; the statuses, gain names and gain bounds are the
-vocabulary shared by the kernel, the optimisers' fitness and the pipeline.
-"""
+"""Closed-loop simulation settings (§IV, the ``sim`` config group): step, horizon, termination,
+penalties, safety limits, recording and disturbances."""
 
 from __future__ import annotations
 
@@ -11,36 +8,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# How a flight ended. reached: settled at the target (final payload error <= sim.settle_radius);
-# timeout: the horizon came first; collision, diverged, stuck, swing: failures (penalised in J);
-# pruned: stopped as soon as its running J exceeded the bound its optimiser passed in (J is then
-# a lower bound, never an exact value).
-STATUS = ("reached", "collision", "diverged", "stuck", "timeout", "swing", "pruned")
-REACHED, COLLISION, DIVERGED, STUCK, TIMEOUT, SWING, PRUNED = range(7)
-FAILURES = ("collision", "diverged", "stuck", "swing")
+from .records import B1, I8, KernelRecord, kernel_field
+
 DISTURBANCES = ("none", "constant", "gusts")
-GAIN_NAMES = ("k_mx", "k_my", "k_mz", "k_tx", "k_ty", "k_tz")
-GAIN_BOUNDS = (0.001, 1.0)
 # RK4 is stable for |lambda dt| < 2.78; the stiffest closed-loop pole of the default presets is
 # ~60 rad/s, the cable's highest mode ~27 rad/s: dt above this bound is refused.
 DT_MAX = 0.02
 
 
 @dataclass(frozen=True)
-class SimConfig:
+class SimConfig(KernelRecord):
     """Integration, horizon, termination and penalty settings (SI units)."""
 
-    dt: float = 0.01  # step [s]: J within 0.3 % of dt = 1 ms on the paper layout (docs/model.md)
-    horizon: float = 60.0  # [s] (2.2x the 26.7 s straight flight at the leader's limits; paper_literal: 80)
-    early_stop: bool = True  # stop a particle once settled (J completed analytically)
-    stop_radius: float = 0.01  # settled for early stop: |e| below this [m] ... (paper_literal: 0.05)
-    stop_speed: float = 0.01  # ... payload speed below this [m/s] ... (paper_literal: 0.05)
-    stop_hold: float = 2.0  # ... for this long [s]
-    settle_radius: float = 0.25  # settling time: last time |e| > this [m]
-    tilt_limit: float = 1.2  # diverged beyond this tilt [rad]
-    position_limit: float = 1e4  # diverged beyond this |x| [m]
-    clearance_cap: float = 10.0  # min clearance is reported up to this value [m]
-    penalty_scale: float = 1.0  # failure penalty in units of the do-nothing cost |e0| T^2 / 2
+    KERNEL_DERIVED = (("record_stride", I8),)
+
+    dt: float = kernel_field(0.01)  # step [s]: J within 0.3 % of dt = 1 ms on the paper layout (docs/model.md)
+    horizon: float = kernel_field(60.0)  # [s] (2.2x the 26.7 s straight flight at the leader's limits; paper_literal: 80)
+    early_stop: bool = kernel_field(True, B1)  # stop a particle once settled (J completed analytically)
+    stop_radius: float = kernel_field(0.01)  # settled for early stop: |e| below this [m] ... (paper_literal: 0.05)
+    stop_speed: float = kernel_field(0.01)  # ... payload speed below this [m/s] ... (paper_literal: 0.05)
+    stop_hold: float = kernel_field(2.0)  # ... for this long [s]
+    settle_radius: float = kernel_field(0.25)  # settling time: last time |e| > this [m]
+    tilt_limit: float = kernel_field(1.2)  # diverged beyond this tilt [rad]
+    position_limit: float = kernel_field(1e4)  # diverged beyond this |x| [m]
+    clearance_cap: float = kernel_field(10.0)  # min clearance is reported up to this value [m]
+    penalty_scale: float = kernel_field(1.0)  # failure penalty in units of the do-nothing cost |e0| T^2 / 2
     disturbance: str = "none"  # none | constant | gusts
     force_dis: tuple[float, float, float] = (0.0, 0.0, 0.0)  # constant / mean F_dis [N]
     torque_dis: tuple[float, float, float] = (0.0, 0.0, 0.0)  # constant / mean tau_dis [N m]
@@ -48,10 +40,10 @@ class SimConfig:
     gust_tau: float = 2.0  # gust correlation time [s]
     disturbance_seed: int = 0  # the same gusts for every particle (common random numbers)
     record_every: int = 4  # recorded trajectories keep every k-th step
-    collision_margin: float = 0.5  # a clearance below this counts as a collision [m] (paper_literal: 0)
-    swing_limit: float = 0.7  # a swing angle beyond this fails the flight (status swing) [rad] (paper_literal: inf)
-    ground: bool = True  # the ground z = 0 is a surface the vehicle must not cross (collision) (paper_literal: false)
-    ground_tolerance: float = 1e-3  # ... deeper than this below it [m]
+    collision_margin: float = kernel_field(0.5)  # a clearance below this counts as a collision [m] (paper_literal: 0)
+    swing_limit: float = kernel_field(0.7)  # a swing angle beyond this fails the flight (status swing) [rad] (paper_literal: inf)
+    ground: bool = kernel_field(True, B1)  # the ground z = 0 is a surface the vehicle must not cross (collision) (paper_literal: false)
+    ground_tolerance: float = kernel_field(1e-3)  # ... deeper than this below it [m]
     max_record_rows: int = 20000  # a recorded flight keeps at most this many rows (record_every is raised)
 
     def __post_init__(self) -> None:
@@ -96,12 +88,6 @@ class SimConfig:
     def record_stride(self) -> int:
         """Steps between recorded rows: record_every, raised so a flight has at most max_record_rows rows."""
         return max(self.record_every, -(-(self.steps + 1) // self.max_record_rows))
-
-    def record(self):
-        """The named record the numba kernels read (records.SIM_DTYPE)."""
-        from .records import sim_record
-
-        return sim_record(self)
 
 
 def check_safety_fields(sim: SimConfig) -> None:
