@@ -3,9 +3,12 @@
 An optimiser minimises ``fitness(X) -> (N,)`` over a box ``bounds`` (D, 2) and knows nothing
 about quadrotors. Every one takes the same arguments (its config, the fitness, the bounds, a
 :class:`Budget`, a seeded ``numpy.random.Generator`` and an optional per-iteration callback)
-and returns an :class:`OptimResult`; :class:`Evaluator` (one fitness call per batch, shape check,
-non-finite policy, counting and timing) and :class:`Trace` (the per-iteration history) are shared
-so the job, the Parquet tables, the recording and the report treat every optimiser alike.
+and returns an :class:`OptimResult`. Every optimiser is an ask/tell object (:class:`AskTell`,
+pycma's interface: ``stop()``, ``ask()`` -> an :class:`Ask` batch, ``tell(cost, exact)``) driven by
+one loop, :func:`minimise`: it owns the :class:`Evaluator` (one fitness call per batch, shape
+check, non-finite policy, counting and timing), the best point found (strict improvement), the
+:class:`Trace` (the per-iteration history) and the fallback when no value was finite, so the job,
+the Parquet tables, the recording and the report treat every optimiser alike.
 
 Iteration convention: iteration k is the k-th fitness call, one batch of ``particles`` points
 (iteration 0 = the initial population). ``Budget(particles, iterations)`` allows exactly
@@ -25,11 +28,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Callable, NamedTuple, Protocol
 
 import numpy as np
 
 NAN_POLICIES = ("worst", "raise")
+NO_COEFFICIENTS = (np.nan, np.nan, np.nan)  # w, c1, c2 of an optimiser that has none
 
 Fitness = Callable[[np.ndarray], np.ndarray]
 
@@ -208,17 +212,25 @@ class Trace:
         self.exact = np.ones((k, n), dtype=bool)
         self.calls = 0
 
-    def record(self, k, x, raw, cost, gbest, evaluations, coeffs=(np.nan,) * 3, velocity=None, exact=None):
+    def record(self, k, x, raw, cost, gbest, evaluations, coeffs=NO_COEFFICIENTS, velocity=None, exact=None):
+        # the means are numpy's (add.reduce, then / count: bitwise np.mean), without its per-call overhead
         c = self.cols
-        exact = np.ones(raw.shape, dtype=bool) if exact is None else exact
-        finite = raw[np.isfinite(raw) & exact]
+        n = raw.size
+        if exact is None:
+            exact = np.ones(n, dtype=bool)
+        everything = exact.all()
+        finite = np.isfinite(raw)
+        if not everything:
+            finite &= exact
+        m = int(np.count_nonzero(finite))
         c["gbest"][k] = gbest
-        c["mean_fitness"][k] = finite.mean() if finite.size else np.nan
-        c["best_fitness_iter"][k] = cost[exact].min() if exact.any() else np.nan
+        c["mean_fitness"][k] = (np.add.reduce(raw) if m == n else np.add.reduce(raw[finite])) / m if m else np.nan
+        c["best_fitness_iter"][k] = cost.min() if everything else cost[exact].min() if exact.any() else np.nan
         c["w"][k], c["c1"][k], c["c2"][k] = coeffs
         if velocity is not None:
-            c["mean_abs_velocity"][k] = np.mean(np.abs(velocity))
-        c["diversity"][k] = np.mean(np.linalg.norm(x - x.mean(axis=0), axis=1)) / self.diag
+            c["mean_abs_velocity"][k] = np.add.reduce(np.abs(velocity), axis=None) / velocity.size
+        d = x - np.add.reduce(x, axis=0) / len(x)
+        c["diversity"][k] = np.add.reduce(np.sqrt(np.add.reduce(d * d, axis=1))) / len(x) / self.diag  # mean |x_i - centroid|
         self.positions[k], self.fitness[k], self.exact[k] = x, raw, exact
         self.calls = max(self.calls, k + 1)
         if self.callback is not None:
@@ -239,3 +251,60 @@ class Trace:
                            fitness_time=ev.seconds,
                            optimiser_time=max(wall - ev.seconds - self.callback_seconds, 0.0),
                            nan_count=ev.nan_count, info=info)
+
+
+class Ask(NamedTuple):
+    """One batch an optimiser asks to be evaluated: points ``x`` (N, D) in the box, the pruning
+    ``bound`` (N,) or None, and what the trace records with it (PSO: the step's (w, c1, c2) and the
+    velocity that moved the swarm there)."""
+
+    x: np.ndarray
+    bound: np.ndarray | None = None
+    coefficients: tuple = NO_COEFFICIENTS
+    velocity: np.ndarray | None = None
+
+
+class AskTell(Protocol):
+    """An optimiser as :func:`minimise` drives it (pycma's interface).
+
+    ``stop()``: True when it has nothing more to ask within the budget (asked before every batch);
+    ``ask()``: the next batch; ``tell(cost, exact)``: that batch's costs (non-finite -> +inf) and
+    exact mask; ``info``: optimiser-specific facts for the result (None if none). An optimiser that
+    holds resources has ``close()``, called once the loop ends, also on an error.
+    """
+
+    info: dict | None
+
+    def stop(self) -> bool: ...
+
+    def ask(self) -> Ask: ...
+
+    def tell(self, cost: np.ndarray, exact: np.ndarray) -> None: ...
+
+
+def minimise(variant: str, optimiser: AskTell, fitness: Fitness, bounds: np.ndarray, budget: Budget,
+             callback: Callback | None = None) -> OptimResult:
+    """Drive ``optimiser`` for at most ``budget.iterations`` batches: evaluate each, keep the best point
+    (strict improvement on the non-finite-as-inf cost), record the trace, tell the costs.
+
+    If no value was ever finite, the best point is the first one evaluated (no information).
+    """
+    ev = Evaluator(fitness, budget)
+    trace = Trace(budget, bounds, callback)
+    best_cost, best_x = math.inf, None
+    try:
+        while ev.calls < budget.iterations and not optimiser.stop():
+            a = optimiser.ask()
+            raw, cost, exact = ev(a.x, bound=a.bound)
+            i = int(np.argmin(cost))
+            if cost[i] < best_cost:
+                best_cost, best_x = float(cost[i]), a.x[i].copy()
+            trace.record(ev.calls - 1, a.x, raw, cost, best_cost, ev.evaluations, a.coefficients, a.velocity, exact)
+            optimiser.tell(cost, exact)
+    finally:
+        close = getattr(optimiser, "close", None)
+        if close is not None:
+            close()
+    if best_x is None:
+        best_x = trace.positions[0, 0].copy()
+    return trace.result(variant, best_x, best_cost, ev, info=optimiser.info)

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Budget, Callback, Evaluator, Fitness, OptimResult, Trace, check_choice, check_count, check_real
+from .base import Ask, Budget, Callback, Fitness, OptimResult, check_choice, check_count, check_real, minimise
 
 RESTART_MODES = ("ipop", "bipop")
 INCPOPSIZE = 2  # pycma's IPOP factor
@@ -128,53 +128,67 @@ class _Plan:
                     maxiter=max(1.0, 0.5 * self.evals["large"] / pop))
 
 
+class CMASearch:
+    """pycma runs (restarts as planned) as one ask/tell optimiser (base.minimise): a generation of
+    ``popsize`` points is asked in batches of ``particles`` and told to pycma once it is complete."""
+
+    def __init__(self, config: CMAESConfig, bounds: np.ndarray, budget: Budget, rng: np.random.Generator):
+        self.bounds, self.n, self.iterations = bounds, budget.particles, budget.iterations
+        self.plan = _Plan(config, budget.particles, bounds.shape[0], rng)
+        self.runs, self.calls = [], 0
+        self.es = self.spec = None
+        self.parts = []  # the batches of the current generation not asked yet
+        self.u, self.costs = None, []
+
+    @property
+    def info(self) -> dict:
+        return {"bounds_handling": "BoundTransform on the unit cube", "runs": self.runs,
+                "stopped_early": self.calls < self.iterations}
+
+    def _start(self) -> bool:
+        """The next run of the plan; False if there is none."""
+        import cma
+
+        spec = self.plan.next()
+        if spec is None:
+            return False
+        self.spec = spec
+        self.es = cma.CMAEvolutionStrategy(spec["x0"], spec["sigma0"],
+                                           cma_options(spec["popsize"], spec["seed"], spec["maxiter"]))
+        record = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in spec.items()}
+        record.update(first_call=self.calls, generations=0, stop=None, calls=0)
+        self.runs.append(record)
+        return True
+
+    def stop(self) -> bool:
+        if self.parts:
+            return False
+        if self.es is None and not self._start():
+            return True
+        while stop := self.es.stop():  # pycma's termination criteria: the next run, if any
+            self.runs[-1]["stop"] = {k: (v if isinstance(v, (int, float, str)) else str(v)) for k, v in stop.items()}
+            self.plan.evals[self.spec["regime"]] += self.runs[-1]["calls"] * self.n
+            if not self._start():
+                return True
+        self.u = self.es.ask()
+        self.parts = np.split(unit_to_box(np.asarray(self.u, dtype=float), self.bounds), self.spec["popsize"] // self.n)
+        self.costs = []
+        return False
+
+    def ask(self) -> Ask:
+        return Ask(self.parts.pop(0))
+
+    def tell(self, cost: np.ndarray, exact: np.ndarray) -> None:
+        self.calls += 1
+        self.runs[-1]["calls"] += 1
+        self.costs.append(cost)
+        if not self.parts:  # the generation is complete (one cut by the end of the budget is never told)
+            self.es.tell(self.u, np.concatenate(self.costs).tolist())
+            self.runs[-1]["generations"] += 1
+
+
 def run(config: CMAESConfig, fitness: Fitness, bounds: np.ndarray, budget: Budget, rng: np.random.Generator,
         callback: Callback | None = None) -> OptimResult:
     """pycma CMA-ES (restarts as configured) for at most ``budget.iterations`` calls of ``budget.particles`` points."""
-    import cma
-
     check_budget(config, budget)
-    ev = Evaluator(fitness, budget)
-    trace = Trace(budget, bounds, callback)
-    n, d = budget.particles, bounds.shape[0]
-    best = {"cost": math.inf, "x": None}
-    plan = _Plan(config, n, d, rng)
-    runs = []
-    while ev.calls < budget.iterations:
-        spec = plan.next()
-        if spec is None:
-            break
-        es = cma.CMAEvolutionStrategy(spec["x0"], spec["sigma0"],
-                                      cma_options(spec["popsize"], spec["seed"], spec["maxiter"]))
-        record = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in spec.items()}
-        record.update(first_call=ev.calls, generations=0, stop=None)
-        runs.append(record)
-        calls0 = ev.calls
-        while ev.calls < budget.iterations:
-            stop = es.stop()
-            if stop:
-                record["stop"] = {k: (v if isinstance(v, (int, float, str)) else str(v)) for k, v in stop.items()}
-                break
-            u = es.ask()
-            x = unit_to_box(np.asarray(u, dtype=float), bounds)
-            costs = []
-            for part in np.split(x, spec["popsize"] // n):
-                if ev.calls >= budget.iterations:
-                    break
-                raw, cost, exact = ev(part)
-                i = int(np.argmin(cost))
-                if cost[i] < best["cost"]:
-                    best["cost"], best["x"] = float(cost[i]), part[i].copy()
-                trace.record(ev.calls - 1, part, raw, cost, best["cost"], ev.evaluations, exact=exact)
-                costs.append(cost)
-            if len(costs) * n < spec["popsize"]:
-                break  # the budget ends inside this generation: evaluated, not told
-            es.tell(u, np.concatenate(costs).tolist())
-            record["generations"] += 1
-        record["calls"] = ev.calls - calls0
-        plan.evals[spec["regime"]] += (ev.calls - calls0) * n
-    if best["x"] is None:  # every evaluation non-finite: no information, report the first point
-        best["x"] = trace.positions[0, 0].copy()
-    info = {"bounds_handling": "BoundTransform on the unit cube", "runs": runs,
-            "stopped_early": ev.calls < budget.iterations}
-    return trace.result("cmaes", best["x"], best["cost"], ev, info=info)
+    return minimise("cmaes", CMASearch(config, bounds, budget, rng), fitness, bounds, budget, callback)

@@ -26,13 +26,13 @@ evaluation with a ValueError that says which budgets work (:func:`choice_for` te
 from __future__ import annotations
 
 import functools
-import math
+import warnings
 from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Budget, Callback, Evaluator, Fitness, OptimResult, Trace, check_choice
+from .base import Ask, Budget, Callback, Fitness, OptimResult, check_choice, minimise
 
 WORST_LOSS = 5.0e20  # what nevergrad clips non-finite or huge losses to
 EXTRA_HINT = "install the extra: pip install 'pso-payload[nevergrad]' (or pip install nevergrad)"
@@ -143,36 +143,38 @@ def choice_for(d: int, budget: Budget) -> tuple[str, str | None]:
     return choice, unusable_reason(choice, budget, d)
 
 
+class NGOptSearch:
+    """A seeded NGOpt as an ask/tell optimiser (base.minimise): ``particles`` candidates per ask."""
+
+    def __init__(self, bounds: np.ndarray, budget: Budget, seed: int):
+        self.bounds, self.particles = bounds, budget.particles
+        self.opt = build(bounds, budget, seed)
+        self.choice = describe(self.opt)
+        self.info = {"choice": self.choice, "seed": seed, "num_workers": budget.particles, "budget": budget.evaluations}
+        self.cands = []
+
+    def stop(self) -> bool:
+        return False
+
+    def ask(self) -> Ask:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # nevergrad's and pycma's informational warnings
+            self.cands = [self.opt.ask() for _ in range(self.particles)]
+        return Ask(np.clip(np.array([c.value for c in self.cands], dtype=float), self.bounds[:, 0], self.bounds[:, 1]))
+
+    def tell(self, cost: np.ndarray, exact: np.ndarray) -> None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for c, value in zip(self.cands, cost):
+                self.opt.tell(c, float(value) if value < WORST_LOSS else WORST_LOSS)
+
+
 def run(config: NGOptConfig, fitness: Fitness, bounds: np.ndarray, budget: Budget, rng: np.random.Generator,
         callback: Callback | None = None) -> OptimResult:
     """NGOpt for ``budget.iterations`` batched ask/tell rounds of ``budget.particles`` candidates."""
-    import warnings
-
     check_budget(config, budget)
-    seed = int(rng.integers(2**32))
-    opt = build(bounds, budget, seed)
-    choice = describe(opt)
-    reason = unusable_reason(choice, budget, bounds.shape[0])
+    search = NGOptSearch(bounds, budget, int(rng.integers(2**32)))
+    reason = unusable_reason(search.choice, budget, bounds.shape[0])
     if reason:
         raise ValueError(reason)
-    ev = Evaluator(fitness, budget)
-    trace = Trace(budget, bounds, callback)
-    best_cost, best_x = math.inf, None
-    for k in range(budget.iterations):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # nevergrad's and pycma's informational warnings
-            cands = [opt.ask() for _ in range(budget.particles)]
-        x = np.clip(np.array([c.value for c in cands], dtype=float), bounds[:, 0], bounds[:, 1])
-        raw, cost, exact = ev(x)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            for c, value in zip(cands, cost):
-                opt.tell(c, float(value) if value < WORST_LOSS else WORST_LOSS)
-        i = int(np.argmin(cost))
-        if cost[i] < best_cost:
-            best_cost, best_x = float(cost[i]), x[i].copy()
-        trace.record(k, x, raw, cost, best_cost, ev.evaluations, exact=exact)
-    if best_x is None:  # every evaluation non-finite: no information, report the first point
-        best_x = trace.positions[0, 0].copy()
-    info = {"choice": choice, "seed": seed, "num_workers": budget.particles, "budget": budget.evaluations}
-    return trace.result("ngopt", best_x, best_cost, ev, info=info)
+    return minimise("ngopt", search, fitness, bounds, budget, callback)

@@ -13,11 +13,11 @@ iteration k (row 0 is NaN: no step produced the initial swarm).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Budget, Callback, Evaluator, Fitness, OptimResult, Trace, check_choice, check_real
+from .base import Ask, Budget, Callback, Fitness, OptimResult, check_choice, check_real, minimise
 
 PSO_VARIANTS = ("classic", "tviw", "sapso")
 TVIW_SCHEDULES = ("decreasing", "printed")
@@ -155,8 +155,7 @@ def update_bests(swarm: Swarm, position: np.ndarray, velocity: np.ndarray, cost:
     gbest_pos, gbest_cost = swarm.gbest_pos, swarm.gbest_cost
     if pbest_cost[i] < gbest_cost:
         gbest_pos, gbest_cost = pbest_pos[i].copy(), float(pbest_cost[i])
-    return replace(swarm, position=position, velocity=velocity, pbest_pos=pbest_pos,
-                   pbest_cost=pbest_cost, gbest_pos=gbest_pos, gbest_cost=gbest_cost)
+    return Swarm(position, velocity, pbest_pos, pbest_cost, gbest_pos, gbest_cost, swarm.bounds)
 
 
 def poli_stable(w: float, c1: float, c2: float) -> bool:
@@ -164,26 +163,43 @@ def poli_stable(w: float, c1: float, c2: float) -> bool:
     return abs(w) < 1 and c1 + c2 < 24 * (1 - w * w) / (7 - 5 * w)
 
 
-# --------------------------------------------------------------------------- driver
+# --------------------------------------------------------------------------- ask/tell
+
+
+class SwarmSearch:
+    """The swarm as an ask/tell optimiser (base.minimise): ask 0 is the initial swarm, every later ask
+    one velocity/position step (eqs 20-21); tell moves the swarm there and updates the bests."""
+
+    info = None
+
+    def __init__(self, config: PSOConfig, bounds: np.ndarray, budget: Budget, rng: np.random.Generator):
+        self.config, self.bounds, self.iterations, self.rng = config, bounds, budget.iterations, rng
+        self.v_max = velocity_limit(bounds, config)
+        self.swarm = init_swarm(bounds, config, budget.particles, rng)
+        self.k = 0  # batches told
+        self.moved = (self.swarm.position, self.swarm.velocity)
+
+    def stop(self) -> bool:
+        return False
+
+    def ask(self) -> Ask:
+        sw, cfg = self.swarm, self.config
+        if self.k == 0:
+            return Ask(sw.position, velocity=sw.velocity)
+        coeffs = coefficients(cfg.variant, self.k - 1, sw, cfg, self.iterations)
+        velocity = update_velocity(sw, *coeffs, self.v_max, self.rng)
+        position, velocity = update_position(sw.position, velocity, self.bounds, cfg.boundary, self.rng)
+        self.moved = (position, velocity)
+        # a particle's exact value matters only if it can beat its personal best (strict <, update_bests)
+        return Ask(position, sw.pbest_cost, coeffs, velocity)
+
+    def tell(self, cost: np.ndarray, exact: np.ndarray) -> None:
+        self.swarm = update_bests(self.swarm, *self.moved, cost)
+        self.k += 1
 
 
 def run(config: PSOConfig, fitness: Fitness, bounds: np.ndarray, budget: Budget, rng: np.random.Generator,
         callback: Callback | None = None) -> OptimResult:
     """Minimise ``fitness`` over ``bounds`` (D, 2) with ``budget.particles`` particles for ``budget.iterations``
     iterations (one fitness call each)."""
-    ev = Evaluator(fitness, budget)
-    trace = Trace(budget, bounds, callback)
-    v_max = velocity_limit(bounds, config)
-    swarm = init_swarm(bounds, config, budget.particles, rng)
-    raw, cost, exact = ev(swarm.position)
-    swarm = update_bests(swarm, swarm.position, swarm.velocity, cost)
-    trace.record(0, swarm.position, raw, cost, swarm.gbest_cost, ev.evaluations, velocity=swarm.velocity, exact=exact)
-    for k in range(1, budget.iterations):
-        coeffs = coefficients(config.variant, k - 1, swarm, config, budget.iterations)
-        velocity = update_velocity(swarm, *coeffs, v_max, rng)
-        position, velocity = update_position(swarm.position, velocity, bounds, config.boundary, rng)
-        # a particle's exact value matters only if it can beat its personal best (strict <, update_bests)
-        raw, cost, exact = ev(position, bound=swarm.pbest_cost)
-        swarm = update_bests(swarm, position, velocity, cost)
-        trace.record(k, position, raw, cost, swarm.gbest_cost, ev.evaluations, coeffs, velocity, exact)
-    return trace.result(config.variant, swarm.gbest_pos, swarm.gbest_cost, ev)
+    return minimise(config.variant, SwarmSearch(config, bounds, budget, rng), fitness, bounds, budget, callback)

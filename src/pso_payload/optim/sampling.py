@@ -27,10 +27,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from .base import Budget, Callback, Evaluator, Fitness, OptimResult, Trace, check_choice
+from .base import Ask, Budget, Callback, Fitness, OptimResult, check_choice, minimise
 
 
 @dataclass(frozen=True)
@@ -61,22 +62,25 @@ def lhs_design(bounds: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarr
     return np.clip(qmc.scale(unit, bounds[:, 0], bounds[:, 1]), bounds[:, 0], bounds[:, 1])
 
 
-def _search(variant: str, batches, fitness: Fitness, bounds: np.ndarray, budget: Budget,
-            callback: Callback | None) -> OptimResult:
-    ev = Evaluator(fitness, budget)
-    trace = Trace(budget, bounds, callback)
-    best_cost, best_x = math.inf, None
-    for k in range(budget.iterations):
-        x = batches(k)
-        bound = None if best_x is None else np.full(len(x), best_cost)
-        raw, cost, exact = ev(x, bound=bound)
-        i = int(np.argmin(np.where(exact, cost, np.inf)))
-        if exact[i] and cost[i] < best_cost:
-            best_cost, best_x = float(cost[i]), x[i].copy()
-        trace.record(k, x, raw, cost, best_cost, ev.evaluations, exact=exact)
-    if best_x is None:  # every evaluation non-finite: no information, report the first point
-        best_x = trace.positions[0, 0].copy()
-    return trace.result(variant, best_x, best_cost, ev)
+class Sampler:
+    """Batches ``batches(k)`` as an ask/tell optimiser (base.minimise); every point of a batch is
+    bounded by the best exact value told so far (none before the first finite one)."""
+
+    info = None
+
+    def __init__(self, batches: Callable[[int], np.ndarray]):
+        self.batches, self.k, self.best = batches, 0, math.inf
+
+    def stop(self) -> bool:
+        return False
+
+    def ask(self) -> Ask:
+        x = self.batches(self.k)
+        return Ask(x, None if self.best == math.inf else np.full(len(x), self.best))
+
+    def tell(self, cost: np.ndarray, exact: np.ndarray) -> None:
+        self.best = min(self.best, float(np.min(cost, where=exact, initial=math.inf)))
+        self.k += 1
 
 
 def run_random(config: RandomConfig, fitness: Fitness, bounds: np.ndarray, budget: Budget,
@@ -84,8 +88,8 @@ def run_random(config: RandomConfig, fitness: Fitness, bounds: np.ndarray, budge
     """``budget.iterations`` batches of ``budget.particles`` uniform points."""
     low, high = bounds[:, 0], bounds[:, 1]
     shape = (budget.particles, bounds.shape[0])
-    return _search("random", lambda k: np.clip(rng.uniform(low, high, size=shape), low, high), fitness, bounds,
-                   budget, callback)
+    return minimise("random", Sampler(lambda k: np.clip(rng.uniform(low, high, size=shape), low, high)), fitness,
+                    bounds, budget, callback)
 
 
 def run_lhs(config: LHSConfig, fitness: Fitness, bounds: np.ndarray, budget: Budget,
@@ -93,4 +97,4 @@ def run_lhs(config: LHSConfig, fitness: Fitness, bounds: np.ndarray, budget: Bud
     """One Latin hypercube of ``budget.evaluations`` points, ``budget.particles`` rows per call."""
     design = lhs_design(bounds, budget.evaluations, rng)
     n = budget.particles
-    return _search("lhs", lambda k: design[k * n:(k + 1) * n], fitness, bounds, budget, callback)
+    return minimise("lhs", Sampler(lambda k: design[k * n:(k + 1) * n]), fitness, bounds, budget, callback)
