@@ -177,23 +177,27 @@ class Evaluator:
         else:
             out = self.fitness(x.copy())
         self.seconds += time.perf_counter() - t0
+        n = x.shape[0]
         if hasattr(out, "exact") and hasattr(out, "values"):  # an Evaluation, or any object of that shape
             raw, exact = np.asarray(out.values, dtype=float), np.asarray(out.exact, dtype=bool)
         else:
             raw = np.asarray(out, dtype=float)
-            exact = np.ones(raw.shape, dtype=bool)
-        if raw.shape != (x.shape[0],) or exact.shape != raw.shape:
-            raise ValueError(f"fitness must return shape ({x.shape[0]},) for a batch of shape "
+            exact = None
+        if raw.shape != (n,) or (exact is not None and exact.shape != raw.shape):
+            raise ValueError(f"fitness must return shape ({n},) for a batch of shape "
                              f"{x.shape}, got {raw.shape}")
-        if bound is not None and np.any(~exact & ~(raw > np.asarray(bound, dtype=float))):
+        if exact is None:
+            exact = np.ones(n, dtype=bool)
+        elif bound is not None and not exact.all() and np.any(~exact & ~(raw > np.asarray(bound, dtype=float))):
             raise ValueError("fitness returned a lower bound that does not exceed its bound")
-        bad = ~np.isfinite(raw)
-        if bad.any() and self.budget.nan_policy == "raise":
-            raise ValueError(f"fitness returned {int(bad.sum())} non-finite value(s) (nan_policy='raise')")
+        finite = np.isfinite(raw)
+        bad = 0 if finite.all() else n - int(np.count_nonzero(finite))
+        if bad and self.budget.nan_policy == "raise":
+            raise ValueError(f"fitness returned {bad} non-finite value(s) (nan_policy='raise')")
         self.calls += 1
-        self.evaluations += raw.size
-        self.nan_count += int(bad.sum())
-        return raw, np.where(bad, np.inf, raw), exact
+        self.evaluations += n
+        self.nan_count += bad
+        return raw, np.where(finite, raw, np.inf) if bad else raw.copy(), exact
 
 
 class Trace:

@@ -116,7 +116,7 @@ def update_velocity(swarm: Swarm, w: float, c1: float, c2: float, v_max: np.ndar
     r1 = rng.random(x.shape)
     r2 = rng.random(x.shape)
     v = w * swarm.velocity + c1 * r1 * (swarm.pbest_pos - x) + c2 * r2 * (swarm.gbest_pos - x)
-    return np.clip(v, -v_max, v_max)
+    return np.minimum(np.maximum(v, -v_max, out=v), v_max, out=v)  # = np.clip, without its wrapper
 
 
 def update_position(position: np.ndarray, velocity: np.ndarray, bounds: np.ndarray, boundary: str,
