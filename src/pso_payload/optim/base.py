@@ -293,10 +293,10 @@ def minimise(variant: str, optimiser: AskTell, fitness: Fitness, bounds: np.ndar
 
     If no value was ever finite, the best point is the first one evaluated (no information).
     """
-    ev = Evaluator(fitness, budget)
-    trace = Trace(budget, bounds, callback)
     best_cost, best_x = math.inf, None
     try:
+        ev = Evaluator(fitness, budget)
+        trace = Trace(budget, bounds, callback)
         while ev.calls < budget.iterations and not optimiser.stop():
             a = optimiser.ask()
             raw, cost, exact = ev(a.x, bound=a.bound)

@@ -3,10 +3,10 @@
 ``optimise(config, fitness, bounds, budget, rng, callback)`` runs any registered optimiser;
 ``make_config(name, **settings)`` builds a variant's config from a flat dict of settings
 (the ``variant.*`` and ``pso.*`` config keys), keeping only the fields that optimiser has.
-To add an optimiser: a module with a frozen config dataclass (with a ``variant`` field) and
-``run(config, fitness, bounds, budget, rng, callback) -> OptimResult`` (optionally a
-``check_budget(config, budget)`` that the config layer calls before any job runs), and one
-entry below.
+To add an optimiser: a module with a frozen config dataclass (with a ``variant`` field), an
+ask/tell class (base.AskTell) and ``run(config, fitness, bounds, budget, rng, callback) ->
+OptimResult`` that hands it to ``base.minimise`` (optionally a ``check_budget(config, budget)``
+that the config layer calls before any job runs), and one entry below.
 """
 
 from __future__ import annotations
