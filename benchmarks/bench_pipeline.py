@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline.jobdir import read_summary
 
 SWEEP = ["-m", "variant=classic,tviw,sapso", "job.progress=false"]
 LIMIT_S = 60.0
@@ -44,10 +44,10 @@ def _report(benchmark, out: Path, wall: float, label: str) -> None:
     assert len(jobs) == 3
     rows = []
     for j in jobs:
-        s = tk.read_json(j / tk.SUMMARY)
-        assert s["complete"] and s["evaluations"] == 5000
-        write = s["replay_time_s"] + s["parquet_time_s"] + s["recording_time_s"]
-        rows.append((s["variant"], s["wall_time_s"], s["fitness_time_s"], write, write / s["wall_time_s"], s["J"]))
+        s = read_summary(j)
+        assert s.complete and s.evaluations == 5000
+        write = s.replay_time_s + s.parquet_time_s + s.recording_time_s
+        rows.append((s.variant, s.wall_time_s, s.fitness_time_s, write, write / s.wall_time_s, s.J))
     share = max(r[4] for r in rows)
     benchmark.extra_info.update(sweep_wall_s=wall, jobs={r[0]: {"job_s": r[1], "fitness_s": r[2], "write_s": r[3],
                                                                "write_share": r[4], "J": r[5]} for r in rows},
@@ -105,10 +105,10 @@ def test_per_flight_cost_of_a_job_next_to_the_kernel(benchmark, tmp_path):
         return time.perf_counter() - t
 
     process = benchmark.pedantic(job, rounds=1, iterations=1)
-    s = tk.read_json(out / tk.SUMMARY)
-    assert s["J"] == res.best_fitness  # the same optimisation
-    n = s["evaluations"]
-    per = {"kernel (in-process optimise)": kernel / n, "job (its wall time)": s["wall_time_s"] / n,
+    s = read_summary(out)
+    assert s.J == res.best_fitness  # the same optimisation
+    n = s.evaluations
+    per = {"kernel (in-process optimise)": kernel / n, "job (its wall time)": s.wall_time_s / n,
            "process (start-up to exit)": process / n}
     benchmark.extra_info.update({k: v * 1e3 for k, v in per.items()})
     print()

@@ -29,7 +29,7 @@ hydra:
   callbacks:
     # records the run / sweep directory; the end-of-run summary is printed by pipeline/run.py
     summary:
-      _target_: pso_payload.pipeline.summary.RecordDirectory
+      _target_: pso_payload.pipeline.console.RecordDirectory
     # marks the driver (workers end with it) and starts the reaper of what a killed driver leaves (pipeline/lifetime.py)
     driver_mark:
       _target_: pso_payload.pipeline.hooks.DriverMark

@@ -43,7 +43,7 @@ import time
 from pathlib import Path
 
 from pso_payload.optim.base import Budget
-from pso_payload.pipeline import manifest
+from pso_payload.pipeline.jobdir import iter_jobs
 from pso_payload.optim.registry import entry
 from pso_payload.sim.settings import GAIN_NAMES
 
@@ -67,7 +67,7 @@ def overrides(a, variant: str, layout: str, seed: int, iterations: int) -> list[
 def reusable(dirs: list[str]) -> dict[str, Path]:
     """config_hash -> job directory, for every complete and intact job (manifest checked) under ``dirs``."""
     try:
-        jobs = manifest.complete_summaries([ROOT / d for d in dirs])  # an absolute directory stays absolute
+        jobs = [(r.dir, r.summary.to_dict()) for r in iter_jobs([ROOT / d for d in dirs]) if r.complete]  # an absolute directory stays absolute
     except FileNotFoundError as exc:
         raise SystemExit(f"budget pipeline: --reuse: {exc}") from None
     found: dict[str, Path] = {}

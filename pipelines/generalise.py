@@ -136,12 +136,12 @@ def recorded_jobs(jobs: list[Path], variants: list[str]) -> set[Path]:
 
 def evaluate(p: dict, a) -> int:
     """Held-out evaluation of every complete job; returns the number of evaluate calls that failed."""
-    from pso_payload.pipeline.manifest import complete_jobs
+    from pso_payload.pipeline.jobdir import iter_jobs
 
     if not (ROOT / a.sweep_dir).is_dir():
         print(f"generalise pipeline: no sweep directory {a.sweep_dir}", file=sys.stderr)
         return 1
-    jobs = complete_jobs([ROOT / a.sweep_dir])
+    jobs = [r.dir for r in iter_jobs([ROOT / a.sweep_dir]) if r.complete]
     if not jobs:
         print(f"generalise pipeline: no complete job under {a.sweep_dir}", file=sys.stderr)
         return 1

@@ -17,33 +17,33 @@ def job(tmp_path_factory):
     d = tmp_path_factory.mktemp("assess")
     cfg = C.compose(["experiment=quick", "job.record=false", "job.progress=false"])
     s = J.run_job(cfg, d)
-    assert s["complete"], s.get("error")
+    assert s.complete, s.error
     return s, C.build(cfg)
 
 
 def test_numerical_error_column_equals_a_direct_reflight(job):
     s, spec = job
-    gains = np.array([[s["gains"][g] for g in GAIN_NAMES]])
+    gains = np.array([[s.gains[g] for g in GAIN_NAMES]])
     setup = spec.setup()
     fine = dataclasses.replace(setup, sim=dataclasses.replace(setup.sim, dt=1e-3, early_stop=False))
     ref = simulate(spec.scenario(), gains, setup=fine)
-    assert s["J_ref"] == ref.J[0] and s["reference_dt_s"] == 1e-3
-    assert s["J_rel_error"] == pytest.approx(abs(s["J"] - ref.J[0]) / ref.J[0], rel=1e-12)
+    assert s.J_fine_step == ref.J[0] and s.fine_step_s == 1e-3
+    assert s.J_fine_step_rel_error == pytest.approx(abs(s.J - ref.J[0]) / ref.J[0], rel=1e-12)
     prod = simulate(spec.scenario(), gains, setup=setup)
-    assert s["J"] == prod.J[0] == s["objective"]
-    assert s["J_time"] == pytest.approx(prod.J[0] - setup.cost.weight * prod.barrier[0], rel=1e-12)
-    assert s["barrier_s"] == prod.barrier[0]
+    assert s.J == prod.J[0] == s.objective
+    assert s.J_time == pytest.approx(prod.J[0] - setup.cost.weight * prod.barrier[0], rel=1e-12)
+    assert s.barrier_s == prod.barrier[0]
 
 
 def test_speed_floor_share(job):
     s, spec = job
-    D = float(np.linalg.norm(np.asarray(s["target"]) - np.asarray(s["start"])))
+    D = float(np.linalg.norm(np.asarray(s.target) - np.asarray(s.start)))
     floor = speed_floor_J(D, spec.planner.v_max, spec.planner.a_max, spec.sim.horizon)
-    assert s["J_floor"] == pytest.approx(floor) and s["floor_share"] == pytest.approx(floor / s["J_time"])
-    assert 0 < s["floor_share"] <= 1  # no flight beats the ideal straight flight at the leader's limits
+    assert s.J_floor == pytest.approx(floor) and s.floor_share == pytest.approx(floor / s.J_time)
+    assert 0 < s.floor_share <= 1  # no flight beats the ideal straight flight at the leader's limits
 
 
 def test_flight_steps_are_counted(job):
     s, _ = job
-    assert s["flight_steps"] > 0 and 0 <= s["pruned_flight_steps"] <= s["flight_steps"]
-    assert (s["pruned_evaluations"] > 0) == (s["pruned_flight_steps"] > 0)
+    assert s.flight_steps > 0 and 0 <= s.pruned_flight_steps <= s.flight_steps
+    assert (s.pruned_evaluations > 0) == (s.pruned_flight_steps > 0)

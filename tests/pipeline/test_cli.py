@@ -15,14 +15,14 @@ import pytest
 from pso_payload.pipeline import config as C
 from pso_payload.pipeline import run as R
 from pso_payload.pipeline import schema as S
-from pso_payload.pipeline import summary as sm
-from pso_payload.pipeline import tracking as tk
-from pso_payload.sim.settings import STATUS
+from pso_payload.pipeline import console as sm
+from pso_payload.pipeline.jobdir import read_summary
+from pso_payload.sim.settings import GAIN_NAMES, STATUS
 
 QUICK = ["experiment=quick", "job.progress=false", "job.record=false"]
 # must not be imported by --help or a config error (scipy.optimize comes with optim.de, see the README)
 HEAVY = ("scipy.signal", "pso_payload.sim.kernel", "pso_payload.sim.closed_loop", "pso_payload.pipeline.job",
-         "pso_payload.pipeline.recording", "pso_payload.pipeline.tracking", "rerun", "pandas", "pyarrow", "matplotlib")
+         "pso_payload.pipeline.recording", "pso_payload.pipeline.jobfiles", "rerun", "pandas", "pyarrow", "matplotlib")
 
 
 def cli(args, cwd, timeout=300, importtime=False):
@@ -145,22 +145,16 @@ def test_number_formatting():
 
 
 def test_every_status_is_explained_and_ok_is_not_one():
-    assert set(STATUS) | {"failed", "incomplete", "running"} == set(sm.STATUS_MEANING)
+    assert set(STATUS) | {"failed", "incomplete", "damaged", "running", "busy"} == set(sm.STATUS_MEANING)
     assert "ok" not in sm.STATUS_MEANING
-    assert (sm.SUMMARY, sm.RECORDING, sm.MANIFEST, sm.FAILURES) == (tk.SUMMARY, tk.RECORDING, tk.MANIFEST, tk.FAILURES)
 
 
-def test_render_of_a_sweep_with_every_kind_of_job(tmp_path):
+def test_render_of_a_sweep_with_every_kind_of_job(tmp_path, fake_job):
     def job(name, **s):
-        (tmp_path / name).mkdir()
-        (tmp_path / name / tk.SUMMARY).write_text(__import__("json").dumps(s))
-        if s.get("complete"):  # a finished job writes its manifest last
-            from pso_payload.pipeline import manifest
-
-            manifest.write(tmp_path / name, [tk.SUMMARY], None)
+        fake_job(tmp_path / name, s, seal=s["complete"])  # a finished job writes its outputs and manifest
 
     job("a", variant="classic", seed=0, layout="paper", status="timeout", J=123.456789, final_error_m=16.25,
-        wall_time_s=2.04, complete=True, error=None)
+        wall_time_s=2.04, complete=True, error=None, gains=dict.fromkeys(GAIN_NAMES, 0.5))
     job("b", variant="de", seed=1, layout="dense", status="failed", J=None, final_error_m=None, wall_time_s=0.01,
         complete=False, error="RuntimeError: could not place obstacle 22")
     (tmp_path / "c" / ".hydra").mkdir(parents=True)  # killed before its summary
@@ -175,7 +169,7 @@ def test_render_of_a_sweep_with_every_kind_of_job(tmp_path):
     assert "pso_payload.view" not in text  # nothing was recorded
     assert not re.search(r"\bok\b", text)
     assert sm.failure_line(rows) == "pso_payload.run: 2 of 3 job(s) failed: b (failed); c (incomplete)"
-    assert [r["job"] for r in sm.job_rows(tmp_path, None)] == ["a", "b", "c"]  # unknown subdirs: found by scanning
+    assert [r.job for r in sm.job_rows(tmp_path, None)] == ["a", "b", "c"]  # unknown subdirs: found by scanning
 
 
 @pytest.mark.parametrize("launcher", ["basic", "joblib"])
@@ -186,9 +180,9 @@ def test_a_sweep_with_a_failed_job_goes_on_prints_the_summary_and_exits_1(tmp_pa
              *extra], tmp_path)
     assert p.returncode == 1, p.stderr[-3000:]
     good, bad = "layout.max_tries=50,layout.n_static=14", "layout.max_tries=50,layout.n_static=200"
-    s_good = tk.read_json(d / good / tk.SUMMARY)
-    assert s_good["complete"] is True  # the other job went on
-    st = s_good["status"]  # a quick job's best flight may or may not settle
+    s_good = read_summary(d / good)
+    assert s_good.complete is True  # the other job went on
+    st = s_good.status  # a quick job's best flight may or may not settle
     out = p.stdout[p.stdout.index("== pso_payload.run: sweep"):]
     assert out.startswith(f"== pso_payload.run: sweep sweep: 2 job(s): 1 {st}, 1 failed")
     assert re.search(rf"{re.escape(good)}\s+classic\s+0\s+paper\s+{st}\s+\d", out)
@@ -218,4 +212,4 @@ def test_a_single_run_prints_its_summary_and_a_failed_one_exits_1(tmp_path):
     assert p.returncode == 1
     assert "== pso_payload.run: run bad: 1 job(s): 1 failed" in p.stdout and "could not place obstacle" in p.stdout
     assert "pso_payload.run: 1 of 1 job(s) failed" in p.stderr
-    assert tk.read_json(tmp_path / "bad" / tk.SUMMARY)["status"] == "failed"
+    assert read_summary(tmp_path / "bad").status == "failed"

@@ -7,7 +7,7 @@ import pytest
 
 from pso_payload.pipeline import config as C
 from pso_payload.pipeline import job as J
-from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline.jobdir import SUMMARY
 
 QUICK = ["experiment=quick", "job.progress=false"]
 
@@ -58,5 +58,5 @@ def test_min_flight_time():
 
 def test_a_refused_job_writes_no_output(tmp_path):
     s = J.run_job(C.compose([*QUICK, "layout.target=[40,40,50]"]), tmp_path)
-    assert s["status"] == "failed" and "layout.target" in s["error"] and "below the ground" in s["error"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", tk.SUMMARY]
+    assert s.status == "failed" and "layout.target" in s.error and "below the ground" in s.error
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", SUMMARY]

@@ -1,5 +1,6 @@
 """Held-out evaluation stage (pipeline/evaluate.py): statistics, the table against a direct re-flight, CLI."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -9,7 +10,7 @@ import pandas as pd
 import pytest
 
 from pso_payload.pipeline import evaluate as ev
-from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline.jobdir import read_summary
 from pso_payload.pipeline.recording import verify_recording
 from pso_payload.sim.closed_loop import simulate
 from pso_payload.sim.scenarios import HELD_OUT_BASE, held_out, training_seeds
@@ -55,16 +56,16 @@ def robust_job(tmp_path_factory):
 def test_evaluation_table_equals_a_direct_reflight(robust_job):
     out = ev.evaluate_job(robust_job, m=4, record=True)
     table = pd.read_parquet(robust_job / ev.EVALUATION)
-    summary = tk.read_json(robust_job / tk.SUMMARY)
+    summary = read_summary(robust_job)
     spec = ev.job_spec(robust_job)
-    assert summary["train_scenarios"] == 2 and out["held_out"] == 4
+    assert summary.train_scenarios == 2 and out["held_out"] == 4
     import dataclasses
 
     scenarios = held_out(spec.layout, dataclasses.replace(spec.scenario_config, distribution="family"), spec.vehicle, 4)
     seeds = [s.seed for s in scenarios]
     assert seeds == list(range(HELD_OUT_BASE, HELD_OUT_BASE + 4))
     assert not set(seeds) & set(training_seeds(spec.seed, 2).tolist())  # held-out != training
-    gains = np.array([[summary["gains"][g] for g in GAIN_NAMES]])
+    gains = np.array([[summary.gains[g] for g in GAIN_NAMES]])
     direct = simulate(scenarios, gains, setup=spec.setup())
     tuned = table[table.gains == "tuned"].sort_values("scenario_seed")
     np.testing.assert_array_equal(tuned["scenario_seed"], seeds)
@@ -74,7 +75,8 @@ def test_evaluation_table_equals_a_direct_reflight(robust_job):
     assert set(table.gains) == {"tuned", "hand_set", "paper_sapso"} and len(table) == 12
     saved = json.loads((robust_job / ev.EVALUATION_SUMMARY).read_text())
     assert saved["tuned"]["J_median"] == pytest.approx(float(np.median(direct.J[:, 0])))
-    import hashlib
+    import dataclasses
+import hashlib
 
     assert saved["evaluation_sha256"] == hashlib.sha256((robust_job / ev.EVALUATION).read_bytes()).hexdigest()
     ok, text = verify_recording(robust_job / ev.HELDOUT_RECORDING)
@@ -96,15 +98,15 @@ def test_cli(robust_job, tmp_path):
 
 def test_a_matching_evaluation_is_skipped_and_force_redoes_it(robust_job):
     first = ev.evaluate_job(robust_job, m=2)
-    assert not first.get("skipped") and first["config_hash"] == tk.read_json(robust_job / tk.SUMMARY)["config_hash"]
+    assert not first.get("skipped") and first["config_hash"] == read_summary(robust_job).config_hash
     again = ev.evaluate_job(robust_job, m=2)
     assert again["skipped"] and again["evaluation_sha256"] == first["evaluation_sha256"]
     assert not ev.evaluate_job(robust_job, m=3).get("skipped")  # another M: re-evaluated
     assert not ev.evaluate_job(robust_job, m=3, force=True).get("skipped")
     assert not ev.evaluate_job(robust_job, m=3, record=True).get("skipped")  # heldout.rrd asked for
     assert ev.evaluate_job(robust_job, m=3, record=True)["skipped"]
-    s = tk.read_json(robust_job / tk.SUMMARY)
-    assert ev.is_current(robust_job, {**s, "config_hash": "other"}, 3, "family", False) is None
+    s = read_summary(robust_job)
+    assert ev.is_current(robust_job, dataclasses.replace(s, config_hash="other"), 3, "family", False) is None
     assert ev.is_current(robust_job, s, 3, "fixed", False) is None
     (robust_job / ev.EVALUATION).write_bytes((robust_job / ev.EVALUATION).read_bytes() + b"x")
     assert ev.is_current(robust_job, s, 3, "family", False) is None  # the table is not the one described

@@ -26,8 +26,8 @@ def test_paper_literal_reproduces_the_first_version(tmp_path, variant):
     cfg = C.compose([f"variant={variant}", "experiment=paper_literal", "pso.particles=6", "pso.iterations=3",
                      "sim.horizon=60", "sim.dt=0.01", "job.record=false", "job.progress=false"])
     s = J.run_job(cfg, tmp_path)
-    assert s["complete"], s.get("error")
+    assert s.complete, s.error
     want_J, want_gains = OLD[variant]
-    assert s["J"] == want_J
-    assert tuple(s["gains"][g] for g in GAINS) == want_gains
-    assert s["status"] == "reached"  # the first version's "ok", settled at the target
+    assert s.J == want_J
+    assert tuple(s.gains[g] for g in GAINS) == want_gains
+    assert s.status == "reached"  # the first version's "ok", settled at the target

@@ -20,10 +20,13 @@ import pytest
 from pso_payload.pipeline import config as C
 from pso_payload.pipeline import job as J
 from pso_payload.pipeline import recording as rec
-from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline import jobfiles as jf
+from pso_payload.pipeline.jobdir import (CONVERGENCE, MANIFEST, OBSTACLES, PARTICLES, RECORDING, SUMMARY, TMP_PREFIX,
+                                         TRAJECTORY, JobSummary, read_summary)
+from pso_payload.sim.settings import GAIN_NAMES
 
 QUICK = ["experiment=quick", "job.progress=false"]
-FILES = (tk.SUMMARY, tk.TRAJECTORY, tk.CONVERGENCE, tk.PARTICLES, tk.OBSTACLES, tk.RECORDING, tk.MANIFEST)
+FILES = (SUMMARY, TRAJECTORY, CONVERGENCE, PARTICLES, OBSTACLES, RECORDING, MANIFEST)
 
 
 def run(args, cwd, env=None, timeout=300, module="pso_payload.run"):
@@ -32,8 +35,8 @@ def run(args, cwd, env=None, timeout=300, module="pso_payload.run"):
     return p
 
 
-def summaries(root: Path) -> dict[str, dict]:
-    return {p.parent.name: tk.read_json(p) for p in sorted(root.rglob(tk.SUMMARY))}
+def summaries(root: Path) -> dict[str, JobSummary]:
+    return {p.parent.name: read_summary(p.parent) for p in sorted(root.rglob(SUMMARY))}
 
 
 @pytest.fixture(scope="module")
@@ -53,71 +56,71 @@ def test_sweep_writes_every_output(sweep):
     for name, summary in s.items():
         for f in FILES:
             assert (d / name / f).is_file(), (name, f)
-        assert not list((d / name).glob(f"{tk.TMP_PREFIX}*"))
-        assert set(J.SUMMARY_KEYS) <= set(summary)
-        assert summary["complete"] is True and summary["error"] is None
-        assert summary["variant"] == name.split("=")[1] and summary["seed"] == 0 and summary["layout"] == "paper"
-        assert summary["status"] in ("reached", "timeout", "collision", "diverged", "stuck", "swing")
-        assert set(summary["gains"]) == set(tk.GAIN_COLUMNS)
-        assert all(0.001 <= g <= 1.0 for g in summary["gains"].values())
-        assert summary["evaluations"] == summary["particles"] * summary["iterations"] == 18
-        assert summary["package_version"] and len(summary["config_hash"]) == 16
-        assert summary["start"] == [0.0, 0.0, 0.0] and summary["target"] == [45.0, 60.0, -10.0]
-        assert (summary["tviw_schedule"] is not None) == (summary["variant"] == "tviw")
-        assert summary["wall_time_s"] > summary["fitness_time_s"] > 0
-        assert summary["J"] == pytest.approx(summary["best_fitness"], rel=1e-12)  # the re-flight is the best
+        assert not list((d / name).glob(f"{TMP_PREFIX}*"))
+        assert list(json.loads((d / name / SUMMARY).read_text())) == list(JobSummary().to_dict())  # every field
+        assert summary.complete is True and summary.error is None
+        assert summary.variant == name.split("=")[1] and summary.seed == 0 and summary.layout == "paper"
+        assert summary.status in ("reached", "timeout", "collision", "diverged", "stuck", "swing")
+        assert set(summary.gains) == set(GAIN_NAMES)
+        assert all(0.001 <= g <= 1.0 for g in summary.gains.values())
+        assert summary.evaluations == summary.particles * summary.iterations == 18
+        assert summary.package_version and len(summary.config_hash) == 16
+        assert summary.start == [0.0, 0.0, 0.0] and summary.target == [45.0, 60.0, -10.0]
+        assert (summary.tviw_schedule is not None) == (summary.variant == "tviw")
+        assert summary.wall_time_s > summary.fitness_time_s > 0
+        assert summary.J == pytest.approx(summary.best_fitness, rel=1e-12)  # the re-flight is the best
 
 
 def test_parquet_read_back(sweep):
     d, _ = sweep
     job = d / "variant=classic"
-    s = tk.read_json(job / tk.SUMMARY)
-    conv = pd.read_parquet(job / tk.CONVERGENCE)
-    assert len(conv) == s["iterations"] and list(conv["iteration"]) == list(range(s["iterations"]))
-    assert conv["gbest"].iloc[-1] == pytest.approx(s["J"], rel=1e-12)
+    s = read_summary(job)
+    conv = pd.read_parquet(job / CONVERGENCE)
+    assert len(conv) == s.iterations and list(conv["iteration"]) == list(range(s.iterations))
+    assert conv["gbest"].iloc[-1] == pytest.approx(s.J, rel=1e-12)
     assert set(conv["variant"]) == {"classic"} and set(conv["layout"]) == {"paper"}
-    parts = pd.read_parquet(job / tk.PARTICLES)
-    assert len(parts) == s["evaluations"]
-    assert parts["fitness"].min() == pytest.approx(s["J"], rel=1e-12)
-    best = parts.loc[parts["fitness"].idxmin(), list(tk.GAIN_COLUMNS)].to_numpy(float)
-    np.testing.assert_allclose(best, [s["gains"][k] for k in tk.GAIN_COLUMNS], rtol=0, atol=0)
-    obs = pd.read_parquet(job / tk.OBSTACLES)
+    parts = pd.read_parquet(job / PARTICLES)
+    assert len(parts) == s.evaluations
+    assert parts["fitness"].min() == pytest.approx(s.J, rel=1e-12)
+    best = parts.loc[parts["fitness"].idxmin(), list(GAIN_NAMES)].to_numpy(float)
+    np.testing.assert_allclose(best, [s.gains[k] for k in GAIN_NAMES], rtol=0, atol=0)
+    obs = pd.read_parquet(job / OBSTACLES)
     assert obs["moving"].any() and (~obs["moving"]).any() and set(obs["kind"]) <= {"box", "cylinder"}
     assert (obs["horizon_s"] == 60.0).all()
-    traj = pd.read_parquet(job / tk.TRAJECTORY)
-    units = tk.read_units(job / tk.TRAJECTORY)
+    traj = pd.read_parquet(job / TRAJECTORY)
+    units = jf.read_units(job / TRAJECTORY)
     for col in ("t_s", "payload_x_m", "quad_vx_m_s", "thrust_N", "torque_x_Nm", "swing_rad", "clearance_m"):
-        assert col in traj.columns and units[col] == tk.unit_of(col)
+        assert col in traj.columns and units[col] == jf.unit_of(col)
 
 
 def test_summary_agrees_with_the_trajectory_file(sweep):
     """A quick job (18 flights) need not settle; its summary must describe the recorded flight."""
     d, _ = sweep
     job = d / "variant=classic"
-    s = tk.read_json(job / tk.SUMMARY)
-    traj = pd.read_parquet(job / tk.TRAJECTORY)
-    target = np.array(s["target"])
+    s = read_summary(job)
+    traj = pd.read_parquet(job / TRAJECTORY)
+    target = np.array(s.target)
     final = traj[["payload_x_m", "payload_y_m", "payload_z_m"]].to_numpy()[-1]
     assert traj["payload_err_norm_m"].iloc[0] > 70  # it started 76 m away
     assert np.linalg.norm(final - target) < 0.5 * traj["payload_err_norm_m"].iloc[0]  # and flew towards the target
-    assert s["min_clearance_m"] == pytest.approx(traj["clearance_m"].min(), abs=0.2)
-    if s["status"] == "reached":
-        assert s["settling_time_s"] is not None and np.linalg.norm(final - target) < 0.25
+    assert s.min_clearance_m == pytest.approx(traj["clearance_m"].min(), abs=0.2)
+    if s.status == "reached":
+        assert s.settling_time_s is not None and np.linalg.norm(final - target) < 0.25
     else:
-        assert s["settling_time_s"] is None
+        assert s.settling_time_s is None
 
 
 def test_recording_of_a_job(sweep):
     d, _ = sweep
     job = d / "variant=sapso"
-    ok, out = rec.verify_recording(job / tk.RECORDING)
+    ok, out = rec.verify_recording(job / RECORDING)
     assert ok, out
-    info = rec.read_recording(job / tk.RECORDING)
-    rows = len(pd.read_parquet(job / tk.TRAJECTORY))
+    info = rec.read_recording(job / RECORDING)
+    rows = len(pd.read_parquet(job / TRAJECTORY))
     ents = info["entities"]
     for e in ("/world/quadrotor", "/world/cable", "/world/payload", "/world/leader", "/flight/errors/payload"):
         assert ents[e]["rows"] == rows
-    assert ents["/optimiser/fitness/gbest"]["rows"] == tk.read_json(job / tk.SUMMARY)["iterations"]
+    assert ents["/optimiser/fitness/gbest"]["rows"] == read_summary(job).iterations
     assert info["blueprints"] == 1
 
 
@@ -135,7 +138,7 @@ def test_runs_table(sweep, tmp_path):
 def test_rerun_skips_complete_jobs(sweep):
     d, first = sweep
     before = {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in d.rglob("*.parquet")}
-    before.update({p: (p.stat().st_mtime_ns, p.read_bytes()) for p in d.rglob(tk.SUMMARY)})
+    before.update({p: (p.stat().st_mtime_ns, p.read_bytes()) for p in d.rglob(SUMMARY)})
     p = run(["-m", "variant=classic,tviw,sapso,de", *QUICK, f"hydra.sweep.dir={d}"], cwd=d.parent)
     assert p.returncode == 0, p.stderr[-2000:]
     assert (p.stdout + p.stderr).count("skip ") == 4
@@ -152,9 +155,9 @@ def test_same_config_same_parquet_basic_and_joblib(sweep, tmp_path):
              f"hydra.sweep.dir={j}"], cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
     for name in ("variant=classic", "variant=sapso"):
-        a, b = tk.read_json(d / name / tk.SUMMARY), tk.read_json(j / name / tk.SUMMARY)
-        assert a["config_hash"] == b["config_hash"] and a["J"] == b["J"] and a["gains"] == b["gains"]
-        for f in (tk.TRAJECTORY, tk.CONVERGENCE, tk.PARTICLES, tk.OBSTACLES):
+        a, b = read_summary(d / name), read_summary(j / name)
+        assert a.config_hash == b.config_hash and a.J == b.J and a.gains == b.gains
+        for f in (TRAJECTORY, CONVERGENCE, PARTICLES, OBSTACLES):
             pd.testing.assert_frame_equal(pd.read_parquet(d / name / f), pd.read_parquet(j / name / f),
                                           check_exact=True)
             assert (d / name / f).read_bytes() == (j / name / f).read_bytes(), f
@@ -171,9 +174,9 @@ def test_failing_job_is_recorded_and_the_sweep_goes_on(tmp_path):
     s = summaries(d)
     bad = s["layout.max_tries=50,layout.n_static=200"]
     good = s["layout.max_tries=50,layout.n_static=14"]
-    assert bad["complete"] is False and bad["status"] == "failed" and "could not place obstacle" in bad["error"]
-    assert set(J.SUMMARY_KEYS) <= set(bad) and bad["variant"] == "classic" and bad["config_hash"]
-    assert good["complete"] is True
+    assert bad.complete is False and bad.status == "failed" and "could not place obstacle" in bad.error
+    assert bad.version == 2 and bad.variant == "classic" and bad.config_hash
+    assert good.complete is True
     p = run([str(d)], cwd=tmp_path, module="pso_payload.runs")
     assert "could not place obstacle" in p.stdout and "1 complete, 1 failed" in p.stdout
 
@@ -181,15 +184,15 @@ def test_failing_job_is_recorded_and_the_sweep_goes_on(tmp_path):
 def test_single_run_from_any_cwd_and_an_invalid_value_writes_nothing(tmp_path):
     p = run([*QUICK, "job.record=false", "variant=de"], cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
-    (summary,) = list((tmp_path / "outputs").rglob(tk.SUMMARY))
-    assert tk.read_json(summary)["variant"] == "de" and tk.read_json(summary)["complete"] is True
+    (summary,) = list((tmp_path / "outputs").rglob(SUMMARY))
+    assert read_summary(summary.parent).variant == "de" and read_summary(summary.parent).complete is True
     p = run([*QUICK, "sim.dt=0.5", "hydra.run.dir=bad"], cwd=tmp_path)
     assert p.returncode == 2 and "sim.dt" in p.stderr
     assert not (tmp_path / "bad").exists()  # refused before Hydra made any directory
 
     s = J.run_job(C.compose([*QUICK, "sim.dt=0.5"]), tmp_path / "direct")  # run_job itself still refuses it
-    assert s["status"] == "failed" and "sim.dt" in s["error"] and s["complete"] is False
-    assert not (tmp_path / "direct" / tk.TRAJECTORY).exists()  # failed before any simulation
+    assert s.status == "failed" and "sim.dt" in s.error and s.complete is False
+    assert not (tmp_path / "direct" / TRAJECTORY).exists()  # failed before any simulation
 
 
 def test_killed_sweep_resumes_without_redoing_or_losing_anything(tmp_path):
@@ -198,35 +201,35 @@ def test_killed_sweep_resumes_without_redoing_or_losing_anything(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "pso_payload.run", *args], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     names = [f"pso.iterations=25,pso.particles=30,seed={i}" for i in range(3)]  # Hydra's override_dirname
-    first = d / names[0] / tk.MANIFEST  # the completion marker
+    first = d / names[0] / MANIFEST  # the completion marker
     deadline = time.monotonic() + 120
     while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(0.3)  # into the second job
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done = {name: s for name, s in summaries(d).items() if (d / name / tk.MANIFEST).exists()}
+    done = {name: s for name, s in summaries(d).items() if (d / name / MANIFEST).exists()}
     assert names[0] in done, "the first job did not finish before the kill"
     assert len(done) < 3, "the sweep finished before it could be interrupted; make the jobs longer"
     for job in d.iterdir():  # whatever exists under a final name is complete, never truncated
         for f in job.glob("*.parquet"):
             pd.read_parquet(f)
-        if (job / tk.RECORDING).exists():
-            assert rec.verify_recording(job / tk.RECORDING)[0]
+        if (job / RECORDING).exists():
+            assert rec.verify_recording(job / RECORDING)[0]
     table = run([str(d)], cwd=tmp_path, module="pso_payload.runs")
     assert "incomplete" in table.stdout  # the interrupted job is listed, not silently missing
-    kept = {name: (d / name / tk.SUMMARY).read_bytes() for name in done}
-    mtimes = {name: (d / name / tk.SUMMARY).stat().st_mtime_ns for name in done}
+    kept = {name: (d / name / SUMMARY).read_bytes() for name in done}
+    mtimes = {name: (d / name / SUMMARY).stat().st_mtime_ns for name in done}
 
     p = run(args, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
     after = summaries(d)
-    assert set(after) == set(names) and all(s["complete"] for s in after.values())
+    assert set(after) == set(names) and all(s.complete for s in after.values())
     for name in done:  # nothing finished is redone
-        assert (d / name / tk.SUMMARY).read_bytes() == kept[name]
-        assert (d / name / tk.SUMMARY).stat().st_mtime_ns == mtimes[name]
+        assert (d / name / SUMMARY).read_bytes() == kept[name]
+        assert (d / name / SUMMARY).stat().st_mtime_ns == mtimes[name]
     assert (p.stdout + p.stderr).count("skip ") == len(done)
-    assert not list(d.rglob(f"{tk.TMP_PREFIX}*"))
+    assert not list(d.rglob(f"{TMP_PREFIX}*"))
     for name in after:
         for f in FILES:
             assert (d / name / f).is_file()
@@ -238,18 +241,18 @@ def test_killed_sweep_resumes_without_redoing_or_losing_anything(tmp_path):
 def test_resume_needs_the_same_config_hash(tmp_path):
     cfg = C.compose([*QUICK, "job.record=false"])
     a = J.run_job(cfg, tmp_path)
-    assert a["complete"]
-    mtime = (tmp_path / tk.SUMMARY).stat().st_mtime_ns
-    assert J.run_job(cfg, tmp_path) == tk.read_json(tmp_path / tk.SUMMARY)  # skipped: the stored summary
-    assert (tmp_path / tk.SUMMARY).stat().st_mtime_ns == mtime
-    (tmp_path / tk.PARTICLES).unlink()  # an output went missing: redo
+    assert a.complete
+    mtime = (tmp_path / SUMMARY).stat().st_mtime_ns
+    assert J.run_job(cfg, tmp_path) == read_summary(tmp_path)  # skipped: the stored summary
+    assert (tmp_path / SUMMARY).stat().st_mtime_ns == mtime
+    (tmp_path / PARTICLES).unlink()  # an output went missing: redo
     b = J.run_job(cfg, tmp_path)
-    assert (tmp_path / tk.PARTICLES).exists() and b["J"] == a["J"]
+    assert (tmp_path / PARTICLES).exists() and b.J == a.J
     c = J.run_job(C.compose([*QUICK, "job.record=false", "seed=5"]), tmp_path)  # other config: redo
-    assert c["config_hash"] != a["config_hash"] and tk.read_json(tmp_path / tk.SUMMARY)["seed"] == 5
-    mtime = (tmp_path / tk.SUMMARY).stat().st_mtime_ns
+    assert c.config_hash != a.config_hash and read_summary(tmp_path).seed == 5
+    mtime = (tmp_path / SUMMARY).stat().st_mtime_ns
     J.run_job(C.compose([*QUICK, "job.record=false", "seed=5", "job.resume=false"]), tmp_path)
-    assert (tmp_path / tk.SUMMARY).stat().st_mtime_ns != mtime  # job.resume=false forces a rerun
+    assert (tmp_path / SUMMARY).stat().st_mtime_ns != mtime  # job.resume=false forces a rerun
 
 
 def test_progress_bar_over_iterations(tmp_path, monkeypatch):
@@ -268,7 +271,7 @@ def test_progress_bar_over_iterations(tmp_path, monkeypatch):
 
     monkeypatch.setattr(tqdm, "tqdm", EveryUpdate)
     cfg = C.compose(["experiment=quick", "job.record=false", "job.progress=true"])
-    assert J.run_job(cfg, tmp_path)["complete"]
+    assert J.run_job(cfg, tmp_path).complete
     text = err.getvalue()
     assert "classic seed=0 paper" in text and "/3 [" in text and "it/s" in text and "gbest=" in text
 
@@ -303,7 +306,7 @@ def test_ray_launcher_local_cluster(tmp_path):
              f"hydra.sweep.dir={d}"], cwd=tmp_path, env=env, timeout=300)
     assert p.returncode == 0, p.stderr[-3000:]
     s = summaries(d)
-    assert set(s) == {"variant=classic", "variant=tviw"} and all(v["complete"] for v in s.values())
+    assert set(s) == {"variant=classic", "variant=tviw"} and all(v.complete for v in s.values())
     assert "numba thread(s) (OMP_NUM_THREADS)" in (d / "variant=classic" / "pso_payload.log").read_text()
 
 
@@ -315,5 +318,5 @@ def test_submitit_local_launcher(tmp_path):
              f"hydra.sweep.dir={d}"], cwd=tmp_path, timeout=300)
     assert p.returncode == 0, p.stderr[-3000:]
     s = summaries(d)
-    assert set(s) == {"variant=classic", "variant=sapso"} and all(v["complete"] for v in s.values())
-    assert json.dumps(s["variant=classic"]["gains"])
+    assert set(s) == {"variant=classic", "variant=sapso"} and all(v.complete for v in s.values())
+    assert json.dumps(s["variant=classic"].gains)

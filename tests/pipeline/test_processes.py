@@ -20,9 +20,9 @@ import pytest
 
 from pso_payload.pipeline import config as C
 from pso_payload.pipeline import job as J
-from pso_payload.pipeline import locks, manifest
+from pso_payload.pipeline import locks
 from pso_payload.pipeline import runs as R
-from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline.jobdir import OUTPUTS, RECORDING, check_manifest, read_summary
 
 QUICK = ["experiment=quick", "job.progress=false"]
 
@@ -108,7 +108,7 @@ def test_killed_driver_leaves_no_process_and_no_job_that_looks_complete(tmp_path
         assert snapshot(d) == before  # nobody writes after the driver died
         table = R.runs_table([d]).set_index("job")
         for n in names[:2]:  # the interrupted jobs: recognised as incomplete everywhere, locks released
-            assert manifest.check(d / n, tk.OUTPUTS) != [] and locks.holder(d / n) is None
+            assert check_manifest(d / n, OUTPUTS) != [] and locks.holder(d / n) is None
             assert table.loc[n, "status"] == "incomplete" and table.loc[n, "complete"] == False  # noqa: E712
             assert J.completed_summary(d / n, "any", record=False) is None
     finally:
@@ -180,7 +180,7 @@ def test_ray_cluster_launcher_attaches_to_an_existing_cluster(tmp_path):
     try:
         b = tmp_path / "basic"  # the reference while the cluster starts: the same jobs, in this process
         for v in ("classic", "tviw"):
-            assert J.run_job(C.compose([*QUICK, f"variant={v}"]), b / f"variant={v}")["complete"]
+            assert J.run_job(C.compose([*QUICK, f"variant={v}"]), b / f"variant={v}").complete
         assert wait_port(port, 60), "the Ray head did not come up"
         d = tmp_path / "ray"
         args = ["-m", "variant=classic,tviw", *QUICK, "hydra/launcher=ray_cluster", f"hydra.sweep.dir={d}"]
@@ -189,10 +189,10 @@ def test_ray_cluster_launcher_attaches_to_an_existing_cluster(tmp_path):
         assert p.returncode == 0, p.stderr[-3000:]
         assert f"Connecting to existing Ray cluster at address: 127.0.0.1:{port}" in p.stdout + p.stderr
         for name in ("variant=classic", "variant=tviw"):
-            assert manifest.check(d / name, (*tk.OUTPUTS, tk.RECORDING)) == []
-            assert tk.read_json(d / name / tk.SUMMARY)["config_hash"] == tk.read_json(b / name / tk.SUMMARY)["config_hash"]
+            assert check_manifest(d / name, (*OUTPUTS, RECORDING)) == []
+            assert read_summary(d / name).config_hash == read_summary(b / name).config_hash
             assert "numba thread(s) (OMP_NUM_THREADS)" in (d / name / "pso_payload.log").read_text()  # 1 CPU a job
-            for f in tk.OUTPUTS:
+            for f in OUTPUTS:
                 assert (d / name / f).read_bytes() == (b / name / f).read_bytes(), (name, f)
     finally:
         # `ray stop` for this cluster only (`ray stop` ends every Ray process on the machine): SIGTERM to

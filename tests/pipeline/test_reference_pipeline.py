@@ -1,9 +1,7 @@
 """pipelines/reference.py: the best known J per layout counts only intact jobs with the default settings."""
 import importlib.util
-import json
 from pathlib import Path
 
-from pso_payload.pipeline import manifest
 from pso_payload.pipeline.config import compose, resolved_config
 from pso_payload.sim.settings import GAIN_NAMES
 
@@ -17,23 +15,20 @@ def _pipeline():
     return mod
 
 
-def _job(d: Path, J: float, overrides: list[str]) -> Path:
-    d.mkdir(parents=True)
+def _job(fake_job, d: Path, J: float, overrides: list[str]) -> Path:
     cfg = resolved_config(compose(overrides))
     s = {"layout": cfg["layout"]["name"], "variant": cfg["variant"]["name"], "seed": cfg["seed"], "J": J,
          "objective": J, "gains": {g: 0.5 for g in GAIN_NAMES}, "evaluations": 100, "status": "reached", "min_clearance_m": 0.6,
          "git_commit": "abc", "complete": True, "config": cfg}
-    (d / "summary.json").write_text(json.dumps(s))
-    manifest.write(d, ["summary.json"], None)
-    return d
+    return fake_job(d, s)
 
 
-def test_only_intact_default_setting_jobs_count(tmp_path):
+def test_only_intact_default_setting_jobs_count(tmp_path, fake_job):
     ref = _pipeline()
-    _job(tmp_path / "ref" / "a", 12.0, ["layout=paper", "variant=de", "pso.particles=100", "seed=0"])
-    _job(tmp_path / "also" / "b", 11.0, ["layout=paper", "variant=cmaes", "pso.iterations=40", "seed=3"])
-    _job(tmp_path / "also" / "c", 5.0, ["layout=paper", "variant=de", "planner.feedback=leader"])  # other settings
-    bad = _job(tmp_path / "also" / "d", 1.0, ["layout=paper", "variant=de"])
+    _job(fake_job, tmp_path / "ref" / "a", 12.0, ["layout=paper", "variant=de", "pso.particles=100", "seed=0"])
+    _job(fake_job, tmp_path / "also" / "b", 11.0, ["layout=paper", "variant=cmaes", "pso.iterations=40", "seed=3"])
+    _job(fake_job, tmp_path / "also" / "c", 5.0, ["layout=paper", "variant=de", "planner.feedback=leader"])  # other settings
+    bad = _job(fake_job, tmp_path / "also" / "d", 1.0, ["layout=paper", "variant=de"])
     (bad / "summary.json").write_text((bad / "summary.json").read_text().replace('"J": 1.0', '"J": 0.5'))  # tampered
     best, notes = ref.best_known([tmp_path / "ref"], ["paper"])
     assert best["paper"]["J"] == 12.0 and notes == []

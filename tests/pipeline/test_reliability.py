@@ -19,12 +19,14 @@ import pytest
 
 from pso_payload.pipeline import config as C
 from pso_payload.pipeline import job as J
-from pso_payload.pipeline import locks, manifest
+from pso_payload.pipeline import jobfiles as jf
+from pso_payload.pipeline import locks
 from pso_payload.pipeline import runs as R
-from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline.jobdir import (FAILURES, MANIFEST, OBSTACLES, OUTPUTS, PARTICLES, RECORDING, SUMMARY,
+                                         TMP_PREFIX, TRAJECTORY, check_manifest, file_entry, iter_jobs, read_manifest,
+                                         read_summary)
 
 QUICK = ["experiment=quick", "job.progress=false"]
-RECORDED = (tk.SUMMARY, *tk.OUTPUTS, tk.RECORDING)
 
 
 def run(args, cwd, timeout=300, module="pso_payload.run"):
@@ -37,7 +39,7 @@ def done_job(tmp_path_factory):
     """One complete quick job (in-process), copied by the tests that damage it."""
     d = tmp_path_factory.mktemp("job") / "job"
     s = J.run_job(C.compose([*QUICK, "job.record=false"]), d)
-    assert s["complete"], s["error"]
+    assert s.complete, s.error
     return d
 
 
@@ -57,40 +59,39 @@ def flip(path: Path, n: int = 3) -> None:
 
 
 def test_manifest_lists_every_output_with_size_and_hash(done_job):
-    m = manifest.read(done_job)
-    assert set(m["files"]) == {tk.SUMMARY, *tk.OUTPUTS} and m["config_hash"] == tk.read_json(
-        done_job / tk.SUMMARY)["config_hash"]
+    m = read_manifest(done_job)
+    assert set(m["files"]) == {SUMMARY, *OUTPUTS} and m["config_hash"] == read_summary(done_job).config_hash
     for name, entry in m["files"].items():
-        assert entry == manifest.file_entry(done_job / name)
-    assert manifest.check(done_job, tk.OUTPUTS) == []
-    assert manifest.check(done_job, (tk.RECORDING,)) == [f"{tk.RECORDING}: not in the manifest"]
+        assert entry == file_entry(done_job / name)
+    assert check_manifest(done_job, OUTPUTS) == []
+    assert check_manifest(done_job, (RECORDING,)) == [f"{RECORDING}: not in the manifest"]
 
 
 @pytest.mark.parametrize("damage", ["truncate", "flip", "summary_list", "no_manifest", "tampered_manifest"])
 def test_resume_redoes_a_damaged_job_and_restores_it(done_job, tmp_path, damage, caplog):
     d = copy(done_job, tmp_path / "job")
-    traj = d / tk.TRAJECTORY
-    original = {n: (d / n).read_bytes() for n in tk.OUTPUTS}
+    traj = d / TRAJECTORY
+    original = {n: (d / n).read_bytes() for n in OUTPUTS}
     if damage == "truncate":
         with open(traj, "r+b") as f:
             f.truncate(1000)
     elif damage == "flip":
         flip(traj)  # same size, different content: only the hash sees it
     elif damage == "summary_list":
-        (d / tk.SUMMARY).write_text("[1, 2]")
+        (d / SUMMARY).write_text("[1, 2]")
     elif damage == "no_manifest":
-        (d / tk.MANIFEST).unlink()  # killed between summary.json and manifest.json
+        (d / MANIFEST).unlink()  # killed between summary.json and manifest.json
     else:
-        m = tk.read_json(d / tk.MANIFEST)
+        m = read_manifest(d)
         m["files"]["../escape"] = {"size": 1, "sha256": "0"}
-        tk.write_json(d / tk.MANIFEST, m)
+        jf.write_json(d / MANIFEST, m)
     cfg = C.compose([*QUICK, "job.record=false"])
     assert J.completed_summary(d, C.config_hash(cfg), record=False) is None
     with caplog.at_level("INFO"):
         s = J.run_job(cfg, d)
-    assert s["complete"] is True and s["status"] != "failed"  # redone, not recorded as failed
+    assert s.complete is True and s.status != "failed"  # redone, not recorded as failed
     assert "skip " not in caplog.text
-    assert manifest.check(d, tk.OUTPUTS) == []
+    assert check_manifest(d, OUTPUTS) == []
     for n, data in original.items():  # the same config gives the same bytes
         assert (d / n).read_bytes() == data, n
 
@@ -99,19 +100,19 @@ def test_runs_table_names_every_damaged_job(done_job, tmp_path):
     root = tmp_path / "sweep"
     ok = copy(done_job, root / "ok")
     trunc = copy(done_job, root / "truncated")
-    with open(trunc / tk.TRAJECTORY, "r+b") as f:
+    with open(trunc / TRAJECTORY, "r+b") as f:
         f.truncate(1000)
-    flip(trunc / tk.PARTICLES)
-    (trunc / tk.OBSTACLES).unlink()
-    (copy(done_job, root / "listed") / tk.SUMMARY).write_text("[1, 2]")
-    (copy(done_job, root / "killed") / tk.MANIFEST).unlink()
+    flip(trunc / PARTICLES)
+    (trunc / OBSTACLES).unlink()
+    (copy(done_job, root / "listed") / SUMMARY).write_text("[1, 2]")
+    (copy(done_job, root / "killed") / MANIFEST).unlink()
     df = R.runs_table([root]).set_index("job")
-    assert df.loc["ok", "complete"] == True and df.loc["ok", "status"] == tk.read_json(ok / tk.SUMMARY)["status"]  # noqa: E712
+    assert df.loc["ok", "complete"] == True and df.loc["ok", "status"] == read_summary(ok).status  # noqa: E712
     bad = df.loc["truncated"]
-    assert bad.status == "corrupt" and bad.complete == False  # noqa: E712
+    assert bad.status == "damaged" and bad.complete == False  # noqa: E712
     for text in ("trajectory.parquet: 1000 bytes", "particles.parquet: SHA-256 differs", "obstacles.parquet: missing"):
         assert text in bad.error, bad.error
-    assert df.loc["listed", "status"] == "unreadable" and "not a JSON object" in df.loc["listed", "error"]
+    assert df.loc["listed", "status"] == "damaged" and "not a JSON object" in df.loc["listed", "error"]
     assert df.loc["killed", "status"] == "incomplete" and "manifest.json: missing" in df.loc["killed", "error"]
     assert R.main([str(root), "--out", str(tmp_path / "runs.parquet")]) == 0  # the CLI does not crash either
 
@@ -144,19 +145,19 @@ def test_a_job_held_by_a_live_process_is_skipped_and_its_temp_files_kept(tmp_pat
     d.mkdir()
     cfg = C.compose([*QUICK, "job.record=false"])
     with holder(d) as p:
-        tmp = d / f"{tk.TMP_PREFIX}{tk.TRAJECTORY}-{p.pid}"  # the holder's in-flight file
+        tmp = d / f"{TMP_PREFIX}{TRAJECTORY}-{p.pid}"  # the holder's in-flight file
         tmp.write_bytes(b"PAR1 in flight")
-        assert locks.holder(d) == f"pid {p.pid} on host {__import__('socket').gethostname()}"
+        assert locks.holder(d) == f"pid {p.pid} on host {__import__('socket').gethostname()}"  # no config named
         with caplog.at_level("INFO"):
             s = J.run_job(cfg, d)
-        assert s["status"] == "locked" and not s["complete"] and f"pid {p.pid}" in s["error"]
+        assert s.status == "locked" and not s.complete and f"pid {p.pid}" in s.error
         assert f"skip {d}: locked by pid {p.pid}" in caplog.text
-        assert tmp.exists() and not (d / tk.SUMMARY).exists()  # nothing touched
+        assert tmp.exists() and not (d / SUMMARY).exists()  # nothing touched
         runs = R.runs_table([tmp_path]).set_index("job")
         assert runs.loc["job", "status"] == "running" and f"pid {p.pid}" in runs.loc["job", "error"]
     assert locks.holder(d) is None  # the lock died with its process
     s = J.run_job(cfg, d)
-    assert s["complete"] and not tmp.exists()  # now the writer is gone: its temp file is removed
+    assert s.complete and not tmp.exists()  # now the writer is gone: its temp file is removed
 
 
 def test_two_sweeps_in_one_directory_compute_every_job_once(tmp_path):
@@ -173,8 +174,8 @@ def test_two_sweeps_in_one_directory_compute_every_job_once(tmp_path):
     assert both.count("] - done: ") == 3  # every job computed exactly once
     assert all("] - done: " in out for out in outs), "the sweeps did not overlap; make the jobs longer"
     for seed in range(3):
-        assert manifest.check(d / f"pso.iterations=12,pso.particles=20,seed={seed}", tk.OUTPUTS) == []
-    assert not list(d.rglob(f"{tk.TMP_PREFIX}*"))
+        assert check_manifest(d / f"pso.iterations=12,pso.particles=20,seed={seed}", OUTPUTS) == []
+    assert not list(d.rglob(f"{TMP_PREFIX}*"))
 
 
 # --------------------------------------------------------------------------- full disk, unwritable directory
@@ -258,7 +259,7 @@ def test_recording_on_a_full_disk_fails_at_once(tmp_path):
     traj = simulate(sc, np.asarray(res.best_position)[None], setup=spec.setup(), record=[0]).trajectories[0]
     with tmpfs(tmp_path / "disk") as disk:
         fill(disk)
-        _fails_at_once_with_enospc(lambda: recording.write_recording(disk / tk.RECORDING, sc, traj, res),
+        _fails_at_once_with_enospc(lambda: recording.write_recording(disk / RECORDING, sc, traj, res),
                                    "the recording")
         assert sorted(p.name for p in disk.iterdir()) == ["filler"]  # no temp file left
 
@@ -274,19 +275,18 @@ def test_sweep_goes_on_past_a_full_and_a_read_only_job_directory(tmp_path):
         assert p.returncode == 1, out[-3000:]  # the sweep went on, then names the two failed jobs
         assert "2 of 3 job(s) failed" in p.stderr and "seed=0" in p.stderr and "seed=1" in p.stderr
         assert "Unable to configure handler" not in out and "cannot write the job log" in out
-        s0 = tk.read_json(full / tk.SUMMARY)  # written after the failed file was cleaned away
-        assert s0["status"] == "failed" and "No space left on device" in s0["error"] and s0["wall_time_s"] < 30
-        assert not (full / tk.MANIFEST).exists() and not list(full.glob(f"{tk.TMP_PREFIX}*"))
+        s0 = read_summary(full)  # written after the failed file was cleaned away
+        assert s0.status == "failed" and "No space left on device" in s0.error and s0.wall_time_s < 30
+        assert not (full / MANIFEST).exists() and not list(full.glob(f"{TMP_PREFIX}*"))
         table = R.runs_table([d]).set_index("job")
         assert table.loc["seed=0", "status"] == "failed"
-    assert manifest.check(d / "seed=2", (*tk.OUTPUTS, tk.RECORDING)) == []  # the sweep went on
-    (rec,) = [json.loads(ln) for ln in (d / tk.FAILURES).read_text().splitlines()]
+    assert check_manifest(d / "seed=2", (*OUTPUTS, RECORDING)) == []  # the sweep went on
+    (rec,) = [json.loads(ln) for ln in (d / FAILURES).read_text().splitlines()]
     assert rec["job"] == "seed=1" and rec["seed"] == 1 and "Read-only file system" in rec["error"]
     table = R.runs_table([d]).set_index("job")
     assert table.loc["seed=1", "status"] == "failed" and "Read-only" in table.loc["seed=1", "error"]
     assert table.loc["seed=2", "complete"] == True  # noqa: E712
-    from pso_payload.report.inputs import discover
-
-    nu = {(r["kind"], r["seed"]): r["reason"] for r in discover([d]).not_used}
-    assert "Read-only file system" in nu[("failed", 1)]  # the report lists it too
+    found = {rec.name: rec for rec in iter_jobs([d])}  # what every reader (the report too) sees
+    assert found["seed=1"].state == "failed" and "Read-only file system" in found["seed=1"].reason
+    assert found["seed=1"].summary.seed == 1
     assert elapsed < 200

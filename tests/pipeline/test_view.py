@@ -22,7 +22,7 @@ import pytest
 
 from pso_payload.pipeline import config as C
 from pso_payload.pipeline import job as J
-from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline.jobdir import RECORDING, read_summary
 from pso_payload.pipeline import view as V
 
 READ = "/rerun.sdk_comms.v1alpha1.MessageProxyService/ReadMessages"  # what the web viewer calls (gRPC-web)
@@ -34,7 +34,7 @@ def jobs(tmp_path_factory):
     root = tmp_path_factory.mktemp("view")
     for seed in (0, 1):
         s = J.run_job(C.compose(["experiment=quick", "job.progress=false", f"seed={seed}"]), root / f"seed={seed}")
-        assert s["complete"], s["error"]
+        assert s.complete, s.error
     return root
 
 
@@ -118,7 +118,7 @@ def stop(proc: subprocess.Popen, sig=signal.SIGINT) -> tuple[int, str]:
 
 
 def test_find_recordings(jobs, tmp_path):
-    both = [jobs / "seed=0" / tk.RECORDING, jobs / "seed=1" / tk.RECORDING]
+    both = [jobs / "seed=0" / RECORDING, jobs / "seed=1" / RECORDING]
     assert V.find_recordings([jobs]) == [p.resolve() for p in both]
     assert V.find_recordings([jobs / "seed=1"]) == [both[1].resolve()]
     assert V.find_recordings([both[0], jobs]) == [p.resolve() for p in both]  # no duplicates
@@ -126,7 +126,6 @@ def test_find_recordings(jobs, tmp_path):
         V.find_recordings([tmp_path / "nope"])
     with pytest.raises(V.ViewError, match="job.record=false"):
         V.find_recordings([tmp_path])
-    assert V.RECORDING == tk.RECORDING
 
 
 def test_url_and_command_bind_to_localhost():
@@ -152,7 +151,7 @@ def test_serves_the_page_and_the_recordings_then_stops_on_ctrl_c(jobs):
         assert loopback_only(s["web"]) and loopback_only(s["grpc"])
         data = read_stream(s["grpc"])
         for seed in (0, 1):  # both recordings (recording id = config hash), their entities and blueprint tabs
-            chash = tk.read_json(jobs / f"seed={seed}" / tk.SUMMARY)["config_hash"]
+            chash = read_summary(jobs / f"seed={seed}").config_hash
             assert chash.encode() in data, seed
         for text in (b"world/quadrotor", b"world/cable", b"optimiser/fitness", b"Flight", b"Optimiser"):
             assert text in data, text

@@ -1,6 +1,8 @@
 """Held-out evaluation stage: ``python -m pso_payload.evaluate SWEEP_DIR ... [--scenarios M] [--record]``.
 
-For every complete job under the given directories: rebuild its configuration (``.hydra/config.yaml``),
+For every complete job under the given directories (jobdir.iter_jobs; checked again under the job's lock:
+its manifest seals ``.hydra/config.yaml``, and that config must have the summary's config hash): rebuild
+its configuration (``.hydra/config.yaml``),
 draw the M held-out scenarios of its layout family (sim/scenarios.py: seeds HELD_OUT_BASE + m,
 never used for training; distribution ``family`` with the job's noise settings, or as given) and fly
 its best gains on all of them in one parallel kernel call, next to the references: the hand-set
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import math
 import sys
 import time
@@ -26,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .manifest import complete_jobs
+from . import jobfiles as jf
+from .jobdir import DAMAGED, HYDRA_CONFIG, JobSummary, iter_jobs, read_job
 from .locks import JobLock, LockHeld
-from . import tracking as tk
 
 EVALUATION = "evaluation.parquet"
 EVALUATION_SUMMARY = "evaluation.json"
@@ -70,31 +73,34 @@ def statistics(J, status, clearance=None) -> dict:
     return out
 
 
-def job_spec(job: Path):
-    """The job's validated JobSpec, from its resolved Hydra config."""
+def job_spec(job: Path, summary: JobSummary):
+    """The job's validated JobSpec, from its resolved Hydra config, which must have the summary's config hash."""
     from omegaconf import OmegaConf
 
-    from .config import build
+    from .config import build, config_hash
 
-    cfg = job / ".hydra" / "config.yaml"
-    if not cfg.is_file():
-        raise FileNotFoundError(f"{job}: no .hydra/config.yaml (the evaluation needs the job's resolved config)")
-    return build(OmegaConf.load(cfg))
+    path = job / HYDRA_CONFIG
+    if not path.is_file():
+        raise FileNotFoundError(f"{job}: no {HYDRA_CONFIG} (the evaluation needs the job's resolved config)")
+    cfg = OmegaConf.load(path)
+    if (h := config_hash(cfg)) != summary.config_hash:
+        raise ValueError(f"{job}: {HYDRA_CONFIG} has config hash {h}, the job ran {summary.config_hash} (altered)")
+    return build(cfg)
 
 
-def is_current(job: Path, summary: dict, m: int, distribution: str, record: bool) -> dict | None:
+def is_current(job: Path, summary: JobSummary, m: int, distribution: str, record: bool) -> dict | None:
     """The job's evaluation.json if it matches the job and the request (module docstring), else None."""
     path = job / EVALUATION_SUMMARY
     if not path.is_file() or not (job / EVALUATION).is_file() or (record and not (job / HELDOUT_RECORDING).is_file()):
         return None
     try:
-        old = tk.read_json(path)
+        old = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(old, dict):
         return None
-    same = (old.get("config_hash") is not None and old.get("config_hash") == summary.get("config_hash")
-            and old.get("tuned_gains") == summary.get("gains") and old.get("held_out") == m
+    same = (old.get("config_hash") is not None and old.get("config_hash") == summary.config_hash
+            and old.get("tuned_gains") == summary.gains and old.get("held_out") == m
             and old.get("distribution") == distribution and (old.get("recorded") is True or not record))
     if not same or old.get("evaluation_sha256") != hashlib.sha256((job / EVALUATION).read_bytes()).hexdigest():
         return None
@@ -106,7 +112,8 @@ def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", 
     """Fly the job's best gains and the references on its M held-out scenarios; write the job's evaluation files.
 
     Skipped (returns the stored evaluation with ``skipped: True``) when :func:`is_current`, unless ``force``.
-    The job directory is locked meanwhile (locks.py): :class:`LockHeld` if a job or another evaluation holds it."""
+    The job directory is locked meanwhile (locks.py): :class:`LockHeld` if a job or another evaluation holds it;
+    ValueError if the job is not complete (jobdir.read_job) once locked."""
     with JobLock(job).acquire():  # LockHeld: a job or another evaluation runs in this directory now
         return _evaluate_locked(job, m, distribution, record, force)
 
@@ -119,9 +126,12 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     from ..sim.settings import GAIN_NAMES, STATUS
 
     t0 = time.perf_counter()
-    spec = job_spec(job)
-    summary = tk.read_json(job / tk.SUMMARY)
-    gains = np.array([summary["gains"][g] for g in GAIN_NAMES], dtype=np.float64)
+    rec = read_job(job)
+    if not rec.complete:
+        raise ValueError(f"{job}: {rec.state}: {rec.reason}")
+    summary = rec.summary
+    spec = job_spec(job, summary)
+    gains = np.array([summary.gains[g] for g in GAIN_NAMES], dtype=np.float64)
     cfg = dataclasses.replace(spec.scenario_config, distribution=distribution)
     m = int(m or cfg.held_out)
     if not force and (old := is_current(job, summary, m, distribution, record)) is not None:
@@ -137,14 +147,15 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
                        ("final_error", "_m"), ("t_end", "_s")):
         cols[name + unit] = np.asarray(getattr(res, name), dtype=np.float64).reshape(-1)
     cols["status"] = status.reshape(-1).astype(object)
-    table = tk.table(cols, {"job": str(job.name), "distribution": distribution}, units=True)
-    tk.write_table(job / EVALUATION, table)
+    table = jf.table(cols, {"job": str(job.name), "distribution": distribution}, units=True)
+    jf.write_table(job / EVALUATION, table)
     digest = hashlib.sha256((job / EVALUATION).read_bytes()).hexdigest()
-    out = {"job": str(job), "variant": summary.get("variant"), "seed": summary.get("seed"),
-           "layout": summary.get("layout"), "train_scenarios": summary.get("train_scenarios", 1),
+    out = {"job": str(job), "variant": summary.variant, "seed": summary.seed,
+           "layout": summary.layout, "train_scenarios": summary.train_scenarios or 1,
            "scenario": dataclasses.asdict(spec.scenario_config), "distribution": distribution, "held_out": m,
-           "held_out_seeds": [int(seeds[0]), int(seeds[-1])], "train_J": summary.get("objective", summary.get("J")),
-           "config_hash": summary.get("config_hash"), "tuned_gains": summary.get("gains"),
+           "held_out_seeds": [int(seeds[0]), int(seeds[-1])],
+           "train_J": summary.objective if summary.objective is not None else summary.J,
+           "config_hash": summary.config_hash, "tuned_gains": summary.gains,
            "evaluation_sha256": digest}
     for i, w in enumerate(who):
         out[w] = statistics(res.J[:, i], status[:, i], res.min_clearance[:, i])
@@ -157,7 +168,7 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
         (job / HELDOUT_RECORDING).unlink(missing_ok=True)  # an older one would not show these flights
     out["recorded"] = bool(record)
     out["wall_time_s"] = time.perf_counter() - t0
-    tk.write_json(job / EVALUATION_SUMMARY, out)
+    jf.write_json(job / EVALUATION_SUMMARY, out)
     return out
 
 
@@ -175,14 +186,18 @@ def main(argv=None) -> int:
         print(f"pso_payload.evaluate: --scenarios must be in [1, 10000], got {a.scenarios}", file=sys.stderr)
         return 2
     try:
-        jobs = complete_jobs(a.dirs)
+        found = list(iter_jobs(a.dirs))
     except FileNotFoundError as exc:
         print(f"pso_payload.evaluate: {exc}", file=sys.stderr)
         return 2
+    jobs = [rec.dir for rec in found if rec.complete]
+    damaged = [rec for rec in found if rec.state == DAMAGED]
+    for rec in damaged:
+        print(f"evaluate {rec.dir}: not evaluated: damaged: {rec.reason}", file=sys.stderr)
     if not jobs:
         print(f"pso_payload.evaluate: no complete job under {', '.join(a.dirs)}", file=sys.stderr)
         return 1
-    failed = skipped = busy = 0
+    failed, skipped, busy = len(damaged), 0, 0
     for job in jobs:
         try:
             out = evaluate_job(job, a.scenarios, a.distribution, a.record, a.force)
@@ -203,9 +218,9 @@ def main(argv=None) -> int:
         print(f"evaluate {job}: {out['held_out']} held-out scenarios, median J {t['J_median']:.1f}, collision "
               f"probability {t['collision_probability']:.2f} [{lo:.2f}, {hi:.2f}], success {t['success_rate']:.2f} "
               f"({out['wall_time_s']:.1f} s)")
-    print(f"{len(jobs) - failed - skipped - busy} of {len(jobs)} job(s) evaluated"
+    print(f"{len(jobs) + len(damaged) - failed - skipped - busy} of {len(jobs) + len(damaged)} job(s) evaluated"
           + (f", {skipped} skipped" if skipped else "") + (f", {busy} held by another process" if busy else "")
-          + (f", {failed} failed" if failed else ""))
+          + (f", {failed} failed or damaged" if failed else ""))
     return 1 if failed or busy else 0
 
 

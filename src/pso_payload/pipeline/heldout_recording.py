@@ -14,7 +14,7 @@ import numpy as np
 
 from ..sim.obstacles import CYLINDER
 from .recording import write_stream
-from .tracking import atomic_path
+from .jobfiles import atomic_path
 
 STATUS_COLOURS = {"reached": (40, 180, 60), "timeout": (240, 160, 20)}
 FAILED_COLOUR = (220, 40, 40)

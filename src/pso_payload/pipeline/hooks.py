@@ -25,9 +25,8 @@ from typing import Any
 from hydra.experimental.callback import Callback
 
 from . import lifetime
-from .tracking import atomic_path
-
-HYDRA_SUBDIR = ".hydra"
+from .jobdir import HYDRA_DIR
+from .jobfiles import atomic_path
 
 
 class JobFileHandler(logging.FileHandler):
@@ -65,7 +64,7 @@ def save_hydra_files(out_dir: str | os.PathLike, task_cfg: Any) -> None:
     from omegaconf import OmegaConf
 
     hydra_cfg = HydraConfig.instance().cfg  # {"hydra": ...}
-    d = Path(out_dir) / HYDRA_SUBDIR
+    d = Path(out_dir) / HYDRA_DIR
     d.mkdir(parents=True, exist_ok=True)
     for name, node in (("config.yaml", task_cfg), ("hydra.yaml", hydra_cfg),
                        ("overrides.yaml", hydra_cfg.hydra.overrides.task)):

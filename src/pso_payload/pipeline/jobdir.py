@@ -121,7 +121,7 @@ class JobSummary:
     train_status: list[str] | None = None
     train_seeds: list[int] | None = None
     extra: dict[str, Any] = field(default_factory=dict)  # keys this version does not know (kept, written back)
-    version: int = SUMMARY_VERSION
+    version: int = SUMMARY_VERSION  # the version it was read from (to_dict always writes SUMMARY_VERSION)
 
     @classmethod
     def from_dict(cls, d: Any) -> "JobSummary":
@@ -139,7 +139,8 @@ class JobSummary:
             if d.get("complete") is True and d.get("collision_margin_m") is None:
                 d["collision_margin_m"] = 0.0  # written before sim.collision_margin existed: flown without one
         known = {f.name for f in dataclasses.fields(cls)} - {"extra", "version"}
-        s = cls(**{k: v for k, v in d.items() if k in known}, extra={k: v for k, v in d.items() if k not in known})
+        s = cls(**{k: v for k, v in d.items() if k in known}, extra={k: v for k, v in d.items() if k not in known},
+                version=version)
         if not isinstance(s.complete, bool):
             raise ValueError(f"{SUMMARY}: 'complete' is {s.complete!r}, not true or false")
         if s.complete and not (isinstance(s.gains, dict) and all(_is_number(v) for v in s.gains.values())):
@@ -199,14 +200,16 @@ def read_manifest(job_dir: str | os.PathLike) -> dict:
 def check_manifest(job_dir: str | os.PathLike, required: Iterable[str] = ()) -> list[str]:
     """Every problem with the files of ``job_dir`` against its manifest (empty list = intact).
 
-    ``required``: names that must be listed (``summary.json`` always, ``.hydra/config.yaml`` from version 2 on)."""
+    ``required``: names that must be listed (``summary.json`` always; from manifest version 2 on also
+    ``.hydra/config.yaml`` when the job has one: every job run through Hydra)."""
     job_dir = Path(job_dir)
     try:
         m = read_manifest(job_dir)
     except ValueError as exc:
         return [str(exc)]
     files = m["files"]
-    needed = [SUMMARY, *required] + ([HYDRA_CONFIG] if m.get("version", 1) >= 2 else [])
+    sealed_config = m.get("version", 1) >= 2 and (job_dir / HYDRA_CONFIG).is_file()
+    needed = [SUMMARY, *required] + ([HYDRA_CONFIG] if sealed_config else [])
     problems = [f"{name}: not in the manifest" for name in dict.fromkeys(needed) if name not in files]
     for name, entry in sorted(files.items()):
         p = PurePosixPath(name)
@@ -283,8 +286,10 @@ class JobRecord:
         return self.state == COMPLETE
 
 
-def read_job(job_dir: str | os.PathLike, root: str | os.PathLike | None = None) -> JobRecord:
-    """The :class:`JobRecord` of one job directory (``root``: what :attr:`JobRecord.name` is relative to)."""
+def read_job(job_dir: str | os.PathLike, root: str | os.PathLike | None = None,
+             required: Iterable[str] = OUTPUTS) -> JobRecord:
+    """The :class:`JobRecord` of one job directory (``root``: what :attr:`JobRecord.name` is relative to;
+    ``required``: the outputs a complete job must have sealed in its manifest, :func:`outputs`)."""
     d = Path(job_dir).resolve()
     root = Path(root).resolve() if root is not None else d
     who = holder(d)
@@ -303,7 +308,7 @@ def read_job(job_dir: str | os.PathLike, root: str | os.PathLike | None = None) 
         return JobRecord(d, root, DAMAGED, f"{SUMMARY}: {exc}" if isinstance(exc, OSError) else str(exc), None, who)
     if not s.complete:
         return JobRecord(d, root, FAILED, s.error or f"status {s.status}, complete = false", s, who)
-    problems = check_manifest(d, OUTPUTS)
+    problems = check_manifest(d, required)
     if not (d / MANIFEST).exists():
         return JobRecord(d, root, INCOMPLETE, "; ".join(problems), s, who)
     if not problems and (why := contradiction(d, s)):
@@ -359,7 +364,22 @@ def _recorded(job_dir: Path, name: str) -> dict | None:
     return found
 
 
-def recorded_busy(job_dir: str | os.PathLike) -> dict | None:
-    """The last busy_jobs.jsonl record of ``job_dir`` (keys ``job``, ``job_dir``, ``config_hash``, ``holder``,
-    ``time`` [s since the epoch]), else None."""
-    return _recorded(Path(job_dir), BUSY)
+@dataclass(frozen=True)
+class BusyRecord:
+    """A line of the sweep's busy_jobs.jsonl: the job in ``job_dir`` (``job``: its name) was not run at ``time``
+    [s since the epoch] because ``holder`` held its directory for another config; ``config_hash``: the job's."""
+
+    job: str
+    job_dir: str
+    config_hash: str | None
+    holder: str
+    time: float
+
+
+def recorded_busy(job_dir: str | os.PathLike) -> BusyRecord | None:
+    """The last busy_jobs.jsonl record of ``job_dir``, else None."""
+    rec = _recorded(Path(job_dir), BUSY)
+    try:
+        return BusyRecord(**rec) if rec is not None else None
+    except TypeError:  # not a record this code wrote
+        return None

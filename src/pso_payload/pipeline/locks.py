@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import re
 import socket
 import time
 from pathlib import Path
@@ -24,7 +25,13 @@ LOCK = ".lock"
 
 
 class LockHeld(RuntimeError):
-    """Another live process holds the job directory's lock."""
+    """Another live process holds the job directory's lock; ``holder``: who ("pid N on host H, config X"),
+    ``config_hash``: the config that process works on (None when it did not say)."""
+
+    def __init__(self, message: str, holder: str, config_hash: str | None):
+        super().__init__(message)
+        self.holder = holder
+        self.config_hash = config_hash
 
 
 def _holder(path: Path) -> str:
@@ -35,11 +42,21 @@ def _holder(path: Path) -> str:
     return text or "another process"
 
 
-class JobLock:
-    """Exclusive lock on a job directory (``with JobLock(d).acquire(): ...``)."""
+def holder_config(text: str) -> str | None:
+    """The config hash in a holder text ("pid N on host H, config X"), else None."""
+    m = re.search(r", config ([0-9a-f]+)$", text)
+    return m.group(1) if m else None
 
-    def __init__(self, directory: str | os.PathLike):
+
+class JobLock:
+    """Exclusive lock on a job directory (``with JobLock(d, config_hash).acquire(): ...``).
+
+    ``config_hash``: the config the holder works on, written into the lock file for the others (a job that
+    finds the lock held by another config reports itself busy, not run: job.py)."""
+
+    def __init__(self, directory: str | os.PathLike, config_hash: str | None = None):
         self.path = Path(directory) / LOCK
+        self.config_hash = config_hash
         self.fd: int | None = None
 
     @property
@@ -60,11 +77,13 @@ class JobLock:
             except BlockingIOError:
                 if time.monotonic() >= deadline:
                     os.close(fd)
-                    raise LockHeld(f"locked by {_holder(self.path)} (a job runs there now)") from None
+                    who = _holder(self.path)
+                    raise LockHeld(f"locked by {who} (a job runs there now)", who, holder_config(who)) from None
                 time.sleep(0.05)
         try:  # who holds it, for the messages of others (informational only)
             os.ftruncate(fd, 0)
-            os.pwrite(fd, f"pid {os.getpid()} on host {socket.gethostname()}\n".encode(), 0)
+            note = f", config {self.config_hash}" if self.config_hash else ""
+            os.pwrite(fd, f"pid {os.getpid()} on host {socket.gethostname()}{note}\n".encode(), 0)
         except OSError:
             pass
         self.fd = fd
@@ -85,7 +104,7 @@ class JobLock:
 
 
 def holder(directory: str | os.PathLike) -> str | None:
-    """Who holds the lock of ``directory`` now ("pid N on host H"), or None if nobody does.
+    """Who holds the lock of ``directory`` now ("pid N on host H[, config X]"), or None if nobody does.
 
     Probes with a shared non-blocking lock held for microseconds (read-only access suffices);
     JobLock.acquire retries, so a probe never makes a starting job skip.

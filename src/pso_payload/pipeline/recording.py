@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..sim.obstacles import CYLINDER
-from .tracking import atomic_path
+from .jobfiles import atomic_path
 
 FLUSH_TIMEOUT_S = 120.0  # encoding in memory takes well under a second per job; this only guards a stall
 

@@ -10,7 +10,7 @@ Before Hydra starts anything (so before any directory exists), :func:`plan` chec
 expands the sweep the way Hydra's basic sweeper does, composes every job and builds its
 validated spec (``config.build``); every problem is printed on stderr and the command exits 2.
 After Hydra returns, the main process prints the summary of the run or sweep from the jobs'
-``summary.json`` files (``pipeline/summary.py``) and exits 1 when a job failed.
+job directories (``pipeline/console.py``) and exits 1 when a job failed or was not run.
 
 The job itself (``pipeline/job.py``, with numba kernels, pandas and rerun) is imported only when
 a job runs: ``--help``, ``--cfg`` and config errors do not pay for it.
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import hydra
 
-from . import summary as sm
+from . import console as sm
 from .config import CONF_DIR, ConfigError, build, check_overrides
 
 CONFIG_NAME = "config"

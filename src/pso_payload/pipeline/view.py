@@ -30,7 +30,8 @@ import urllib.request
 from pathlib import Path
 from urllib.parse import quote
 
-RECORDING = "recording.rrd"  # = tracking.RECORDING (checked by a test)
+from .jobdir import RECORDING, iter_jobs
+
 WEB_PORT = 9090  # rerun's defaults
 GRPC_PORT = 9876
 HOST = "127.0.0.1"
@@ -41,20 +42,20 @@ class ViewError(RuntimeError):
 
 
 def find_recordings(paths) -> list[Path]:
-    """Every recording under ``paths`` (job or sweep directories, or .rrd files), sorted, no duplicates."""
+    """Every recording of a complete job under ``paths`` (job or sweep directories: jobdir.iter_jobs), and the
+    given .rrd files; sorted per directory, no duplicates."""
     found: list[Path] = []
     for p in map(Path, paths):
         if p.is_file() and p.suffix == ".rrd":
             found.append(p.resolve())
         elif p.is_dir():
-            found += sorted(r.resolve() for r in p.rglob(RECORDING)
-                            if not any(part.startswith(".tmp-") for part in r.parts))
+            found += [rec.dir / RECORDING for rec in iter_jobs([p]) if rec.complete and (rec.dir / RECORDING).is_file()]
         else:
             raise ViewError(f"no such job or sweep directory or .rrd file: {p}")
     found = list(dict.fromkeys(found))
     if not found:
-        raise ViewError(f"no {RECORDING} under {', '.join(map(str, paths))} (jobs run with job.record=false "
-                        "have none)")
+        raise ViewError(f"no {RECORDING} of a complete job under {', '.join(map(str, paths))} (jobs run with "
+                        "job.record=false have none; `python -m pso_payload.runs` names incomplete and damaged jobs)")
     return found
 
 

@@ -1,7 +1,8 @@
-"""What ``python -m pso_payload.run`` says at the end: one line per job, the failures, the next commands.
+"""What ``python -m pso_payload.run`` says on the console at the end: one line per job, the failures, the next commands.
 
-Read from the jobs' own ``summary.json`` files, so it is the same with every launcher (basic,
-joblib, Ray, submitit): the main process prints it after Hydra returns (see ``pipeline/run.py``).
+Read from the job directories (jobdir.read_job / iter_jobs: the same rule as every reader), so it
+is the same with every launcher (basic, joblib, Ray, submitit): the main process prints it after
+Hydra returns (see ``pipeline/run.py``).
 Hydra tells where the run or sweep went through :class:`RecordDirectory`, a Hydra callback
 (``hydra.callbacks.summary`` in ``conf/config.yaml``) that only records the directory.
 
@@ -13,18 +14,14 @@ pandas, numba or rerun): the CLI imports it before any job runs.
 
 from __future__ import annotations
 
-import json
 import math
-import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
 from hydra.experimental.callback import Callback
 
-SUMMARY = "summary.json"  # = tracking.SUMMARY (tracking imports pyarrow; checked by a test)
-RECORDING = "recording.rrd"  # = tracking.RECORDING
-MANIFEST = "manifest.json"  # = tracking.MANIFEST: written last, the completion marker
-FAILURES = "failed_jobs.jsonl"  # = tracking.FAILURES: jobs whose directory could not take their summary
+from .jobdir import COMPLETE, INCOMPLETE, RECORDING, SUMMARY, JobRecord, JobSummary, iter_jobs, read_job, recorded_busy
 
 # What each status of summary.json means (the flight statuses are sim.settings.STATUS).
 STATUS_MEANING = {
@@ -38,10 +35,14 @@ STATUS_MEANING = {
     "pruned": "stopped early by the optimiser's bound (J is a lower bound); never a recorded flight",
     "failed": "the job raised an error (see its error); no flight was recorded",
     "incomplete": "no summary.json or no manifest.json: the job was killed or is still running",
+    "damaged": "a file does not match the job's manifest, or summary.json is unreadable or contradicts the job's "
+               "convergence.parquet (the error names it); resume redoes it",
     "running": "another live process holds the job's lock and runs it (e.g. a second sweep in the same directory); "
                "rerun the command after it ends to pick up what it did not finish",
+    "busy": "busy, not run: another live process holds the job's directory for a different config; its files are "
+            "not this job's result; rerun the command after that process ends",
 }
-FAILED = ("failed", "incomplete")
+FAILED = ("failed", "incomplete", "damaged", "busy")  # the command exits 1 when a job ends in one of these
 
 
 def num(x: Any, spec: str = ".4g") -> str:
@@ -90,71 +91,48 @@ def forget() -> None:
     _STARTED.clear()
 
 
-# --------------------------------------------------------------------------- the jobs' summaries
+# --------------------------------------------------------------------------- the jobs
 
 
-def read_job(job_dir: Path, name: str, since: float | None = None) -> dict[str, Any]:
-    """One row of the summary from ``job_dir/summary.json`` (``incomplete`` when there is none).
+@dataclass(frozen=True)
+class Row:
+    """One job of the end-of-run summary: its :class:`~.jobdir.JobRecord` as this run sees it."""
 
-    ``since``: the time the command started; a summary older than that was kept by resume (``skipped``).
-    """
-    row: dict[str, Any] = {"job": name, "dir": job_dir, "status": "incomplete", "complete": False,
-                           "error": "no summary.json (killed, or still running)", "skipped": False,
-                           "recording": (job_dir / RECORDING).is_file()}
-    path = job_dir / SUMMARY
-    try:
-        s = json.loads(path.read_text())
-    except FileNotFoundError:
-        from .locks import holder
+    job: str  # directory relative to the run or sweep directory
+    dir: Path
+    status: str  # the flight's status when complete, else failed / incomplete / damaged / running / busy
+    complete: bool
+    error: str | None
+    skipped: bool  # complete outputs kept by resume (written before this command started)
+    summary: JobSummary | None
 
-        if who := holder(job_dir):
-            row.update(status="running", error=f"locked by {who}")
-        elif rec := _recorded_failure(job_dir):
-            row.update({k: rec.get(k) for k in ("variant", "seed", "layout", "error")}, status="failed")
-        return row
-    except (OSError, ValueError) as exc:
-        row.update(status="failed", error=f"unreadable {path.name}: {exc}")
-        return row
-    if not isinstance(s, dict):
-        row.update(status="failed", error=f"{path.name} is not a JSON object")
-        return row
-    row.update({k: s.get(k) for k in ("variant", "seed", "layout", "status", "J", "final_error_m", "wall_time_s",
-                                      "settling_time_s", "complete", "error", "min_clearance_m", "collision_margin_m")})
-    # the manifest's presence, not its hashes: this run just wrote it, or resume checked it before keeping the job
-    row["complete"] = s.get("complete") is True and (job_dir / MANIFEST).is_file()
-    if s.get("complete") is True and not row["complete"]:
-        row.update(status="incomplete", error=f"no {MANIFEST} (killed before the job finished)")
-    if not row["complete"] and row["status"] not in FAILED:
-        row["status"] = "failed"
-    row["skipped"] = since is not None and path.stat().st_mtime < since
-    return row
+    @property
+    def recording(self) -> bool:
+        return self.complete and (self.dir / RECORDING).is_file()
 
 
-def _recorded_failure(job_dir: Path) -> dict | None:
-    """The last record of ``job_dir`` in its sweep's failed_jobs.jsonl, else None."""
-    try:
-        lines = (job_dir.parent / FAILURES).read_text(errors="replace").splitlines()
-    except OSError:
-        return None
-    found = None
-    for line in lines:
-        try:
-            rec = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(rec, dict) and rec.get("job") == job_dir.name:
-            found = rec
-    return found
+def job_row(rec: JobRecord, since: float | None = None) -> Row:
+    """The row of one job; ``since``: when the command started (older complete outputs were kept by resume; an
+    older busy_jobs.jsonl record is from another command)."""
+    s, busy = rec.summary, recorded_busy(rec.dir)
+    if busy is not None and since is not None and busy.time >= since:
+        why = f"busy, not run: locked by {busy.holder} (this job: config {busy.config_hash})"
+        return Row(rec.name, rec.dir, "busy", False, why, False, s)
+    if rec.state == COMPLETE:
+        kept = since is not None and (rec.dir / SUMMARY).stat().st_mtime < since
+        return Row(rec.name, rec.dir, s.status, True, None, kept, s)
+    if rec.state == INCOMPLETE and rec.holder:
+        return Row(rec.name, rec.dir, "running", False, f"locked by {rec.holder}", False, s)
+    return Row(rec.name, rec.dir, rec.state, False, rec.reason, False, s)
 
 
-def job_rows(directory, subdirs: Iterable[str | None] | None, since: float | None = None) -> list[dict[str, Any]]:
+def job_rows(directory, subdirs: Iterable[str | None] | None, since: float | None = None) -> list[Row]:
     """The rows of a run (``subdirs=[""]``) or sweep; ``None`` (unknown job directories): every job found."""
     root = Path(directory)
     subdirs = list(subdirs) if subdirs is not None else [None]
     if any(s is None for s in subdirs):
-        found = sorted({p.parent for p in root.rglob(SUMMARY)} | {p.parent for p in root.rglob(".hydra") if p.is_dir()})
-        subdirs = [os.path.relpath(d, root) for d in found if not any(x.startswith(".tmp-") for x in d.parts)]
-    return [read_job(root / s if s else root, s or ".", since) for s in subdirs]
+        return [job_row(rec, since) for rec in iter_jobs([root])] if root.is_dir() else []
+    return [job_row(read_job(root / s if s else root, root), since) for s in subdirs]
 
 
 def job_name(variant, seed, layout) -> str:
@@ -162,8 +140,8 @@ def job_name(variant, seed, layout) -> str:
     return f"{variant or '-'} seed={num(seed, 'd')} layout={layout or '-'}"
 
 
-def failures(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [r for r in rows if r["status"] in FAILED]
+def failures(rows: list[Row]) -> list[Row]:
+    return [r for r in rows if r.status in FAILED]
 
 
 # --------------------------------------------------------------------------- the text
@@ -178,23 +156,26 @@ def shown(path) -> str:
         return str(p)
 
 
-def _table(rows: list[dict[str, Any]]) -> list[str]:
+def _cells(r: Row) -> tuple[str, ...]:
+    s = r.summary or JobSummary()
+    return (r.job, str(s.variant or "-"), num(s.seed, "d"), str(s.layout or "-"),
+            r.status + (" (kept)" if r.skipped else ""), num(s.J, ".6g"), qty(s.final_error_m, "m", ".3g"),
+            qty(s.min_clearance_m, "m", ".3g"), qty(s.wall_time_s, "s", ".1f"))
+
+
+def _table(rows: list[Row]) -> list[str]:
     head = ("job", "variant", "seed", "layout", "status", "J", "final error", "min clearance", "wall")
-    cells = [head] + [(r["job"], str(r.get("variant") or "-"), num(r.get("seed"), "d"), str(r.get("layout") or "-"),
-                       r["status"] + (" (kept)" if r["skipped"] else ""), num(r.get("J"), ".6g"),
-                       qty(r.get("final_error_m"), "m", ".3g"), qty(r.get("min_clearance_m"), "m", ".3g"),
-                       qty(r.get("wall_time_s"), "s", ".1f"))
-                      for r in rows]
+    cells = [head] + [_cells(r) for r in rows]
     width = [max(len(c[i]) for c in cells) for i in range(len(head))]
-    return ["  " + "  ".join(c.ljust(w) for c, w in zip(row, width)).rstrip() for row in cells]
+    return ["  " + "  ".join(c.ljust(w) for c, w in zip(line, width)).rstrip() for line in cells]
 
 
-def render(rows: list[dict[str, Any]], directory, mode: str) -> str:
+def render(rows: list[Row], directory, mode: str) -> str:
     """The end-of-run text: header with status counts, the jobs, failures, status legend, next commands."""
     where = shown(directory)
     counts: dict[str, int] = {}
     for r in rows:
-        counts[r["status"]] = counts.get(r["status"], 0) + 1
+        counts[r.status] = counts.get(r.status, 0) + 1
     tally = ", ".join(f"{n} {s}" for s, n in counts.items())
     what = "sweep" if mode == "multirun" else "run"
     lines = [f"== pso_payload.run: {what} {where}: {len(rows)} job(s): {tally or 'none found'}"]
@@ -202,41 +183,42 @@ def render(rows: list[dict[str, Any]], directory, mode: str) -> str:
     lines += clearance_lines(rows)
     bad = failures(rows)
     if bad:
-        lines += [f"failed ({len(bad)}):"] + [f"  {r['job']}: {r.get('error') or r['status']}" for r in bad]
+        lines += [f"failed ({len(bad)}):"] + [f"  {r.job}: {r.error or r.status}" for r in bad]
     lines += ["status:"] + [f"  {s} = {STATUS_MEANING.get(s, '?')}" for s in counts]
-    if any(r["skipped"] for r in rows):
+    if any(r.skipped for r in rows):
         lines += ["  (kept) = complete outputs of an earlier run with the same config were kept (job.resume)"]
-    recorded = [r for r in rows if r["recording"] and r["complete"]]
+    recorded = [r for r in rows if r.recording]
     lines += ["next:",
               f"  python -m pso_payload.runs {where}    # runs table of every job (also written as runs.parquet)",
               f"  python -m pso_payload.report {where} --out reports/NAME    # figures 3-6, tables, statistics"]
     if recorded:
-        target = where if mode == "multirun" and len(recorded) > 1 else shown(recorded[0]["dir"])
+        target = where if mode == "multirun" and len(recorded) > 1 else shown(recorded[0].dir)
         lines += [f"  python -m pso_payload.view {target}    # the recorded flight(s) in a browser (rerun web viewer)"]
     return "\n".join(lines)
 
 
-def clearance_lines(rows: list[dict[str, Any]]) -> list[str]:
+def clearance_lines(rows: list[Row]) -> list[str]:
     """Whether every complete job's final flight kept the configured collision margin (sim.collision_margin)."""
-    flown = [r for r in rows if r["complete"] and isinstance(r.get("min_clearance_m"), (int, float))
-             and isinstance(r.get("collision_margin_m"), (int, float))]
+    flown = [(r.job, r.summary.min_clearance_m, r.summary.collision_margin_m) for r in rows
+             if r.complete and isinstance(r.summary.min_clearance_m, (int, float))
+             and isinstance(r.summary.collision_margin_m, (int, float))]
     if not flown:
         return []
-    below = [r for r in flown if r["min_clearance_m"] < r["collision_margin_m"]]
-    margins = sorted({r["collision_margin_m"] for r in flown})
-    lowest = min(r["min_clearance_m"] for r in flown)
+    below = [job for job, clearance, margin in flown if clearance < margin]
+    margins = sorted({margin for _, _, margin in flown})
+    lowest = min(clearance for _, clearance, _ in flown)
     m = " / ".join(qty(x, "m", "g") for x in margins)
     if not below:
         return [f"clearance: every final flight kept the collision margin (sim.collision_margin = {m}); "
                 f"smallest clearance {qty(lowest, 'm', '.3g')}"]
     return [f"clearance: {len(below)} of {len(flown)} final flight(s) came closer than the collision margin ({m}): "
-            + ", ".join(r["job"] for r in below) + " (they collided)"]
+            + ", ".join(below) + " (they collided)"]
 
 
-def failure_line(rows: list[dict[str, Any]]) -> str:
+def failure_line(rows: list[Row]) -> str:
     """One line for stderr naming the failed jobs ('' when none failed)."""
     bad = failures(rows)
     if not bad:
         return ""
     return (f"pso_payload.run: {len(bad)} of {len(rows)} job(s) failed: "
-            + "; ".join(f"{r['job']} ({r['status']})" for r in bad))
+            + "; ".join(f"{r.job} ({r.status})" for r in bad))

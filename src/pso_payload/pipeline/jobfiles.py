@@ -1,9 +1,10 @@
-"""Job outputs: atomic writers and readers for JSON and Parquet (the rerun recording: recording.py).
+"""Writing a job's files: atomic JSON and Parquet, the table schemas, the manifest (the recording: recording.py).
 
-Every file is written to a temporary name in the same directory (``.tmp-<name>-<pid>``) and
-moved into place with ``os.replace`` after an fsync, so a killed job never leaves a truncated
-file under a final name. ``summary.json`` comes after the outputs and ``manifest.json`` (sizes
-and SHA-256 of every file, manifest.py) last: the manifest is the completion marker.
+The names and the reading side of the contract are in jobdir.py. Every file is written to a
+temporary name in the same directory (``.tmp-<name>-<pid>``) and moved into place with
+``os.replace`` after an fsync, so a killed job never leaves a truncated file under a final name.
+``summary.json`` comes after the outputs and ``manifest.json`` (:func:`write_manifest`: sizes and
+SHA-256 of every file) last: the manifest is the completion marker.
 
 Schemas (docs/pipeline.md): ``trajectory.parquet`` has the SI unit in every column name and
 in the Arrow field and schema metadata; ``convergence.parquet``, ``particles.parquet`` and
@@ -25,18 +26,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..sim.obstacles import CYLINDER, Obstacles
-from ..sim.settings import GAIN_NAMES as GAIN_COLUMNS
+from ..sim.settings import GAIN_NAMES
+from .jobdir import MANIFEST, MANIFEST_VERSION, TMP_PREFIX, file_entry
 
-TMP_PREFIX = ".tmp-"
-SUMMARY = "summary.json"
-TRAJECTORY = "trajectory.parquet"
-CONVERGENCE = "convergence.parquet"
-PARTICLES = "particles.parquet"
-OBSTACLES = "obstacles.parquet"
-RECORDING = "recording.rrd"
-MANIFEST = "manifest.json"
-FAILURES = "failed_jobs.jsonl"  # in the sweep directory: jobs whose own directory could not take their summary
-OUTPUTS = (TRAJECTORY, CONVERGENCE, PARTICLES, OBSTACLES)  # + RECORDING when job.record
 FRAME = "x, y horizontal, z down (e3 = gravity); ground z = 0; altitude = -z"
 
 # suffix -> unit, longest first (so _m_s wins over _s and _m)
@@ -121,8 +113,15 @@ def write_json(path: str | os.PathLike, obj: dict) -> None:
         tmp.write_text(json.dumps(_json_safe(obj), indent=2, allow_nan=False) + "\n")
 
 
-def read_json(path: str | os.PathLike) -> dict:
-    return json.loads(Path(path).read_text())
+def write_manifest(out_dir: str | os.PathLike, names, config_hash: str | None) -> dict:
+    """Hash ``names`` (paths relative to ``out_dir``) and write ``manifest.json`` atomically; returns it.
+
+    Call it last: until it is in place the job is incomplete (jobdir.check_manifest reads it)."""
+    out_dir = Path(out_dir)
+    manifest = {"version": MANIFEST_VERSION, "config_hash": config_hash,
+                "files": {name: file_entry(out_dir / name) for name in sorted(set(names))}}
+    write_json(out_dir / MANIFEST, manifest)
+    return manifest
 
 
 def write_table(path: str | os.PathLike, table: pa.Table) -> None:
@@ -233,7 +232,7 @@ def particles_table(result) -> pa.Table:
         "iteration": np.repeat(np.arange(k, dtype=np.int64), n),
         "particle": np.tile(np.arange(n, dtype=np.int64), k),
     }
-    for j, name in enumerate(GAIN_COLUMNS[:d]):
+    for j, name in enumerate(GAIN_NAMES[:d]):
         cols[name] = pos[:, :, j].reshape(-1)
     cols["fitness"] = np.asarray(result.fitness, dtype=np.float64).reshape(-1)
     cols["pruned"] = ~np.asarray(result.exact, dtype=bool).reshape(-1)

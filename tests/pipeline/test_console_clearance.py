@@ -1,10 +1,14 @@
-"""The end-of-run summary says whether every final flight kept the collision margin (pipeline/summary.py)."""
+"""The end-of-run summary says whether every final flight kept the collision margin (pipeline/console.py)."""
 
-from pso_payload.pipeline import summary as sm
+from pathlib import Path
+
+from pso_payload.pipeline import console as sm
+from pso_payload.pipeline.jobdir import JobSummary
 
 
 def row(job, clear, margin=0.5, complete=True, status="reached"):
-    return {"job": job, "complete": complete, "status": status, "min_clearance_m": clear, "collision_margin_m": margin}
+    return sm.Row(job, Path(job), status, complete, None, False,
+                  JobSummary(min_clearance_m=clear, collision_margin_m=margin, complete=complete))
 
 
 def test_every_flight_kept_the_margin():
@@ -29,7 +33,7 @@ def test_every_status_meaning_names_real_config_keys():
     from omegaconf import OmegaConf
 
     from pso_payload.pipeline.config import compose
-    from pso_payload.pipeline.summary import STATUS_MEANING
+    from pso_payload.pipeline.console import STATUS_MEANING
     from pso_payload.sim.settings import STATUS
 
     cfg = compose([])

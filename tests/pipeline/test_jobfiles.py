@@ -13,7 +13,9 @@ import pytest
 from pso_payload.optim.base import Budget
 from pso_payload.optim.registry import optimise
 from pso_payload.pipeline import recording as rec
-from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline import jobfiles as jf
+from pso_payload.pipeline.jobdir import RECORDING, SUMMARY, TMP_PREFIX, TRAJECTORY
+from pso_payload.sim.settings import GAIN_NAMES
 from pso_payload.sim.closed_loop import simulate
 from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.obstacles import Obstacles
@@ -46,28 +48,28 @@ def test_atomic_path_replaces_only_on_success(tmp_path):
     target = tmp_path / "a.json"
     target.write_text("old")
     with pytest.raises(RuntimeError):
-        with tk.atomic_path(target) as tmp:
+        with jf.atomic_path(target) as tmp:
             tmp.write_text("half-writ")
             raise RuntimeError("killed")
     assert target.read_text() == "old"
-    assert list(tmp_path.glob(f"{tk.TMP_PREFIX}*")) == []
-    with tk.atomic_path(target) as tmp:
-        assert tmp.parent == target.parent and tmp.name.startswith(tk.TMP_PREFIX)
+    assert list(tmp_path.glob(f"{TMP_PREFIX}*")) == []
+    with jf.atomic_path(target) as tmp:
+        assert tmp.parent == target.parent and tmp.name.startswith(TMP_PREFIX)
         tmp.write_text("new")
     assert target.read_text() == "new"
 
 
 def test_clean_tmp_removes_leftovers_of_killed_writers(tmp_path):
-    (tmp_path / f"{tk.TMP_PREFIX}trajectory.parquet-123").write_bytes(b"PAR1")
-    (tmp_path / f"{tk.TMP_PREFIX}runs.parquet-123").write_bytes(b"PAR1")  # not a job output: someone else's
+    (tmp_path / f"{TMP_PREFIX}trajectory.parquet-123").write_bytes(b"PAR1")
+    (tmp_path / f"{TMP_PREFIX}runs.parquet-123").write_bytes(b"PAR1")  # not a job output: someone else's
     (tmp_path / "summary.json").write_text("{}")
-    removed = tk.clean_tmp(tmp_path, (tk.SUMMARY, tk.TRAJECTORY))
-    assert len(removed) == 1 and sorted(p.name for p in tmp_path.iterdir()) == [f"{tk.TMP_PREFIX}runs.parquet-123",
+    removed = jf.clean_tmp(tmp_path, (SUMMARY, TRAJECTORY))
+    assert len(removed) == 1 and sorted(p.name for p in tmp_path.iterdir()) == [f"{TMP_PREFIX}runs.parquet-123",
                                                                                 "summary.json"]
 
 
 def test_json_has_no_nan(tmp_path):
-    tk.write_json(tmp_path / "s.json", {"a": math.nan, "b": np.float64(1.5), "c": [np.inf, 2], "d": np.int64(3),
+    jf.write_json(tmp_path / "s.json", {"a": math.nan, "b": np.float64(1.5), "c": [np.inf, 2], "d": np.int64(3),
                                         "e": np.bool_(True), "f": np.arange(2)})
     text = (tmp_path / "s.json").read_text()
     assert "NaN" not in text and "Infinity" not in text
@@ -75,14 +77,14 @@ def test_json_has_no_nan(tmp_path):
 
 
 def test_unit_of_suffixes():
-    assert tk.unit_of("t_s") == "s"
-    assert tk.unit_of("quad_vx_m_s") == "m/s"
-    assert tk.unit_of("omega_x_rad_s") == "rad/s"
-    assert tk.unit_of("payload_err_x_m") == "m"
-    assert tk.unit_of("roll_rad") == "rad"
-    assert tk.unit_of("thrust_N") == "N"
-    assert tk.unit_of("torque_z_Nm") == "N m"
-    assert tk.unit_of("moving") is None
+    assert jf.unit_of("t_s") == "s"
+    assert jf.unit_of("quad_vx_m_s") == "m/s"
+    assert jf.unit_of("omega_x_rad_s") == "rad/s"
+    assert jf.unit_of("payload_err_x_m") == "m"
+    assert jf.unit_of("roll_rad") == "rad"
+    assert jf.unit_of("thrust_N") == "N"
+    assert jf.unit_of("torque_z_Nm") == "N m"
+    assert jf.unit_of("moving") is None
 
 
 # --------------------------------------------------------------------------- tables
@@ -90,8 +92,8 @@ def test_unit_of_suffixes():
 
 def test_trajectory_table_columns_units_and_values(tmp_path, flight):
     sc, traj, res = flight
-    tk.write_table(tmp_path / tk.TRAJECTORY, tk.trajectory_table(traj, {"config_hash": "abc"}))
-    df = tk.read_table(tmp_path / tk.TRAJECTORY)
+    jf.write_table(tmp_path / TRAJECTORY, jf.trajectory_table(traj, {"config_hash": "abc"}))
+    df = jf.read_table(tmp_path / TRAJECTORY)
     n = traj.link_pos.shape[1]
     xyz = "xyz"
     expected = ["t_s", *(f"quad_{a}_m" for a in xyz), *(f"quad_v{a}_m_s" for a in xyz), "roll_rad", "pitch_rad",
@@ -103,9 +105,9 @@ def test_trajectory_table_columns_units_and_values(tmp_path, flight):
                 "swing_rad", "clearance_m"]
     assert list(df.columns) == expected
     assert len(df) == len(traj.t) and np.all(np.diff(df["t_s"]) > 0)
-    units = tk.read_units(tmp_path / tk.TRAJECTORY)
+    units = jf.read_units(tmp_path / TRAJECTORY)
     assert set(units) == set(expected) and units["quad_vx_m_s"] == "m/s" and units["torque_x_Nm"] == "N m"
-    meta = pq.read_schema(tmp_path / tk.TRAJECTORY).metadata
+    meta = pq.read_schema(tmp_path / TRAJECTORY).metadata
     assert json.loads(meta[b"units"])["thrust_N"] == "N"
     assert json.loads(meta[b"target_m"]) == sc.target.tolist() and meta[b"config_hash"] == b"abc"
     # link n is the payload; errors are target - position
@@ -121,8 +123,8 @@ def test_trajectory_table_columns_units_and_values(tmp_path, flight):
 
 
 def test_convergence_and_particles_tables(tmp_path, swarm):
-    tk.write_table(tmp_path / "c.parquet", tk.convergence_table(swarm, "classic", 3, "paper"))
-    c = tk.read_table(tmp_path / "c.parquet")
+    jf.write_table(tmp_path / "c.parquet", jf.convergence_table(swarm, "classic", 3, "paper"))
+    c = jf.read_table(tmp_path / "c.parquet")
     assert list(c.columns) == ["iteration", "gbest", "mean_fitness", "best_fitness", "pruned", "w", "c1", "c2",
                                "mean_abs_velocity", "diversity", "variant", "seed", "layout"]
     np.testing.assert_array_equal(c["pruned"], swarm.pruned)
@@ -130,31 +132,31 @@ def test_convergence_and_particles_tables(tmp_path, swarm):
     assert (c["variant"] == "classic").all() and (c["seed"] == 3).all() and (c["layout"] == "paper").all()
     assert np.all(np.diff(c["gbest"]) <= 0)
     np.testing.assert_array_equal(c["gbest"], swarm.gbest)
-    tk.write_table(tmp_path / "p.parquet", tk.particles_table(swarm))
-    p = tk.read_table(tmp_path / "p.parquet")
-    assert list(p.columns) == ["iteration", "particle", *tk.GAIN_COLUMNS, "fitness", "pruned"]
+    jf.write_table(tmp_path / "p.parquet", jf.particles_table(swarm))
+    p = jf.read_table(tmp_path / "p.parquet")
+    assert list(p.columns) == ["iteration", "particle", *GAIN_NAMES, "fitness", "pruned"]
     np.testing.assert_array_equal(p["pruned"], ~np.asarray(swarm.exact).reshape(-1))
     assert len(p) == 4 * 5
     row = p[(p.iteration == 2) & (p.particle == 3)].iloc[0]
-    np.testing.assert_array_equal(row[list(tk.GAIN_COLUMNS)].to_numpy(float), swarm.positions[2, 3])
+    np.testing.assert_array_equal(row[list(GAIN_NAMES)].to_numpy(float), swarm.positions[2, 3])
     assert row["fitness"] == swarm.fitness[2, 3]
 
 
 def test_obstacles_table(tmp_path):
     ob = Obstacles.concat(Obstacles.box((10, 20), (1, 2)), Obstacles.cylinder((5, 6), 1.5, velocity=(0.1, -0.2)))
-    tk.write_table(tmp_path / "o.parquet", tk.obstacles_table(ob, 80.0, 42.0))
-    o = tk.read_table(tmp_path / "o.parquet")
+    jf.write_table(tmp_path / "o.parquet", jf.obstacles_table(ob, 80.0, 42.0))
+    o = jf.read_table(tmp_path / "o.parquet")
     assert list(o.columns) == ["index", "kind", "cx_m", "cy_m", "hx_m", "hy_m", "r_m", "z_lo_m", "z_hi_m",
                                "vx_m_s", "vy_m_s", "moving", "horizon_s", "t_end_s"]
     assert list(o["kind"]) == ["box", "cylinder"] and list(o["moving"]) == [False, True]
     assert o["r_m"].tolist() == [0.0, 1.5] and o["hy_m"].tolist() == [2.0, 0.0]
     assert (o["horizon_s"] == 80.0).all() and (o["t_end_s"] == 42.0).all()
-    assert tk.read_units(tmp_path / "o.parquet")["vx_m_s"] == "m/s"
+    assert jf.read_units(tmp_path / "o.parquet")["vx_m_s"] == "m/s"
 
 
 def test_parquet_bytes_depend_on_content_only(tmp_path, swarm):
-    tk.write_table(tmp_path / "a.parquet", tk.particles_table(swarm))
-    tk.write_table(tmp_path / "b.parquet", tk.particles_table(swarm))
+    jf.write_table(tmp_path / "a.parquet", jf.particles_table(swarm))
+    jf.write_table(tmp_path / "b.parquet", jf.particles_table(swarm))
     assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()
 
 
@@ -173,7 +175,7 @@ def test_quaternions_match_scipy():
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory, flight, swarm):
     sc, traj, _ = flight
-    path = tmp_path_factory.mktemp("rrd") / tk.RECORDING
+    path = tmp_path_factory.mktemp("rrd") / RECORDING
     rec.write_recording(path, sc, traj, swarm, recording_id="test")
     return path, sc, traj
 
