@@ -75,8 +75,7 @@ def test_evaluation_table_equals_a_direct_reflight(robust_job):
     assert set(table.gains) == {"tuned", "hand_set", "paper_sapso"} and len(table) == 12
     saved = json.loads((robust_job / ev.EVALUATION_SUMMARY).read_text())
     assert saved["tuned"]["J_median"] == pytest.approx(float(np.median(direct.J[:, 0])))
-    import dataclasses
-import hashlib
+    import hashlib
 
     assert saved["evaluation_sha256"] == hashlib.sha256((robust_job / ev.EVALUATION).read_bytes()).hexdigest()
     ok, text = verify_recording(robust_job / ev.HELDOUT_RECORDING)
