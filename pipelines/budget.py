@@ -67,7 +67,8 @@ def overrides(a, variant: str, layout: str, seed: int, iterations: int) -> list[
 def reusable(dirs: list[str]) -> dict[str, Path]:
     """config_hash -> job directory, for every complete and intact job (manifest checked) under ``dirs``."""
     try:
-        jobs = [(r.dir, r.summary.to_dict()) for r in iter_jobs([ROOT / d for d in dirs]) if r.complete]  # an absolute directory stays absolute
+        found = iter_jobs([ROOT / d for d in dirs])  # an absolute directory stays absolute
+        jobs = [(r.dir, r.summary.to_dict()) for r in found if r.complete]
     except FileNotFoundError as exc:
         raise SystemExit(f"budget pipeline: --reuse: {exc}") from None
     found: dict[str, Path] = {}

@@ -4,12 +4,9 @@ contradicts its own convergence.parquet is damaged (item 4). Each fault test fai
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -24,16 +21,11 @@ from pso_payload.pipeline.jobdir import (COMPLETE, DAMAGED, HYDRA_CONFIG, LOG, M
 QUICK = ["experiment=quick", "job.progress=false", "job.record=false"]
 
 
-def run(args, cwd, timeout=300, module="pso_payload.run"):
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout)
-
-
 @pytest.fixture(scope="module")
-def hydra_job(tmp_path_factory):
+def hydra_job(tmp_path_factory, run_cli):
     """One complete quick job run through the command line (so with ``.hydra/``), copied by the tests."""
     d = tmp_path_factory.mktemp("hydra") / "job"
-    p = run([*QUICK, f"hydra.run.dir={d}"], cwd=d.parent)
+    p = run_cli([*QUICK, f"hydra.run.dir={d}"], cwd=d.parent)
     assert p.returncode == 0, p.stderr[-3000:]
     return d
 
@@ -97,7 +89,7 @@ def test_iter_jobs_finds_every_job_once_with_its_state(hydra_job, tmp_path):
 # --------------------------------------------------------------------------- issue 24, item 3: .hydra/config.yaml
 
 
-def test_an_altered_hydra_config_is_detected_by_every_reader(hydra_job, tmp_path):
+def test_an_altered_hydra_config_is_detected_by_every_reader(hydra_job, tmp_path, run_cli):
     d = copy(hydra_job, tmp_path / "job")
     assert HYDRA_CONFIG in read_manifest(d)["files"]
     cfg = d / HYDRA_CONFIG
@@ -107,7 +99,7 @@ def test_an_altered_hydra_config_is_detected_by_every_reader(hydra_job, tmp_path
     rec = read_job(d)
     assert rec.state == DAMAGED and f"{HYDRA_CONFIG}: SHA-256 differs" in rec.reason
     assert R.runs_table([d]).loc[0, "status"] == "damaged"
-    p = run([str(d), "--scenarios", "2"], cwd=tmp_path, module="pso_payload.evaluate")
+    p = run_cli([str(d), "--scenarios", "2"], cwd=tmp_path, module="pso_payload.evaluate")
     assert p.returncode == 1 and f"not evaluated: damaged: {HYDRA_CONFIG}" in p.stderr, p.stderr[-2000:]
     assert not (d / "evaluation.json").exists()
     # a version-1 manifest does not seal the config: the evaluation still refuses a config of another hash
@@ -116,16 +108,16 @@ def test_an_altered_hydra_config_is_detected_by_every_reader(hydra_job, tmp_path
     del m["files"][HYDRA_CONFIG]
     jf.write_json(d / MANIFEST, m)
     assert read_job(d).state == COMPLETE
-    p = run([str(d), "--scenarios", "2"], cwd=tmp_path, module="pso_payload.evaluate")
+    p = run_cli([str(d), "--scenarios", "2"], cwd=tmp_path, module="pso_payload.evaluate")
     assert p.returncode == 1 and "has config hash" in p.stderr and "(altered)" in p.stderr, p.stderr[-2000:]
     assert not (d / "evaluation.json").exists()
 
 
-def test_resume_redoes_a_job_whose_hydra_config_was_altered(hydra_job, tmp_path):
+def test_resume_redoes_a_job_whose_hydra_config_was_altered(hydra_job, tmp_path, run_cli):
     d = copy(hydra_job, tmp_path / "job")
     original = (d / HYDRA_CONFIG).read_text()
     (d / HYDRA_CONFIG).write_text(original + "# edited\n")
-    p = run([*QUICK, f"hydra.run.dir={d}"], cwd=tmp_path)
+    p = run_cli([*QUICK, f"hydra.run.dir={d}"], cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
     assert f"redo {d}: {HYDRA_CONFIG}: " in p.stdout + p.stderr and "(kept)" not in p.stdout
     assert (d / HYDRA_CONFIG).read_text() == original and read_job(d).state == COMPLETE
@@ -134,7 +126,7 @@ def test_resume_redoes_a_job_whose_hydra_config_was_altered(hydra_job, tmp_path)
 # --------------------------------------------------------------------------- issue 24, item 4: summary vs convergence
 
 
-def test_a_resealed_summary_that_contradicts_convergence_is_damaged(hydra_job, tmp_path):
+def test_a_resealed_summary_that_contradicts_convergence_is_damaged(hydra_job, tmp_path, run_cli):
     d = copy(hydra_job, tmp_path / "job")
     s = read_summary(d)
     low = s.J / 2  # a J below anything the optimiser found
@@ -147,7 +139,7 @@ def test_a_resealed_summary_that_contradicts_convergence_is_damaged(hydra_job, t
     reseal(d, J=s.J, objective=s.objective, best_fitness=s.best_fitness)  # only J changed
     reseal(d, J=low)
     assert "J = " in read_job(d).reason
-    p = run([*QUICK, f"hydra.run.dir={d}"], cwd=tmp_path)  # resume does not keep it
+    p = run_cli([*QUICK, f"hydra.run.dir={d}"], cwd=tmp_path)  # resume does not keep it
     assert p.returncode == 0 and "(kept)" not in p.stdout, p.stdout[-2000:]
     assert read_summary(d).J == s.J and read_job(d).state == COMPLETE
 
@@ -155,27 +147,7 @@ def test_a_resealed_summary_that_contradicts_convergence_is_damaged(hydra_job, t
 # --------------------------------------------------------------------------- issue 24, item 2: busy, not run
 
 
-HOLD = """import sys, time
-from pso_payload.pipeline.locks import JobLock
-lock = JobLock(sys.argv[1], sys.argv[2]).acquire()
-print("locked", flush=True)
-time.sleep(120)
-"""
-
-
-@contextlib.contextmanager
-def holder(directory: Path, config_hash: str):
-    """A separate process holding the job lock of ``directory`` for the config ``config_hash``."""
-    p = subprocess.Popen([sys.executable, "-c", HOLD, str(directory), config_hash], stdout=subprocess.PIPE, text=True)
-    try:
-        assert p.stdout.readline().strip() == "locked"
-        yield p
-    finally:
-        p.kill()
-        p.wait()
-
-
-def test_a_job_held_for_another_config_is_busy_not_run_never_kept(hydra_job, tmp_path):
+def test_a_job_held_for_another_config_is_busy_not_run_never_kept(hydra_job, tmp_path, lock_holder, run_cli):
     sweep = tmp_path / "sweep"
     name = "seed=0,sim.swing_limit=0.6"  # Hydra's override_dirname of the job below
     d = copy(hydra_job, sweep / name)  # the complete result of another config, held by a live process
@@ -183,8 +155,8 @@ def test_a_job_held_for_another_config_is_busy_not_run_never_kept(hydra_job, tmp
     before = {p.name: p.read_bytes() for p in d.iterdir() if p.is_file() and p.name not in (".lock", LOG)}
     mine = C.config_hash(C.compose([*QUICK, "sim.swing_limit=0.6", "seed=0"]))
     assert mine != other.config_hash
-    with holder(d, other.config_hash) as h:
-        p = run(["-m", "seed=0", *QUICK, "sim.swing_limit=0.6", f"hydra.sweep.dir={sweep}"], cwd=tmp_path)
+    with lock_holder(d, other.config_hash) as h:
+        p = run_cli(["-m", "seed=0", *QUICK, "sim.swing_limit=0.6", f"hydra.sweep.dir={sweep}"], cwd=tmp_path)
         out = p.stdout[p.stdout.index("== pso_payload.run: sweep"):]
         assert p.returncode == 1, p.stdout[-3000:] + p.stderr[-3000:]
         assert "1 job(s): 1 busy" in out and "(kept)" not in out

@@ -27,7 +27,8 @@ def test_only_intact_default_setting_jobs_count(tmp_path, fake_job):
     ref = _pipeline()
     _job(fake_job, tmp_path / "ref" / "a", 12.0, ["layout=paper", "variant=de", "pso.particles=100", "seed=0"])
     _job(fake_job, tmp_path / "also" / "b", 11.0, ["layout=paper", "variant=cmaes", "pso.iterations=40", "seed=3"])
-    _job(fake_job, tmp_path / "also" / "c", 5.0, ["layout=paper", "variant=de", "planner.feedback=leader"])  # other settings
+    _job(fake_job, tmp_path / "also" / "c", 5.0,
+         ["layout=paper", "variant=de", "planner.feedback=leader"])  # other settings
     bad = _job(fake_job, tmp_path / "also" / "d", 1.0, ["layout=paper", "variant=de"])
     (bad / "summary.json").write_text((bad / "summary.json").read_text().replace('"J": 1.0', '"J": 0.5'))  # tampered
     best, notes = ref.best_known([tmp_path / "ref"], ["paper"])

@@ -29,11 +29,6 @@ from pso_payload.pipeline.jobdir import (FAILURES, MANIFEST, OBSTACLES, OUTPUTS,
 QUICK = ["experiment=quick", "job.progress=false"]
 
 
-def run(args, cwd, timeout=300, module="pso_payload.run"):
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout)
-
-
 @pytest.fixture(scope="module")
 def done_job(tmp_path_factory):
     """One complete quick job (in-process), copied by the tests that damage it."""
@@ -120,31 +115,11 @@ def test_runs_table_names_every_damaged_job(done_job, tmp_path):
 # --------------------------------------------------------------------------- locks
 
 
-HOLD = """import sys, time
-from pso_payload.pipeline.locks import JobLock
-lock = JobLock(sys.argv[1]).acquire()
-print("locked", flush=True)
-time.sleep(120)
-"""
-
-
-@contextlib.contextmanager
-def holder(directory: Path):
-    """A separate process holding the job lock of ``directory``."""
-    p = subprocess.Popen([sys.executable, "-c", HOLD, str(directory)], stdout=subprocess.PIPE, text=True)
-    try:
-        assert p.stdout.readline().strip() == "locked"
-        yield p
-    finally:
-        p.kill()
-        p.wait()
-
-
-def test_a_job_held_by_a_live_process_is_skipped_and_its_temp_files_kept(tmp_path, caplog):
+def test_a_job_held_by_a_live_process_is_skipped_and_its_temp_files_kept(tmp_path, caplog, lock_holder):
     d = tmp_path / "job"
     d.mkdir()
     cfg = C.compose([*QUICK, "job.record=false"])
-    with holder(d) as p:
+    with lock_holder(d) as p:
         tmp = d / f"{TMP_PREFIX}{TRAJECTORY}-{p.pid}"  # the holder's in-flight file
         tmp.write_bytes(b"PAR1 in flight")
         assert locks.holder(d) == f"pid {p.pid} on host {__import__('socket').gethostname()}"  # no config named
@@ -264,12 +239,12 @@ def test_recording_on_a_full_disk_fails_at_once(tmp_path):
         assert sorted(p.name for p in disk.iterdir()) == ["filler"]  # no temp file left
 
 
-def test_sweep_goes_on_past_a_full_and_a_read_only_job_directory(tmp_path):
+def test_sweep_goes_on_past_a_full_and_a_read_only_job_directory(tmp_path, run_cli):
     d = tmp_path / "sweep"
     with tmpfs(d / "seed=0", "3m") as full, tmpfs(d / "seed=1", "64k", ro=True):
         fill(full, leave=200_000)  # room for the small files, not for the trajectory and the recording
         t0 = time.monotonic()
-        p = run(["-m", "seed=0,1,2", *QUICK, f"hydra.sweep.dir={d}"], cwd=tmp_path, timeout=240)
+        p = run_cli(["-m", "seed=0,1,2", *QUICK, f"hydra.sweep.dir={d}"], cwd=tmp_path, timeout=240)
         elapsed = time.monotonic() - t0
         out = p.stdout + p.stderr
         assert p.returncode == 1, out[-3000:]  # the sweep went on, then names the two failed jobs

@@ -10,10 +10,10 @@ Resume: a complete job (jobdir.read_job: the manifest, written last, matches eve
 ``.hydra/config.yaml``, the summary agrees with convergence.parquet) with the same config hash is
 skipped and its ``.hydra/`` left as it is. Otherwise the manifest and the old summary are removed
 first, ``.hydra/`` is written, stale temporary files are cleaned, every file is written atomically,
-then ``summary.json`` and ``manifest.json`` last, so an interrupted or damaged job is simply redone. A failing job (invalid value, infeasible layout, a
-full disk, ...) writes a summary with ``complete: false, status: "failed", error: "..."`` (or, if
-its directory cannot take it, a line in the sweep's ``failed_jobs.jsonl``) and, in a sweep, lets
-the others go on.
+then ``summary.json`` and ``manifest.json`` last, so an interrupted or damaged job is simply redone.
+A failing job (invalid value, infeasible layout, a full disk, ...) writes a summary with
+``complete: false, status: "failed", error: "..."`` (or, if its directory cannot take it, a line in
+the sweep's ``failed_jobs.jsonl``) and, in a sweep, lets the others go on.
 """
 
 from __future__ import annotations
