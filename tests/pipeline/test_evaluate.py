@@ -57,7 +57,7 @@ def test_evaluation_table_equals_a_direct_reflight(robust_job):
     out = ev.evaluate_job(robust_job, m=4, record=True)
     table = pd.read_parquet(robust_job / ev.EVALUATION)
     summary = read_summary(robust_job)
-    spec = ev.job_spec(robust_job)
+    spec = ev.job_spec(robust_job, summary)
     assert summary.train_scenarios == 2 and out["held_out"] == 4
     import dataclasses
 
