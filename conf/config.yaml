@@ -8,7 +8,7 @@ defaults:
   - vehicle: paper
   - control: default
   - planner: default
-  - pso: default
+  - budget: default
   - sim: default
   - cost: safe
   - scenario: single

@@ -2,7 +2,7 @@
 # The paper's experiment (§IV) as a sweep: `python -m pso_payload.run experiment=paper`
 # (multirun by default). Command-line values win over these, e.g. `experiment=paper seed=0`.
 # Rerunning resumes into the same directory.
-pso:
+budget:
   particles: 50
   iterations: 100
 hydra:

@@ -1,4 +1,4 @@
-# CMA-ES baseline (pycma ask/tell, not in the paper); popsize = pso.particles, one generation per
+# CMA-ES baseline (pycma ask/tell, not in the paper); popsize = budget.particles, one generation per
 # fitness call; searches the unit cube with pycma's BoundTransform (docs/model.md §7).
 name: cmaes
 sigma0: 0.25  # initial step size as a fraction of each gain's range (pycma: about 1/4 of the domain)

@@ -7,3 +7,5 @@ w_max: 0.9
 c1: 2.0
 c2: 2.0
 tviw_schedule: decreasing
+v_max_fraction: 0.2  # velocity clamp = fraction of each gain's range
+boundary: clip  # clip | reflect | random

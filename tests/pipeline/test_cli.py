@@ -82,13 +82,13 @@ def test_help_is_what_the_template_file_holds():
 
 
 @pytest.mark.parametrize("argv, expected", [
-    (["pso.particles=-3"], "pso.particles must be an integer >= 1"),
+    (["budget.particles=-3"], "budget.particles must be an integer >= 1"),
     (["sim.dt=0.5"], "sim.dt must be in (0, 0.02]"),
     (["vehicle.m_q=-1"], "vehicle.m_q"),
-    (["-m", "pso.particles=-3,6"], "1 of 2 job(s) are invalid:\n  pso.particles=-3: pso.particles"),
+    (["-m", "budget.particles=-3,6"], "1 of 2 job(s) are invalid:\n  budget.particles=-3: budget.particles"),
     (["-m", "sim.dt=0.5", "seed=0,1"], "sim.dt must be in (0, 0.02] s (RK4 stability and accuracy), got 0.5 "
                                        "(every job of the sweep, 2)"),
-    (["-m", "variant=classic,de", "pso.particles=3"], "1 of 2 job(s) are invalid:\n  variant=de: pso.particles"),
+    (["-m", "variant=classic,de", "budget.particles=3"], "1 of 2 job(s) are invalid:\n  variant=de: budget.particles"),
     (["sim.dt=abc"], "sim.dt=abc: Value 'abc' of type 'str' could not be converted to Float"),
     (["variant=foo"], "Could not find 'variant/foo'; Available options in 'variant': classic, cmaes, de, lhs, ngopt"),
     (["hydra/launcher=nope"], "Could not find 'hydra/launcher/nope'"),
@@ -105,7 +105,7 @@ def test_every_config_error_is_found_before_anything_runs(argv, expected):
 
 
 def test_a_config_error_exits_2_on_stderr_writes_nothing_and_imports_nothing_heavy(tmp_path):
-    for argv in (["-m", "pso.particles=-3,6"], ["pso.particlez=3"], ["sim.dt=abc"]):
+    for argv in (["-m", "budget.particles=-3,6"], ["budget.particlez=3"], ["sim.dt=abc"]):
         p = cli([*argv, *QUICK], tmp_path, importtime=argv[0] == "-m")
         assert p.returncode == 2, (argv, p.stderr[-2000:])
         lines = [ln for ln in p.stderr.splitlines() if not ln.startswith("import time:")]
@@ -126,10 +126,10 @@ def test_the_plan_expands_the_sweep_like_hydras_basic_sweeper():
                          "seed=1,variant=tviw"]  # Hydra's override_dirname (sorted keys; job.* excluded)
     assert p.names == p.subdirs
     # experiment=paper sweeps from config (multirun without -m); the command line wins over its params
-    p = R.plan(R.parse_args(["experiment=paper", "seed=3,4", "pso.particles=6", "pso.iterations=2"]))
+    p = R.plan(R.parse_args(["experiment=paper", "seed=3,4", "budget.particles=6", "budget.iterations=2"]))
     assert p.mode == "multirun" and len(p.jobs) == 2 * len(str(C.compose(["experiment=paper"], return_hydra_config=True)
                                                                   .hydra.sweeper.params.variant).split(","))
-    assert "layout=paper,pso.iterations=2,pso.particles=6,seed=3,variant=classic" in p.subdirs
+    assert "budget.iterations=2,budget.particles=6,layout=paper,seed=3,variant=classic" in p.subdirs
     p = R.plan(R.parse_args([*QUICK, "seed=2"]))
     assert p.mode == "run" and p.subdirs == [""] and p.names == ["the run"]
 

@@ -31,7 +31,7 @@ from pso_payload.sim.position_control import PositionControlParams
 from pso_payload.sim.settings import SimConfig
 
 CONF = C.CONF_DIR
-GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "experiment")
+GROUPS = ("variant", "layout", "vehicle", "control", "planner", "budget", "sim", "experiment")
 
 
 def options(group: str) -> list[str]:
@@ -116,7 +116,7 @@ def test_experiments():
     assert set(params["variant"].split(",")) >= {"classic", "tviw", "sapso"}
     assert params["layout"] == "paper" and "seed" in params
     assert str(paper.hydra.mode) == "RunMode.MULTIRUN"
-    assert (paper.pso.particles, paper.pso.iterations) == (50, 100)
+    assert (paper.budget.particles, paper.budget.iterations) == (50, 100)
 
 
 def test_launcher_configs_compose():
@@ -139,15 +139,15 @@ def test_schema_mirrors_the_module_dataclasses():
     assert names(S.AttitudeConf) == names(AttitudeControlParams)
     assert names(S.LayoutConf) == names(LayoutParams) | {"name", "seed", "start", "target"}
     optimisers = set().union(*(names(e.config) for e in REGISTRY.values()))
-    assert names(S.PSOConf) | names(S.VariantConf) == ((optimisers | names(Budget)) - {"variant"}) | {"name"}
-    assert C.build(C.compose(["pso.pruning=false"])).budget.pruning is False  # pso.pruning switches pruning
+    assert names(S.BudgetConf) | names(S.VariantConf) == ((optimisers | names(Budget)) - {"variant"}) | {"name"}
+    assert C.build(C.compose(["budget.pruning=false"])).budget.pruning is False  # budget.pruning switches pruning
 
 
 # --------------------------------------------------------------------------- failures
 
 
 @pytest.mark.parametrize("override, key", [
-    ("pso.particlez=3", "pso.particles"),
+    ("budget.particlez=3", "budget.particles"),
     ("sim.dtt=0.01", "sim.dt"),
     ("+sim.foo=1", "sim"),
     ("+foo=1", "top level"),
@@ -163,24 +163,38 @@ def test_unknown_key_is_refused_before_hydra_with_the_valid_keys(override, key):
 
 def test_unknown_key_also_fails_at_compose_and_build():
     with pytest.raises(HydraException) as e:
-        C.compose(["pso.particlez=3"])
+        C.compose(["budget.particlez=3"])
     assert "particlez" in chain(e.value)
-    with pytest.raises(C.ConfigError, match=r"unknown config key 'pso\.foo'.*particles"):
-        C.build(C.compose(["+pso.foo=1"]))
+    with pytest.raises(C.ConfigError, match=r"unknown config key 'budget\.foo'.*particles"):
+        C.build(C.compose(["+budget.foo=1"]))
+
+
+@pytest.mark.parametrize("old, new", [("pso.particles=6", "budget.particles"), ("pso.iterations=2", "budget.iterations"),
+                                      ("pso.v_max_fraction=0.1", "variant.v_max_fraction"),
+                                      ("pso.boundary=reflect", "variant.boundary"), ("pso=default", "budget")])
+def test_a_key_of_the_former_pso_group_names_its_new_key(old, new):
+    with pytest.raises(C.ConfigError, match=f"the pso group is now budget .*use '{new}'"):
+        C.check_overrides([old])
+
+
+def test_the_swarm_mechanics_are_variant_keys_and_reach_the_pso_config():
+    spec = C.build(C.compose(["variant=tviw", "variant.v_max_fraction=0.1", "variant.boundary=reflect"]))
+    assert (spec.optimiser.v_max_fraction, spec.optimiser.boundary) == (0.1, "reflect")
+    assert C.build(C.compose(["variant=de", "budget.particles=8"])).budget.particles == 8  # every optimiser's budget
 
 
 def test_overrides_that_are_fine_pass_the_precheck():
-    C.check_overrides(["-m", "variant=classic,tviw", "seed=0,1", "layout=paper", "pso.particles=5",
+    C.check_overrides(["-m", "variant=classic,tviw", "seed=0,1", "layout=paper", "budget.particles=5",
                        "hydra/launcher=joblib", "hydra.sweep.dir=x", "experiment=quick", "sim.dt=0.01",
                        "~job.threads", "+experiment=paper"])
 
 
 @pytest.mark.parametrize("override, expected", [
     ("sim.dt=abc", ["sim.dt", "Float"]),
-    ("pso.particles=many", ["pso.particles", "Integer"]),
+    ("budget.particles=many", ["budget.particles", "Integer"]),
     ("layout.n_static=1.5", ["layout.n_static"]),
     ("variant.name=foo", ["variant.name", "classic, tviw, sapso, de"]),
-    ("pso.boundary=wall", ["pso.boundary", "clip, reflect, random"]),
+    ("variant.boundary=wall", ["variant.boundary", "clip, reflect, random"]),
     ("sim.disturbance=storm", ["sim.disturbance", "none, constant, gusts"]),
 ])
 def test_wrong_type_or_choice_fails_at_compose_naming_key_and_allowed(override, expected):
@@ -203,8 +217,8 @@ def test_unknown_group_option_lists_the_available_ones():
 @pytest.mark.parametrize("override, key", [
     ("sim.dt=0.5", "sim.dt"),
     ("sim.horizon=-1", "sim.horizon"),
-    ("pso.particles=0", "pso.particles"),
-    ("pso.iterations=-2", "pso.iterations"),
+    ("budget.particles=0", "budget.particles"),
+    ("budget.iterations=-2", "budget.iterations"),
     ("variant.w=2", "variant.w"),
     ("vehicle.m_q=-1", "vehicle.m_q"),
     ("vehicle.link_lengths=[0.25,0.25]", "vehicle.link_masses"),
@@ -225,8 +239,8 @@ def test_non_physical_values_fail_in_build_naming_the_key(override, key):
 
 
 def test_de_needs_five_particles():
-    with pytest.raises(C.ConfigError, match="pso.particles"):
-        C.build(C.compose(["variant=de", "pso.particles=3"]))
+    with pytest.raises(C.ConfigError, match="budget.particles"):
+        C.build(C.compose(["variant=de", "budget.particles=3"]))
 
 
 # --------------------------------------------------------------------------- hash
@@ -241,7 +255,7 @@ def test_config_hash_identifies_results():
     # runtime switches do not change results, so not the hash either
     assert C.config_hash(C.compose(["job.resume=false", "job.threads=1", "job.progress=false"])) == h
     # a value set to what it already was gives the same hash
-    assert C.config_hash(C.compose(["pso.particles=50"])) == h
+    assert C.config_hash(C.compose(["budget.particles=50"])) == h
 
 
 # --------------------------------------------------------------------------- CLI, any cwd, wheel
@@ -253,9 +267,9 @@ def run_cli(args, cwd, env=None, timeout=120):
 
 
 def test_cli_refuses_a_typo_with_exit_code_2(tmp_path):
-    p = run_cli(["pso.particlez=3"], tmp_path)
+    p = run_cli(["budget.particlez=3"], tmp_path)
     assert p.returncode == 2
-    assert "pso.particles" in p.stderr and "valid keys" in p.stderr
+    assert "budget.particles" in p.stderr and "valid keys" in p.stderr
     assert not (tmp_path / "outputs").exists()
 
 
@@ -263,7 +277,7 @@ def test_cli_finds_configs_from_any_cwd(tmp_path):
     p = run_cli(["--cfg", "job", "variant=sapso", "experiment=quick"], tmp_path)
     assert p.returncode == 0, p.stderr
     cfg = OmegaConf.create(p.stdout)
-    assert cfg.variant.name == "sapso" and cfg.pso.particles == 6
+    assert cfg.variant.name == "sapso" and cfg.budget.particles == 6
 
 
 def test_wheel_ships_the_configs(tmp_path):

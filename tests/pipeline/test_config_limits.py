@@ -44,7 +44,7 @@ def test_meaningless_input_is_refused_naming_key_value_and_range(override, expec
 def test_the_flight_step_limit_is_an_explicit_override():
     spec = C.build(C.compose([*QUICK, "sim.dt=1e-7", "job.max_flight_steps=null"]))
     assert spec.sim.steps == 600_000_000
-    C.build(C.compose([*QUICK, "pso.particles=50", "pso.iterations=100"]))  # a paper-sized job is far below it
+    C.build(C.compose([*QUICK, "budget.particles=50", "budget.iterations=100"]))  # a paper-sized job is far below it
     C.build(C.compose(["experiment=paper"]))
     C.build(C.compose(["planner=printed", "sim.horizon=1"]))  # no speed or acceleration limit: any horizon
 

@@ -23,7 +23,7 @@ GAINS = ("k_mx", "k_my", "k_mz", "k_tx", "k_ty", "k_tz")
 
 @pytest.mark.parametrize("variant", sorted(OLD))
 def test_paper_literal_reproduces_the_first_version(tmp_path, variant):
-    cfg = C.compose([f"variant={variant}", "experiment=paper_literal", "pso.particles=6", "pso.iterations=3",
+    cfg = C.compose([f"variant={variant}", "experiment=paper_literal", "budget.particles=6", "budget.iterations=3",
                      "sim.horizon=60", "sim.dt=0.01", "job.record=false", "job.progress=false"])
     s = J.run_job(cfg, tmp_path)
     assert s["complete"], s.get("error")

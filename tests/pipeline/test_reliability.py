@@ -161,7 +161,7 @@ def test_a_job_held_by_a_live_process_is_skipped_and_its_temp_files_kept(tmp_pat
 
 def test_two_sweeps_in_one_directory_compute_every_job_once(tmp_path):
     d = tmp_path / "sweep"
-    base = [*QUICK, "job.record=false", "pso.particles=20", "pso.iterations=12", f"hydra.sweep.dir={d}"]
+    base = [*QUICK, "job.record=false", "budget.particles=20", "budget.iterations=12", f"hydra.sweep.dir={d}"]
     cmd = [sys.executable, "-m", "pso_payload.run", "-m"]
     # started together, in opposite orders: after their first job both arrive at seed 1 at about the same time
     procs = [subprocess.Popen([*cmd, seeds, *base], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -173,7 +173,7 @@ def test_two_sweeps_in_one_directory_compute_every_job_once(tmp_path):
     assert both.count("] - done: ") == 3  # every job computed exactly once
     assert all("] - done: " in out for out in outs), "the sweeps did not overlap; make the jobs longer"
     for seed in range(3):
-        assert manifest.check(d / f"pso.iterations=12,pso.particles=20,seed={seed}", tk.OUTPUTS) == []
+        assert manifest.check(d / f"budget.iterations=12,budget.particles=20,seed={seed}", tk.OUTPUTS) == []
     assert not list(d.rglob(f"{tk.TMP_PREFIX}*"))
 
 

@@ -37,7 +37,8 @@ template: |
   variant.name                classic | tviw | sapso | de | cmaes | random | lhs | ngopt (set by variant=...)
   variant.w, variant.c1, variant.c2   classic PSO inertia weight and acceleration coefficients [-]
   variant.w_min, variant.w_max        TVIW / SAPSO inertia range [-]
-  pso.particles, pso.iterations       budget: particles x iterations closed-loop flights (paper: 50 x 100)
+  budget.particles, budget.iterations budget of every optimiser: particles x iterations closed-loop flights (paper: 50 x 100)
+  variant.v_max_fraction, variant.boundary   PSO velocity clamp [fraction of each gain range], clip | reflect | random
   sim.dt                      integration step [s], in (0, 0.02]
   sim.horizon                 flight horizon [s]
   sim.settle_radius           payload settled within this distance of the target [m]

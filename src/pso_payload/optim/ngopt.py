@@ -131,7 +131,7 @@ def unusable_reason(choice: str, budget: Budget, d: int) -> str | None:
     return (f"variant 'ngopt': with {budget.evaluations} evaluations and num_workers = particles = "
             f"{budget.particles} in {d} dimensions, NGOpt chooses {choice!r}; nevergrad {nevergrad.__version__}'s "
             f"MetaModel fails with numpy {np.__version__} (float() of a one-element array) once it has "
-            f"{metamodel_sample_size(d)} points. Use a budget (pso.particles x pso.iterations) at which NGOpt picks "
+            f"{metamodel_sample_size(d)} points. Use a budget (budget.particles x budget.iterations) at which NGOpt picks "
             f"another algorithm (D = 6, 50 particles: >= 5000 evaluations), at most {metamodel_sample_size(d)} "
             "evaluations, or numpy < 2.4")
 

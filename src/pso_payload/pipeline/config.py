@@ -36,7 +36,7 @@ from ..sim.position_control import PositionControlParams
 from ..sim.scenarios import ScenarioConfig
 from ..sim.settings import SimConfig
 from .schema import (  # noqa: F401  (CONF_DIR, GROUPS, check_overrides: the config API in one place)
-    CONF_DIR, GROUPS, PSO_GROUP_FIELDS, ConfigError, PipelineConf, check_overrides, schema_child, schema_fields,
+    BUDGET_FIELDS, CONF_DIR, GROUPS, ConfigError, PipelineConf, check_overrides, schema_child, schema_fields,
 )
 
 
@@ -105,14 +105,14 @@ def _check_lengths(key: str, cls, kwargs: dict) -> None:
 
 
 def _optimiser_key(msg: str) -> str:
-    """The optimisers name bare fields ("w_min must ..."): prefix the config key (pso.* or variant.*)."""
+    """The optimisers name bare fields ("w_min must ..."): prefix the config key (budget.* or variant.*)."""
     m = _FIRST_WORD.match(msg)
     if not m:
         return msg
     name = m.group(1)
     if name == "variant":
         return "variant.name" + msg[len("variant"):]
-    return f"{'pso' if name in PSO_GROUP_FIELDS else 'variant'}.{msg}"
+    return f"{'budget' if name in BUDGET_FIELDS else 'variant'}.{msg}"
 
 
 def _make(key: str, cls, kwargs: dict, build=None):
@@ -121,7 +121,7 @@ def _make(key: str, cls, kwargs: dict, build=None):
         return (build or cls)(**kwargs)
     except (ValueError, TypeError) as exc:
         msg = str(exc)
-        if key in ("variant", "pso"):
+        if key in ("variant", "budget"):
             msg = _optimiser_key(msg)
         elif cls is LayoutParams:
             msg = msg.replace("LayoutParams.", "layout.")
@@ -150,16 +150,16 @@ def build(cfg: DictConfig) -> JobSpec:
     c = _plain(cfg)
     c.pop("hydra", None)
     _check_unknown(c, PipelineConf)
-    missing = [g for g in ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost", "scenario")
+    missing = [g for g in ("variant", "layout", "vehicle", "control", "planner", "budget", "sim", "cost", "scenario")
                if g not in c]
     if missing:
         raise ConfigError(f"config lacks group(s) {missing}; compose it from conf/config.yaml")
-    v, p = c["variant"], c["pso"]
-    budget = _make("pso", Budget, {k: p[k] for k in ("particles", "iterations", "nan_policy", "pruning")})
+    v = c["variant"]
+    budget = _make("budget", Budget, dict(c["budget"]))
     variant = v["name"]
-    settings = {k: val for k, val in {**v, **p}.items() if k in config_fields(variant)}
+    settings = {k: val for k, val in v.items() if k in config_fields(variant)}
     optimiser = _make("variant", entry(variant).config, settings, build=lambda **kw: make_config(variant, **kw))
-    _make("pso", Budget, {}, build=lambda: entry(variant).check_budget(optimiser, budget))
+    _make("budget", Budget, {}, build=lambda: entry(variant).check_budget(optimiser, budget))
     vehicle = _make("vehicle", VehicleParams, _tuples(c["vehicle"]))
     control = ControlParams(
         position=_make("control.position", PositionControlParams, _tuples(c["control"]["position"])),
@@ -263,7 +263,7 @@ def check_mission(spec: JobSpec) -> None:
 def check_cost(spec: JobSpec, limit) -> None:
     """Refuse a job whose estimated particle-steps exceed ``job.max_flight_steps`` (null: no limit).
 
-    Estimate = (pso.particles x pso.iterations + 1 re-flight) x sim.horizon / sim.dt: an upper bound
+    Estimate = (budget.particles x budget.iterations + 1 re-flight) x sim.horizon / sim.dt: an upper bound
     (flights that settle or fail stop early), and the number the kernel's speed is measured in.
     """
     if limit is None:
@@ -273,8 +273,8 @@ def check_cost(spec: JobSpec, limit) -> None:
     steps = spec.sim.steps
     estimate = (spec.budget.evaluations + 1) * steps
     if estimate > limit:
-        raise ConfigError(f"estimated {estimate:.3g} flight steps ((pso.particles {spec.budget.particles} x "
-                          f"pso.iterations {spec.budget.iterations} + 1) x sim.horizon / sim.dt {steps:.3g}) exceed "
+        raise ConfigError(f"estimated {estimate:.3g} flight steps ((budget.particles {spec.budget.particles} x "
+                          f"budget.iterations {spec.budget.iterations} + 1) x sim.horizon / sim.dt {steps:.3g}) exceed "
                           f"job.max_flight_steps = {limit:.3g}; set job.max_flight_steps to a larger number (or null) "
                           "to run it anyway")
 

@@ -125,7 +125,7 @@ def _base_summary(cfg: DictConfig, spec: JobSpec | None, chash: str | None) -> d
             return getattr(node, "name", node) if node is not None else None
 
         s.update(variant=get("variant.name"), seed=get("seed"), layout=get("layout.name"),
-                 particles=get("pso.particles"), iterations=get("pso.iterations"))
+                 particles=get("budget.particles"), iterations=get("budget.iterations"))
     s.update(config_hash=chash, package_version=__version__, git_commit=git_commit(), complete=False, error=None)
     return s
 

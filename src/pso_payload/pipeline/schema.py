@@ -22,7 +22,7 @@ from typing import Any, List, Optional
 from omegaconf import MISSING
 
 from ..optim.base import NAN_POLICIES, Budget
-from ..optim.pso import BOUNDARIES, TVIW_SCHEDULES, PSOConfig
+from ..optim.pso import BOUNDARIES, TVIW_SCHEDULES
 from ..optim.registry import REGISTRY, VARIANTS
 from ..sim.attitude_control import SCALINGS, AttitudeControlParams
 from ..sim.cost import COST_KINDS, CostConfig
@@ -37,7 +37,7 @@ SCHEMA_NAME = "pso_payload_schema"
 # The shipped configs: src/pso_payload/conf is a symlink to the repository's conf/ (package data
 # in a wheel, where it becomes a real directory); an absolute path works from any cwd.
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-GROUPS = ("variant", "layout", "vehicle", "control", "planner", "pso", "sim", "cost", "scenario", "experiment")
+GROUPS = ("variant", "layout", "vehicle", "control", "planner", "budget", "sim", "cost", "scenario", "experiment")
 
 
 class ConfigError(ValueError):
@@ -133,15 +133,18 @@ def _fields_of(cls, only, exclude, rename, optional, seen: set) -> list:
     return specs
 
 
-PSO_GROUP_FIELDS = ("particles", "iterations", "v_max_fraction", "boundary", "nan_policy", "pruning")
+BUDGET_FIELDS = tuple(f.name for f in dataclasses.fields(Budget))  # particles, iterations, nan_policy, pruning
 OPTIMISER_CONFIGS = tuple(dict.fromkeys(e.config for e in REGISTRY.values()))
 # variant.*: the variant's name and the settings of every optimiser (each takes its own, see
-# optim.registry.make_config)
-VariantConf = _schema("VariantConf", *OPTIMISER_CONFIGS, exclude=PSO_GROUP_FIELDS, rename={"variant": "name"},
+# optim.registry.make_config; the swarm mechanics v_max_fraction and boundary are the PSO variants')
+VariantConf = _schema("VariantConf", *OPTIMISER_CONFIGS, exclude=BUDGET_FIELDS, rename={"variant": "name"},
                       doc="variant.*: optimiser variant (optim.registry.VARIANTS) and its settings (unused ones ignored).")
-# pso.*: budget (optim.base.Budget) and the swarm mechanics shared by the PSO variants
-PSOConf = _schema("PSOConf", Budget, PSOConfig, only=PSO_GROUP_FIELDS,
-                  doc="pso.*: budget (particles x iterations evaluations) and swarm mechanics.")
+# budget.*: optim.base.Budget, the budget of every optimiser (particles x iterations evaluations)
+BudgetConf = _schema("BudgetConf", Budget,
+                     doc="budget.*: particles x iterations evaluations of any optimiser, non-finite policy, pruning.")
+# keys of the former ``pso`` group (before issue 22) -> their keys now, named in the error for an old key
+RENAMED = {"pso": "budget", **{f"pso.{k}": f"budget.{k}" for k in BUDGET_FIELDS},
+           **{f"pso.{k}": f"variant.{k}" for k in ("v_max_fraction", "boundary")}}
 # layout.*: a named layout; every LayoutParams field is an optional override (null = keep the named layout's)
 LayoutConf = _schema("LayoutConf", LayoutParams, optional=True, extra=(
     ("name", LayoutName, field(default=MISSING)),
@@ -185,7 +188,7 @@ class PipelineConf:
     vehicle: VehicleConf = field(default_factory=VehicleConf)
     control: ControlConf = field(default_factory=ControlConf)
     planner: PlannerConf = field(default_factory=PlannerConf)
-    pso: PSOConf = field(default_factory=PSOConf)
+    budget: BudgetConf = field(default_factory=BudgetConf)
     sim: SimConf = field(default_factory=SimConf)
     cost: CostConf = field(default_factory=CostConf)
     scenario: ScenarioConf = field(default_factory=ScenarioConf)
@@ -217,6 +220,11 @@ def schema_child(cls, name: str):
 
 def check_key(key: str) -> None:
     """Raise ConfigError if the dotted ``key`` is not in the schema (valid keys in the message)."""
+    old = next((o for o in (key, key.split(".")[0]) if o in RENAMED), None)
+    if old is not None:
+        raise ConfigError(f"unknown config key {key!r}: the pso group is now budget (budget.particles, "
+                          f"budget.iterations, budget.nan_policy, budget.pruning) and variant (variant.v_max_fraction, "
+                          f"variant.boundary); use {RENAMED.get(key, RENAMED[old])!r}")
     cls, path = PipelineConf, []
     for part in key.split("."):
         names = schema_fields(cls) if cls is not None else {}
