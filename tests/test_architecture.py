@@ -61,7 +61,7 @@ def test_the_tree_shows_the_stages():
     for stage in STAGES:
         assert (PKG / stage / "__init__.py").is_file(), stage
     flat = sorted(p.name for p in PKG.glob("*.py") if p.name != "__init__.py")
-    assert set(flat) <= {"run.py", "runs.py", "view.py", "evaluate.py"}, f"top-level modules are entry points only: {flat}"
+    assert set(flat) <= {"run.py", "runs.py", "view.py", "evaluate.py", "study.py"}, f"top-level modules are entry points only: {flat}"
 
 
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PKG)))

@@ -77,9 +77,9 @@ def test_killed_driver_leaves_no_process_and_no_job_that_looks_complete(tmp_path
     if launcher == "ray_local":
         pytest.importorskip("hydra_plugins.hydra_ray_launcher", reason="extra [ray] not installed")
     d = tmp_path / "sweep"
-    names = [f"pso.iterations=40,pso.particles=40,seed={i}" for i in range(4)]  # long jobs: killed mid-job
+    names = [f"budget.iterations=40,budget.particles=40,seed={i}" for i in range(4)]  # long jobs: killed mid-job
     driver = subprocess.Popen([sys.executable, "-m", "pso_payload.run", "-m", "seed=0,1,2,3", *QUICK,
-                               "job.record=false", "pso.particles=40", "pso.iterations=40", *LAUNCHERS[launcher],
+                               "job.record=false", "budget.particles=40", "budget.iterations=40", *LAUNCHERS[launcher],
                                f"hydra.sweep.dir={d}"], cwd=tmp_path, env={**os.environ, **RAY_LOOPBACK},
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
@@ -210,23 +210,3 @@ def test_ray_cluster_launcher_attaches_to_an_existing_cluster(tmp_path):
                 os.kill(pid, signal.SIGKILL)
         shutil.rmtree(temp_dir, ignore_errors=True)
     assert not left, f"cluster processes left behind: {left}"
-
-
-def test_paper_pipeline_passes_the_launcher_and_overrides_through(monkeypatch):
-    import importlib.util
-
-    root = Path(__file__).resolve().parents[2]
-    spec = importlib.util.spec_from_file_location("paper_pipeline", root / "pipelines" / "paper.py")
-    paper = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(paper)
-    calls = []
-    monkeypatch.setattr(paper, "run", lambda cmd, **kw: calls.append(cmd) or 0)
-    assert paper.main(["--seeds", "2", "--layouts", "paper,dense", "--launcher", "ray_cluster", "--override",
-                       "hydra.launcher.ray.remote.num_cpus=2", "--sweep-dir", "multirun/x"]) in (0, 2)
-    sweeps = [c for c in calls if "pso_payload.run" in c]
-    assert len(sweeps) == 2
-    for c in sweeps:
-        assert "hydra/launcher=ray_cluster" in c and "hydra.launcher.ray.remote.num_cpus=2" in c
-        assert not any(a.startswith("hydra.launcher.n_jobs") for a in c)  # joblib-only
-        (sweep_dir,) = [a.split("=", 1)[1] for a in c if a.startswith("hydra.sweep.dir=")]
-        assert Path(sweep_dir).is_absolute() and sweep_dir.startswith(str(root / "multirun" / "x"))

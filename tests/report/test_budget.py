@@ -1,10 +1,9 @@
-"""Budget study (issue 10 item 3): the numbers on synthetic jobs, and pipelines/budget.py end to end at a
+"""Budget study (issue 10 item 3): the numbers on synthetic jobs, and the budget study (conf/study/budget.yaml) end to end at a
 tiny budget (experiment=quick: 6 particles, budgets 6 and 24 evaluations, 2 seeds, classic + CMA-ES read
 as prefixes of one long job, LHS with one job per budget)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import shutil
@@ -22,7 +21,6 @@ from pso_payload.pipeline import config as C
 from pso_payload.report import budget as B
 from pso_payload.report.budget_text import pick_at
 
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def job(variant, seed, curve, particles=10, iterations=None, layout="paper", path=None):
@@ -114,34 +112,20 @@ def test_the_pick_names_a_winner_only_when_its_interval_is_above_the_others():
     assert "no optimiser reached J* in any run" in "\n".join(pick_at(_res({"lhs": (0, 10)}), 5000)) and "not in this study" in pick_at(both, 20000)[0]
 
 
-def test_ngopt_budgets_follow_its_choice():
-    pytest.importorskip("nevergrad")
-    from pso_payload.optim.ngopt import metamodel_works
-
-    spec = importlib.util.spec_from_file_location("budget_pipeline", ROOT / "pipelines" / "budget.py")
-    pipe = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(pipe)
-    args = pipe.argparse.Namespace(variants="classic,tviw,ngopt", particles=50,
-                                   budgets=[500, 1000, 2000, 5000, 10000, 20000])
-    sweeps, notes = pipe.plan(args)
-    assert sweeps["prefix"] == (["classic"], [400]) and sweeps["budgets"] == (["tviw"], [10, 20, 40, 100, 200, 400])
-    assert sweeps["ngopt"][1] == ([10, 20, 40, 100, 200, 400] if metamodel_works() else [100, 200, 400])
-    # the cost printed by the pipeline: classic 20,000 + TVIW 38,500 + NGOpt (35,000 here) per layout and seed
-    todo, reused = pipe.split_reused(sweeps, ["paper", "dense"], 10, args, {})  # nothing to reuse: the plan as is
-    assert reused == [] and todo["prefix"] == [(["classic"], ["paper", "dense"], list(range(10)), [400])]
-    assert pipe.cost(todo, 50) == 20 * (20000 + 38500 + 50 * sum(sweeps["ngopt"][1]))
-
-
 # --------------------------------------------------------------------------- end to end
+
+
+def budget_study(*flags: str, **settings) -> list[str]:
+    """``python -m pso_payload.study budget --set KEY=VALUE ...``."""
+    return [sys.executable, "-m", "pso_payload.study", "budget", *flags,
+            *(a for k, v in settings.items() for a in ("--set", f"{k}={v}"))]
 
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     root = tmp_path_factory.mktemp("budget")
-    cmd = [sys.executable, str(ROOT / "pipelines" / "budget.py"), "--experiment", "quick", "--particles", "6",
-           "--budgets", "6,24", "--paper-budget", "6", "--seeds", "2", "--layouts", "paper",
-           "--variants", "classic,cmaes,lhs", "--workers", "1", "--sweep-dir", str(root / "sweeps"),
-           "--out", str(root / "report")]
+    cmd = budget_study(experiment="quick", particles=6, budgets="6,24", paper_budget=6, seeds=2, layouts="paper",
+                       variants="classic,cmaes,lhs", workers=1, sweep_dir=root / "sweeps", out=root / "report")
     p = subprocess.run(cmd, cwd=root, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
     return root, p.stdout
@@ -149,7 +133,7 @@ def study(tmp_path_factory):
 
 def test_pipeline_prints_its_cost_and_writes_the_report(study):
     root, out = study
-    assert "budget study: 156 evaluations" in out  # ((classic + CMA-ES) x 24 + LHS x (6 + 24)) x 2 seeds
+    assert "budget study: 8 jobs, 156 closed-loop flights" in out  # ((classic + CMA-ES) x 24 + LHS x (6 + 24)) x 2 seeds
     rep = root / "report"
     for name in ("README.md", "budget_paper.png", "budget_paper.pdf", "budget_results.csv", "evaluations_needed.md",
                  "runs.csv", "not_used.csv"):
@@ -165,7 +149,7 @@ def test_the_prefix_value_is_the_short_job_bitwise(study):
     runs = pd.read_csv(root / "report" / "runs.csv")
     row = runs[(runs.variant == "classic") & (runs.seed == 0) & (runs.evaluations == 6)].iloc[0]
     assert row.source == "prefix of a 24-evaluation job"
-    spec = C.build(C.compose(["experiment=quick", "variant=classic", "pso.iterations=1", "seed=0"]))
+    spec = C.build(C.compose(["experiment=quick", "variant=classic", "budget.iterations=1", "seed=0"]))
     from pso_payload.sim.fitness import make_fitness
     from pso_payload.sim.settings import GAIN_BOUNDS
 
@@ -210,15 +194,14 @@ def test_reuse_runs_only_what_is_not_there_with_the_same_config(study, tmp_path)
     tampered = next(p.parent for p in (tmp_path / "old" / "prefix").rglob("summary.json")
                     if json.loads(p.read_text())["variant"] == "cmaes" and json.loads(p.read_text())["seed"] == 1)
     (tampered / "summary.json").write_text((tampered / "summary.json").read_text().replace('"J"', '"J" ', 1))
-    cmd = [sys.executable, str(ROOT / "pipelines" / "budget.py"), "--experiment", "quick", "--particles", "6",
-           "--budgets", "6,24", "--paper-budget", "6", "--seeds", "3", "--layouts", "paper",
-           "--variants", "classic,cmaes,lhs", "--workers", "1", "--sweep-dir", str(tmp_path / "new"),
-           "--out", str(tmp_path / "report"), "--reuse", str(tmp_path / "old")]
+    cmd = budget_study("--reuse", str(tmp_path / "old"), experiment="quick", particles=6, budgets="6,24",
+                       paper_budget=6, seeds=3, layouts="paper", variants="classic,cmaes,lhs", workers=1,
+                       sweep_dir=tmp_path / "new", out=tmp_path / "report")
     p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
     assert "reused: 7 complete jobs of identical config" in p.stdout  # 8 old jobs, one tampered
     # run: seed 2 of every job (classic 24, CMA-ES 24, LHS 6 + 24) and the tampered CMA-ES seed 1
-    assert "budget study: 102 evaluations" in p.stdout
+    assert "budget study: 5 jobs, 102 closed-loop flights" in p.stdout
     new = {(s["variant"], s["seed"], s["iterations"]) for s in
            (json.loads(f.read_text()) for f in (tmp_path / "new").rglob("summary.json"))}
     assert new == {("classic", 2, 4), ("cmaes", 2, 4), ("lhs", 2, 1), ("lhs", 2, 4), ("cmaes", 1, 4)}
@@ -285,10 +268,9 @@ def test_report_budgets_reads_a_budget_only_the_prefix_variants_ran(study, tmp_p
     for s in list((tmp_path / "sweeps" / "budgets").rglob("summary.json")):
         if json.loads(s.read_text())["iterations"] == 1:
             shutil.rmtree(s.parent)
-    cmd = [sys.executable, str(ROOT / "pipelines" / "budget.py"), "--experiment", "quick", "--particles", "6",
-           "--budgets", "24", "--report-budgets", "6,24", "--paper-budget", "6", "--seeds", "2", "--layouts", "paper",
-           "--variants", "classic,cmaes,lhs", "--sweep-dir", str(tmp_path / "sweeps"), "--out", str(tmp_path / "rep"),
-           "--skip-sweep"]
+    cmd = budget_study("--skip-sweep", experiment="quick", particles=6, budgets=24, report_budgets="6,24",
+                       paper_budget=6, seeds=2, layouts="paper", variants="classic,cmaes,lhs",
+                       sweep_dir=tmp_path / "sweeps", out=tmp_path / "rep")
     p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
     runs = pd.read_csv(tmp_path / "rep" / "runs.csv")

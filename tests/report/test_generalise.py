@@ -1,14 +1,11 @@
 """Generalisation report (issue 9 items 4 and 6): its numbers against the job files, the paired tests on synthetic
-data with known answers, the generated README's direction, the not-used list, and pipelines/generalise.py end to end
-at a tiny budget (experiment=quick, K in {1, 2}, M = 4, classic PSO, one seed, two families)."""
+data with known answers, the generated README's direction, the not-used list (the study end to end:
+tests/pipeline/test_studies.py)."""
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +23,6 @@ from pso_payload.report.stats import holm
 from pso_payload.sim.scenarios import HELD_OUT_BASE
 from pso_payload.sim.settings import GAIN_NAMES
 
-ROOT = Path(__file__).resolve().parents[2]
 NOISE = {"distribution": "family", "train": 8, "aggregate": "cvar", "alpha": 0.75, "position_noise": 0.3,
          "attitude_noise": 0.05, "swing_noise": 0.1, "held_out": 100}
 
@@ -242,33 +238,3 @@ def test_provenance_block_is_last_and_names_the_commits(robust_better, tmp_path)
     assert "`abc1234` (6)" in prov and "`def5678-dirty` (1)" in prov and "**(mixed code versions)**" in prov
     assert "50 x 100 (7 jobs)" in prov and "`experiment=paper scenario=robust` (7)" in prov
     assert "abc1234" not in head
-
-
-def test_pipeline_end_to_end_at_a_tiny_budget(tmp_path):
-    sweep, out = tmp_path / "sweep", tmp_path / "report"
-    cmd = [sys.executable, str(ROOT / "pipelines" / "generalise.py"), "--experiment", "quick", "--train", "1,2",
-           "--scenarios", "4", "--variants", "classic", "--seeds", "1", "--sweep-dir", str(sweep), "--out", str(out)]
-    dry = subprocess.run([*cmd, "--dry-run"], capture_output=True, text=True, timeout=120)
-    assert dry.returncode == 0, dry.stderr
-    assert "tuning K = 2: 2 jobs x 18 evaluations x 2 scenario(s) = 72 flights" in dry.stdout and not sweep.exists()
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONWARNINGS": "ignore"})
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    jobs = sorted(d.parent for d in sweep.rglob(tk.SUMMARY))
-    assert len(jobs) == 4 and all((d / ev.EVALUATION).is_file() for d in jobs)
-    recorded = [d for d in jobs if (d / ev.HELDOUT_RECORDING).is_file()]
-    assert sorted(json.loads((d / tk.SUMMARY).read_text())["layout"] for d in recorded) == ["paper", "static"]
-    assert all("scenario.train=2" in d.name for d in recorded)  # one per family: the larger K
-    for d in jobs:  # both modes: family draws with robust.yaml's noise; only K differs
-        e = json.loads((d / ev.EVALUATION_SUMMARY).read_text())
-        assert e["held_out"] == 4 and e["scenario"]["distribution"] == "family" and e["scenario"]["swing_noise"] == 0.1
-    table = pd.read_csv(out / "generalisation.csv")
-    for d in jobs:
-        s = json.loads((d / tk.SUMMARY).read_text())
-        t = pd.read_parquet(d / ev.EVALUATION)
-        t = t[t.gains == "tuned"]
-        row = table[(table.layout == s["layout"]) & (table.K == s["train_scenarios"])].iloc[0]
-        assert row.collisions == int((t.status == "collision").sum()) and row.J_median == float(np.median(t.J))
-    comp = pd.read_csv(out / "comparisons.csv")
-    assert set(comp.layout) == {"paper", "static"} and set(comp.pairs) == {4}
-    text = (out / "README.md").read_text()
-    assert "4 jobs used, 0 not used" in text and "## Provenance" in text and "differ only in K" in text

@@ -28,7 +28,7 @@ from pathlib import Path
 import hydra
 
 from . import summary as sm
-from .config import CONF_DIR, ConfigError, build, check_overrides
+from .config import CONF_DIR, ConfigError, build, check_overrides, config_hash
 
 CONFIG_NAME = "config"
 # Hydra's flags that print something and run no job
@@ -51,12 +51,14 @@ hydra_main = hydra.main(config_path=str(CONF_DIR), config_name=CONFIG_NAME, vers
 @dataclass(frozen=True)
 class Plan:
     """Every job of the command, validated: ``jobs[i]`` its overrides, ``names[i]`` the swept values,
-    ``subdirs[i]`` its directory under the sweep directory ("" for a single run, None if unknown)."""
+    ``subdirs[i]`` its directory under the sweep directory ("" for a single run, None if unknown),
+    ``hashes[i]`` its config hash (``config.config_hash``: what resume and the studies' reuse compare)."""
 
     mode: str  # "run" | "multirun"
     jobs: list[list[str]]
     names: list[str]
     subdirs: list[str | None]
+    hashes: list[str]
 
 
 def parse_args(argv: list[str]):
@@ -132,7 +134,7 @@ def plan(args) -> Plan:
                 expanded = [[o.input_line for o in parsed if not o.is_sweep_override()]]
                 known_dirs = False
             jobs = [list(master.hydra.overrides.hydra) + j for j in expanded]
-        names, subdirs, errors = [], [], []
+        names, subdirs, hashes, errors = [], [], [], []
         for job in jobs:
             keyed = {o.get_key_element(): o.input_line for o in parser.parse_overrides(job)}
             names.append(",".join(sorted(v for k, v in keyed.items() if k in swept)) or "the run")
@@ -142,6 +144,7 @@ def plan(args) -> Plan:
                 with read_write(task_cfg), open_dict(task_cfg):
                     del task_cfg["hydra"]
                 build(task_cfg)
+                hashes.append(config_hash(task_cfg))
             except ConfigError as exc:
                 errors.append((names[-1], str(exc)))
                 subdirs.append(None)
@@ -156,7 +159,7 @@ def plan(args) -> Plan:
                 subdirs.append(None)
     if errors:
         raise ConfigError(_errors_text(errors, len(jobs)))
-    return Plan("multirun" if multirun else "run", jobs, names, subdirs)
+    return Plan("multirun" if multirun else "run", jobs, names, subdirs, hashes)
 
 
 def _errors_text(errors: list[tuple[str, str]], n_jobs: int) -> str:
@@ -179,7 +182,7 @@ def app_config_groups(conf_dir: Path = CONF_DIR) -> str:
     groups = {}
     for f in conf_dir.rglob("*.yaml"):
         group = f.parent.relative_to(conf_dir).as_posix()
-        if group != "." and group.split("/")[0] != "hydra":
+        if group != "." and group.split("/")[0] not in ("hydra", "study"):  # study/: python -m pso_payload.study
             groups.setdefault(group, []).append(f.stem)
     return "".join(f"{g}: {', '.join(sorted(o))}\n" for g, o in sorted(groups.items()))
 

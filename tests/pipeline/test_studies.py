@@ -1,0 +1,180 @@
+"""Studies as configs (issue 22 item 3): conf/study/*.yaml planned by pipeline/study/, the commands they run,
+reuse by config hash, the best known J of the reference study, the generalise study end to end."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pso_payload.pipeline import evaluate as ev
+from pso_payload.pipeline import manifest
+from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline.config import compose, resolved_config
+from pso_payload.pipeline.study import cli, cost, execute, interim_reports, spec
+from pso_payload.sim.settings import GAIN_NAMES
+
+
+def study(*args: str, cwd=None, timeout=300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pso_payload.study", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+
+
+def jobs_of(s: spec.Study) -> list[tuple[str, dict]]:
+    return [(sw.name, j) for sw in s.sweeps for j in sw.jobs()]
+
+
+# --------------------------------------------------------------------------- planning
+
+
+@pytest.mark.parametrize("name, jobs, flights", [
+    ("quick", 8, 144), ("paper", 300, 1_500_000), ("budget", 400, 4_240_000), ("generalise", 24, 540_000),
+    ("reference", 8, 800_000), ("leader_limits", 14, 28_000)])
+def test_every_study_plans_the_jobs_of_its_former_script(name, jobs, flights, tmp_path):
+    s = spec.load(name, root=tmp_path)
+    text, _ = cost.lines(s, list(s.sweeps))
+    assert f"{name} study: {jobs} jobs, {flights:,} closed-loop flights in the optimisers" in text[-1]
+    assert all(sw.dir.is_absolute() and str(sw.dir).startswith(str(tmp_path)) for sw in s.sweeps)
+
+
+def test_the_budget_split_and_the_ngopt_filter():
+    pytest.importorskip("nevergrad")
+    from pso_payload.optim.ngopt import metamodel_works
+
+    s = spec.load("budget", [("variants", ["classic", "tviw", "ngopt"]), ("layouts", ["paper", "dense"])])
+    by = {sw.name: sw for sw in s.sweeps}
+    assert dict(by["prefix"].axes)["variant"] == ("classic",) and dict(by["prefix"].axes)["budget.iterations"] == ("400",)
+    assert dict(by["budgets"].axes)["budget.iterations"] == ("10", "20", "40", "100", "200", "400")
+    ngopt = [int(k) for k in dict(by["ngopt"].axes)["budget.iterations"]]
+    assert ngopt == ([10, 20, 40, 100, 200, 400] if metamodel_works() else [100, 200, 400])
+    assert [sw.dir.name for sw in s.sweeps] == ["prefix", "budgets", "ngopt"]
+    _, total = cost.lines(s, list(s.sweeps))
+    tuning = 20 * (20000 + 38500 + 50 * sum(ngopt))  # classic 20,000 + TVIW 38,500 + NGOpt per layout and seed
+    assert any(f"{tuning:,} closed-loop flights" in line for line in cost.lines(s, list(s.sweeps))[0])
+    assert total > tuning
+
+
+def test_regroup_covers_exactly_the_jobs_with_few_products():
+    keys = ["variant", "layout", "seed"]
+    jobs = [dict(zip(keys, (v, lay, str(s)))) for v in ("classic", "de") for lay in ("paper", "static") for s in range(3)]
+    jobs = [j for j in jobs if not (j["variant"] == "de" and j["layout"] == "static" and j["seed"] == "1")]
+    sweeps = spec.regroup("x", Path("/d"), (), keys, jobs)
+    assert sorted(tuple(j.values()) for sw in sweeps for j in sw.jobs()) == sorted(tuple(j.values()) for j in jobs)
+    assert len(sweeps) == 3  # classic: one product; de: paper x 0-2, static x {0, 2}
+    assert spec.regroup("x", Path("/d"), (), keys, []) == []
+
+
+@pytest.mark.parametrize("settings, message", [
+    (["sedes=2"], "unknown study key 'sedes'"),
+    (["budgets=7,24", "particles=6"], "budget.evaluations must be multiples of budget.particles = 6"),
+    (["variants=classic,pso"], "variant must be one of"),
+])
+def test_a_bad_study_setting_exits_2_naming_it_and_writes_nothing(settings, message, tmp_path):
+    p = study("budget", *(a for s in settings for a in ("--set", s)), "--set", f"sweep_dir={tmp_path / 'm'}",
+              cwd=tmp_path, timeout=120)
+    assert p.returncode == 2 and message in p.stderr and "nothing was run" in p.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_set_values_a_list_and_show(tmp_path):
+    cfg = spec.load_config("paper", ["layouts=paper,dense", "seeds=3"])
+    assert list(cfg.layouts) == ["paper", "dense"] and cfg.seeds == 3
+    s = spec.load("paper", ["layouts=paper,dense", "seeds=3", "other_seeds=0"], tmp_path)
+    assert [sw.name for sw in s.sweeps] == ["paper"] and s.sweeps[0].size() == 18  # no seed on dense: no sweep
+    p = study("quick", "--show", "--set", "seeds=5", cwd=tmp_path, timeout=60)
+    assert p.returncode == 0 and "seeds: 5" in p.stdout
+
+
+# --------------------------------------------------------------------------- the commands
+
+
+def test_the_paper_study_passes_the_launcher_and_overrides_through(monkeypatch, tmp_path):
+    calls = []
+    monkeypatch.setattr(execute, "stage", lambda cmd, cwd: calls.append([str(c) for c in cmd]) or 0)
+    code = cli.script("paper", tmp_path, [("seeds", 2), ("layouts", ["paper", "dense"]), ("launcher", "ray_cluster"),
+                                           ("overrides", ["hydra.launcher.ray.remote.num_cpus=2"]),
+                                           ("sweep_dir", "multirun/x")], "test")
+    assert code == 2  # the sweeps were not run (stage is mocked): no sweep directory for the report
+    sweeps = [c for c in calls if "pso_payload.run" in c]
+    assert len(sweeps) == 2
+    for c in sweeps:
+        assert "hydra/launcher=ray_cluster" in c and "hydra.launcher.ray.remote.num_cpus=2" in c
+        assert not any(a.startswith("hydra.launcher.n_jobs") for a in c)  # joblib-only
+        (sweep_dir,) = [a.split("=", 1)[1] for a in c if a.startswith("hydra.sweep.dir=")]
+        assert Path(sweep_dir).is_absolute() and sweep_dir.startswith(str(tmp_path / "multirun" / "x"))
+
+
+def test_the_report_command_fills_inputs_and_leaves_out_null_options(tmp_path):
+    s = spec.load("budget", [("best_known", None), ("budgets", [500, 1000])], tmp_path)
+    values = {"inputs": [tmp_path / "a", tmp_path / "b"], "sweeps": {}, "command": "c", "sweep_minutes": None}
+    cmd = execute.report_command(s, values)
+    assert cmd[1:5] == ["-m", "pso_payload.report.budget", str(tmp_path / "a"), str(tmp_path / "b")]
+    assert cmd[cmd.index("--budgets") + 1] == "500,1000" and "--best-known" not in cmd
+
+
+# --------------------------------------------------------------------------- the reference study's best known J
+
+
+def _job(d: Path, J: float, overrides: list[str]) -> Path:
+    d.mkdir(parents=True)
+    cfg = resolved_config(compose(overrides))
+    s = {"layout": cfg["layout"]["name"], "variant": cfg["variant"]["name"], "seed": cfg["seed"], "J": J,
+         "objective": J, "gains": {g: 0.5 for g in GAIN_NAMES}, "evaluations": 100, "status": "reached",
+         "min_clearance_m": 0.6, "git_commit": "abc", "complete": True, "config": cfg}
+    (d / "summary.json").write_text(json.dumps(s))
+    manifest.write(d, ["summary.json"], None)
+    return d
+
+
+def test_only_intact_default_setting_jobs_count_for_the_best_known_j(tmp_path):
+    _job(tmp_path / "ref" / "a", 12.0, ["layout=paper", "variant=de", "budget.particles=100", "seed=0"])
+    _job(tmp_path / "also" / "b", 11.0, ["layout=paper", "variant=cmaes", "budget.iterations=40", "seed=3"])
+    _job(tmp_path / "also" / "c", 5.0, ["layout=paper", "variant=de", "planner.feedback=leader"])  # other settings
+    bad = _job(tmp_path / "also" / "d", 1.0, ["layout=paper", "variant=de"])
+    (bad / "summary.json").write_text((bad / "summary.json").read_text().replace('"J": 1.0', '"J": 0.5'))  # tampered
+    best, notes = interim_reports.best_known([tmp_path / "ref"], ["paper"])
+    assert best["paper"]["J"] == 12.0 and notes == []
+    best, notes = interim_reports.best_known([tmp_path / "ref", tmp_path / "also"], ["paper"])
+    assert best["paper"]["J"] == 11.0 and best["paper"]["variant"] == "cmaes"  # not 5.0 (settings), not 0.5 (manifest)
+    assert len(notes) == 1 and "1 job(s)" in notes[0] and "settings other than the defaults" in notes[0]
+
+
+# --------------------------------------------------------------------------- the generalise study end to end
+
+
+def test_the_generalise_study_end_to_end_at_a_tiny_budget(tmp_path):
+    sweep, out = tmp_path / "sweep", tmp_path / "report"
+    args = ["generalise", *(a for kv in (("experiment", "quick"), ("train", "1,2"), ("scenarios", 4),
+                                          ("variants", "classic"), ("seeds", 1), ("sweep_dir", sweep), ("out", out))
+                            for a in ("--set", f"{kv[0]}={kv[1]}"))]
+    dry = study(*args, "--dry-run", cwd=tmp_path, timeout=120)
+    assert dry.returncode == 0, dry.stderr
+    assert "  2 jobs x 18 evaluations x 2 scenario(s) = 72 flights" in dry.stdout and not sweep.exists()
+    assert "held-out evaluation: 4 jobs x 4 scenarios x 3 gain vectors = 48 flights" in dry.stdout
+    p = study(*args, cwd=tmp_path)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    jobs = sorted(d.parent for d in sweep.rglob(tk.SUMMARY))
+    assert len(jobs) == 4 and all((d / ev.EVALUATION).is_file() for d in jobs)
+    recorded = [d for d in jobs if (d / ev.HELDOUT_RECORDING).is_file()]
+    assert sorted(json.loads((d / tk.SUMMARY).read_text())["layout"] for d in recorded) == ["paper", "static"]
+    assert all("scenario.train=2" in d.name for d in recorded)  # one per family: the larger K
+    for d in jobs:  # both modes: family draws with robust.yaml's noise; only K differs
+        e = json.loads((d / ev.EVALUATION_SUMMARY).read_text())
+        assert e["held_out"] == 4 and e["scenario"]["distribution"] == "family" and e["scenario"]["swing_noise"] == 0.1
+    table = pd.read_csv(out / "generalisation.csv")
+    for d in jobs:
+        s = json.loads((d / tk.SUMMARY).read_text())
+        t = pd.read_parquet(d / ev.EVALUATION)
+        t = t[t.gains == "tuned"]
+        row = table[(table.layout == s["layout"]) & (table.K == s["train_scenarios"])].iloc[0]
+        assert row.collisions == int((t.status == "collision").sum()) and row.J_median == float(np.median(t.J))
+    comp = pd.read_csv(out / "comparisons.csv")
+    assert set(comp.layout) == {"paper", "static"} and set(comp.pairs) == {4}
+    text = (out / "README.md").read_text()
+    assert "4 jobs used, 0 not used" in text and "## Provenance" in text and "differ only in K" in text
