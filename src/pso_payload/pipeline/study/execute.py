@@ -8,7 +8,7 @@ then exits 1; any other failure stops it with that status; the report's status i
 
 ``report.args`` (a list) and ``report.options`` (``{flag: value}``; null or false: left out, true:
 the flag alone, a list: comma-joined) may use ``{inputs}`` (the sweep directories that exist, then
-the reused job directories: one argument each), ``{sweep:NAME}`` (that sweep's directory),
+the reused job directories: one argument each), ``{sweep:NAME}`` (that sweep's directory; left out when it plans no job),
 ``{command}`` (the command that started the study) and ``{sweep_minutes}`` (the sweeps' time, null
 with ``--skip-sweep``).
 """
@@ -42,8 +42,9 @@ def sweep_command(study: Study, sw: Sweep) -> list[str]:
 def _fill(text: str, values: dict) -> list[str] | str | None:
     if text == "{inputs}":
         return [str(p) for p in values["inputs"]]
-    if text.startswith("{sweep:") and text.endswith("}"):
-        return str(values["sweeps"][text[7:-1]])
+    if text.startswith("{sweep:") and text.endswith("}"):  # a sweep with no planned job: left out
+        d = values["sweeps"].get(text[7:-1])
+        return None if d is None else str(d)
     if text in ("{command}", "{sweep_minutes}"):
         v = values[text[1:-1]]
         return None if v is None else str(v)
