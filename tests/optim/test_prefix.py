@@ -1,5 +1,5 @@
-"""The budget study's shortcut (conf/study/budget.yaml, ``split: budget``): for a variant with ``Entry.budget_prefix``, a
-run of K iterations is bitwise the first K iterations of a longer run with the same seed, so one
+"""The budget study's shortcut (conf/study/budget.yaml, ``split: budget``): for a variant with
+``Entry.budget_prefix``, a run of K iterations is bitwise the first K iterations of a longer run with the same seed, so one
 20,000-evaluation job gives the 500, 1,000, ... results as prefixes of its convergence history.
 Checked on a cheap bounded fitness (pruning on, as in the pipeline) and for every variant: the
 flag is True exactly where it holds (TVIW's schedule spans the run, LHS stratifies the whole
