@@ -35,5 +35,6 @@ report:
   # until report.reference exists (branch h-report): then `module: pso_payload.report.reference`
   module: pso_payload.pipeline.study.interim_reports
   args: [reference, "{inputs}"]
-  options: {--layouts: "${layouts}", --factor: "${factor}", --also: "${also}", --out: "${out}",
-            --command: "{command}", --sweep-minutes: "{sweep_minutes}"}
+  options: {--layouts: "${layouts}", --factor: "${factor}", --out: "${out}", --command: "{command}",
+            --minutes: "{sweep_minutes}"}
+  repeated: {--also: "${also}"}

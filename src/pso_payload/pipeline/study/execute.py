@@ -6,8 +6,9 @@ Every stage is a command of this package run as a subprocess in the study's root
 or evaluation that exits 1 (some jobs failed: the report lists them) does not stop the study, which
 then exits 1; any other failure stops it with that status; the report's status is the study's.
 
-``report.args`` (a list) and ``report.options`` (``{flag: value}``; null or false: left out, true:
-the flag alone, a list: comma-joined) may use ``{inputs}`` (the sweep directories that exist, then
+``report.args`` (a list), ``report.options`` (``{flag: value}``; null or false: left out, true:
+the flag alone, a list: comma-joined) and ``report.repeated`` (``{flag: list}``: the flag once per
+element) may use ``{inputs}`` (the sweep directories that exist, then
 the reused job directories: one argument each), ``{sweep:NAME}`` (that sweep's directory; left out when it plans no job),
 ``{command}`` (the command that started the study) and ``{sweep_minutes}`` (the sweeps' time, null
 with ``--skip-sweep``).
@@ -16,6 +17,7 @@ with ``--skip-sweep``).
 from __future__ import annotations
 
 import json
+import shlex
 import subprocess
 import sys
 import time
@@ -27,7 +29,7 @@ from .spec import Study, Sweep
 
 def stage(cmd: list[str], cwd: Path) -> int:
     """Print and run one stage; its exit status."""
-    print("+", " ".join(map(str, cmd)), flush=True)
+    print("+", shlex.join(map(str, cmd)), flush=True)
     return subprocess.run([str(c) for c in cmd], cwd=cwd).returncode
 
 
@@ -65,6 +67,8 @@ def report_command(study: Study, values: dict) -> list[str]:
             args.append(flag)
         elif value is not None and value is not False:
             args += [flag, str(value)]
+    for flag, values in (rep.get("repeated") or {}).items():
+        args += [a for v in values or [] for a in (flag, str(v))]
     return [sys.executable, "-m", str(rep["module"]), *args]
 
 

@@ -2,12 +2,12 @@
 
 Issue 22 moves these writers into ``python -m pso_payload.report.reference`` and ``python -m
 pso_payload.report.leader_limits`` (the report stage, branch h-report). Until those CLIs exist the
-studies call this module with the same arguments (``conf/study/reference.yaml``,
-``leader_limits.yaml``: ``report.module``); on that merge, point ``report.module`` at the report
-CLIs and delete this module.
+studies call this module with the arguments those CLIs take, after the report's name
+(``conf/study/reference.yaml``, ``leader_limits.yaml``: ``report``); on that merge, set
+``report.module`` to the report CLI, drop the name from ``report.args`` and delete this module.
 
     python -m pso_payload.pipeline.study.interim_reports reference SWEEP... --layouts L,... --out DIR
-        --factor F [--also SWEEP,...] --command TEXT [--sweep-minutes M]
+        --factor F [--also SWEEP ...] --command TEXT [--minutes M]
     python -m pso_payload.pipeline.study.interim_reports leader_limits SWEEP [--feedback SWEEP] --out DIR
         --command TEXT
 """
@@ -94,8 +94,7 @@ def write_reference(out: Path, best: dict, command: str, minutes: float | None, 
 
 
 def reference(a) -> int:
-    also = [x for x in (a.also or "").split(",") if x]
-    dirs = [Path(d) for d in [*a.sweeps, *also]]
+    dirs = [Path(d) for d in [*a.sweeps, *a.also]]
     gone = [str(d) for d in dirs if not d.is_dir()]
     if gone:
         print(f"reference report: no such directory: {', '.join(gone)}", file=sys.stderr)
@@ -106,7 +105,7 @@ def reference(a) -> int:
     if missing:
         print(f"reference report: no complete job for layout(s) {missing}", file=sys.stderr)
         return 1
-    write_reference(Path(a.out), best, a.command, a.sweep_minutes, a.factor, also, notes)
+    write_reference(Path(a.out), best, a.command, a.minutes, a.factor, a.also, notes)
     print("reference report: " + ", ".join(f"{k} J* = {v['J']:.1f}" for k, v in best.items()) + f" -> {a.out}")
     return 0
 
@@ -178,7 +177,7 @@ def write_leader_limits(out: Path, data: list[dict], command: str, feedback: lis
 
 
 def leader_limits(a) -> int:
-    sweep = Path(a.sweeps[0])
+    sweep = Path(a.sweep)
     data = limit_rows(sweep) if sweep.is_dir() else []
     if not data:
         print(f"leader-limit report: no complete job under {sweep}", file=sys.stderr)
@@ -196,10 +195,11 @@ def main(argv=None) -> int:
     ref.add_argument("sweeps", nargs="+")
     ref.add_argument("--layouts", required=True)
     ref.add_argument("--factor", type=int, required=True)
-    ref.add_argument("--also", default="", help="comma-separated sweep directories whose default-setting jobs count")
-    ref.add_argument("--sweep-minutes", type=float, default=None)
+    ref.add_argument("--also", action="append", default=[], help="another sweep directory whose jobs with the default "
+                     "settings count too (repeatable)")
+    ref.add_argument("--minutes", type=float, default=None, help="the searches' wall time [min] (omit: rebuilt)")
     lim = sub.add_parser("leader_limits", help="the leader-limit study: README.md and CSV tables")
-    lim.add_argument("sweeps", nargs=1)
+    lim.add_argument("sweep")
     lim.add_argument("--feedback", default=None)
     for p in (ref, lim):
         p.add_argument("--out", required=True)

@@ -12,7 +12,7 @@ them with OmegaConf interpolations in
   (``Entry.budget_prefix``) to ``<dir>/prefix`` at the largest budget only (the report reads the
   smaller ones off their convergence history), NGOpt to ``<dir>/ngopt`` and the others to
   ``<dir>/budgets``;
-* ``report``: ``{module, args, options}``, a report CLI (``pipeline/study/execute.py``);
+* ``report``: ``{module, args, options, repeated}``, a report CLI (``pipeline/study/execute.py``);
 * ``evaluate`` (optional): the held-out evaluation step.
 
 Resolvers for the grids: ``${study.range:N}`` (0 .. N-1), ``${study.only:LIST,X}`` ([X] if X is in
