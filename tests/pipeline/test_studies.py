@@ -116,6 +116,12 @@ def test_the_report_command_fills_inputs_and_leaves_out_null_options(tmp_path):
     cmd = execute.report_command(s, values)
     assert cmd[1:5] == ["-m", "pso_payload.report.budget", str(tmp_path / "a"), str(tmp_path / "b")]
     assert cmd[cmd.index("--budgets") + 1] == "500,1000" and "--best-known" not in cmd
+    ref = spec.load("reference", [("also", ["x", "y"])], tmp_path)
+    cmd = execute.report_command(ref, {**values, "sweep_minutes": 2.5})
+    assert cmd[3:6] == ["reference", str(tmp_path / "a"), str(tmp_path / "b")]
+    assert cmd[-4:] == ["--also", "x", "--also", "y"] and cmd[cmd.index("--minutes") + 1] == "2.5"
+    lim = spec.load("leader_limits", [("seeds", 0)], tmp_path)  # no job planned: no {sweep:...} directory
+    assert execute.report_command(lim, {**values, "sweeps": {}})[3:5] == ["leader_limits", "--out"]
 
 
 # --------------------------------------------------------------------------- the reference study's best known J
