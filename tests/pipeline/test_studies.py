@@ -11,9 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 
 from pso_payload.pipeline import evaluate as ev
+from pso_payload.pipeline import jobdir
 from pso_payload.pipeline import manifest
 from pso_payload.pipeline import tracking as tk
 from pso_payload.pipeline.config import compose, resolved_config
@@ -128,13 +131,19 @@ def test_the_report_command_fills_inputs_and_leaves_out_null_options(tmp_path):
 
 
 def _job(d: Path, J: float, overrides: list[str]) -> Path:
+    """A complete job by jobdir's rules, without a flight: the summary, a convergence.parquet ending at J,
+    placeholders for the other outputs, the manifest."""
     d.mkdir(parents=True)
     cfg = resolved_config(compose(overrides))
     s = {"layout": cfg["layout"]["name"], "variant": cfg["variant"]["name"], "seed": cfg["seed"], "J": J,
-         "objective": J, "gains": {g: 0.5 for g in GAIN_NAMES}, "evaluations": 100, "status": "reached",
-         "min_clearance_m": 0.6, "git_commit": "abc", "complete": True, "config": cfg}
-    (d / "summary.json").write_text(json.dumps(s))
-    manifest.write(d, ["summary.json"], None)
+         "objective": J, "best_fitness": J, "gains": {g: 0.5 for g in GAIN_NAMES}, "evaluations": 100,
+         "status": "reached", "min_clearance_m": 0.6, "git_commit": "abc", "complete": True, "config": cfg}
+    (d / jobdir.SUMMARY).write_text(json.dumps(s))
+    pq.write_table(pa.table({"gbest": [J]}), d / jobdir.CONVERGENCE)
+    for name in jobdir.OUTPUTS:
+        if name != jobdir.CONVERGENCE:
+            (d / name).write_bytes(b"placeholder")
+    manifest.write(d, [jobdir.SUMMARY, *jobdir.OUTPUTS], None)
     return d
 
 

@@ -16,7 +16,6 @@ with ``--skip-sweep``).
 
 from __future__ import annotations
 
-import json
 import shlex
 import subprocess
 import sys
@@ -72,33 +71,32 @@ def report_command(study: Study, values: dict) -> list[str]:
     return [sys.executable, "-m", str(rep["module"]), *args]
 
 
-def recorded_jobs(jobs: list[Path], variants: list[str]) -> set[Path]:
-    """One job per layout family whose held-out flights are recorded: the largest K, first variant, lowest seed."""
+def recorded_jobs(jobs: list, variants: list[str]) -> set[Path]:
+    """One job (of ``jobdir.JobRecord``s) per layout family whose held-out flights are recorded: the largest K,
+    the first variant, the lowest seed."""
     best: dict[str, tuple] = {}
-    for d in jobs:
-        s = json.loads((d / "summary.json").read_text())
-        v = s.get("variant")
-        key = (-int(s.get("train_scenarios") or 1), variants.index(v) if v in variants else len(variants),
-               int(s.get("seed", 0)), str(d))
-        lay = str(s.get("layout"))
-        if lay not in best or key < best[lay][0]:
-            best[lay] = (key, d)
+    for r in jobs:
+        s = r.summary
+        key = (-int(s.train_scenarios or 1), variants.index(s.variant) if s.variant in variants else len(variants),
+               int(s.seed or 0), str(r.dir))
+        if str(s.layout) not in best or key < best[str(s.layout)][0]:
+            best[str(s.layout)] = (key, r.dir)
     return {d for _, d in best.values()}
 
 
 def evaluate(study: Study, inputs: list[Path]) -> bool:
     """The held-out evaluation of every complete job (``evaluate``: scenarios, force); True if a call failed."""
-    from ..manifest import complete_jobs
+    from ..jobdir import iter_jobs
 
     ev = study.cfg["evaluate"]
-    jobs = complete_jobs(inputs)
+    jobs = [r for r in iter_jobs(inputs) if r.complete]
     if not jobs:
         print(f"{study.name} study: no complete job under {', '.join(map(str, inputs))}", file=sys.stderr)
         return True
     variants = list(dict.fromkeys(j["variant"] for sw in study.sweeps for j in sw.jobs() if "variant" in j))
     rec = recorded_jobs(jobs, variants)
     common = ["--scenarios", str(ev["scenarios"]), *(["--force"] if ev.get("force") else [])]
-    plain = [str(d) for d in jobs if d not in rec]
+    plain = [str(r.dir) for r in jobs if r.dir not in rec]
     failed = bool(plain) and stage([sys.executable, "-m", "pso_payload.evaluate", *plain, *common], study.root) != 0
     return stage([sys.executable, "-m", "pso_payload.evaluate", *map(str, sorted(rec)), *common, "--record"],
                  study.root) != 0 or failed

@@ -39,12 +39,12 @@ def best_known(sweep_dirs: list[Path], layouts: list[str]) -> tuple[dict, list[s
 
     Only the optimiser, its budget and the seed may differ from the layout's default config; other
     jobs are skipped and named in the returned notes (one line per directory and reason)."""
-    from .. import manifest
+    from ..jobdir import iter_jobs
 
     best: dict[str, dict] = {}
     defaults = {lay: default_settings(lay) for lay in layouts}
     skipped: dict[tuple[str, str], int] = {}
-    for job, s in manifest.complete_summaries(sweep_dirs):
+    for job, s in ((r.dir, r.summary.to_dict()) for r in iter_jobs(sweep_dirs) if r.complete):
         J = s.get("objective", s.get("J"))
         if s.get("layout") not in layouts or J is None:
             continue

@@ -11,20 +11,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .. import manifest
+from ..jobdir import iter_jobs
 from .spec import StudyError, Sweep, regroup
 
 
 def index(dirs: list[Path]) -> dict[str, Path]:
-    """config_hash -> job directory, for every complete and intact job (manifest checked) under ``dirs``."""
+    """config_hash -> job directory, for every complete and intact job (``jobdir.iter_jobs``) under ``dirs``."""
     try:
-        jobs = manifest.complete_summaries(dirs)
+        jobs = [r for r in iter_jobs(dirs) if r.complete]
     except FileNotFoundError as exc:
         raise StudyError(f"--reuse: {exc}") from None
     found: dict[str, Path] = {}
-    for job, s in jobs:
-        if isinstance(s.get("config_hash"), str):
-            found.setdefault(s["config_hash"], job)
+    for r in jobs:
+        if isinstance(r.summary.config_hash, str):
+            found.setdefault(r.summary.config_hash, r.dir)
     return found
 
 
