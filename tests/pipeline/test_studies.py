@@ -77,12 +77,20 @@ def test_regroup_covers_exactly_the_jobs_with_few_products():
     (["sedes=2"], "unknown study key 'sedes'"),
     (["budgets=7,24", "particles=6"], "budget.evaluations must be multiples of budget.particles = 6"),
     (["variants=classic,pso"], "variant must be one of"),
+    (["experiment=nope"], "experiment/nope"),
 ])
 def test_a_bad_study_setting_exits_2_naming_it_and_writes_nothing(settings, message, tmp_path):
     p = study("budget", *(a for s in settings for a in ("--set", s)), "--set", f"sweep_dir={tmp_path / 'm'}",
               cwd=tmp_path, timeout=120)
     assert p.returncode == 2 and message in p.stderr and "nothing was run" in p.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_bad_value_in_a_later_sweep_stops_the_study_before_its_first_job(tmp_path):
+    p = study("paper", "--set", "layouts=paper,nolayout", "--set", "seeds=1", "--set", "other_seeds=1",
+              "--set", "variants=classic", "--set", f"sweep_dir={tmp_path / 'm'}", cwd=tmp_path, timeout=300)
+    assert p.returncode == 2 and "sweep others" in p.stderr and "nolayout" in p.stderr, p.stderr
+    assert "pso_payload.run" not in p.stdout and list(tmp_path.iterdir()) == []
 
 
 def test_set_values_a_list_and_show(tmp_path):

@@ -6,8 +6,8 @@
 * :mod:`.spec`: load a study config (its parameters with ``--set`` values) and expand its grids
   into jobs, the budget split (``Entry.budget_prefix``) and the NGOpt filter, then into sweeps;
 * :mod:`.cost`: what the planned jobs cost in closed-loop flights (printed first; ``--dry-run``);
-* :mod:`.reuse`: jobs of identical config hash (``run.plan``'s hashes) found in other sweeps are read,
-  not run again;
+* :mod:`.reuse`: the pre-flight of every sweep and the jobs of identical config hash found in other
+  sweeps (read, not run again), both from ``run.plan``;
 * :mod:`.execute`: the one subprocess wrapper, the sweeps (``python -m pso_payload.run -m ...``), the
   held-out evaluation step and the report CLI;
 * :mod:`.interim_reports`: the reference and leader-limit report writers until ``report.reference`` and

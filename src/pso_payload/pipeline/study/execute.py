@@ -116,6 +116,8 @@ def run(study: Study, command: str, reuse_dirs=(), skip_sweep: bool = False, dry
     print(text[-1], flush=True)
     if dry_run:
         return 0
+    if not skip_sweep:
+        reuse.preflight(sweeps)
     t0 = time.perf_counter()
     times, failed = {}, False
     if not skip_sweep:

@@ -1,4 +1,7 @@
-"""Reuse of identical jobs: a planned job whose config hash a complete, intact job elsewhere has is read, not run.
+"""Reuse of identical jobs and the studies' pre-flight, both on ``run.plan`` (the pre-flight of ``python -m
+pso_payload.run``).
+
+Reuse: a planned job whose config hash a complete, intact job elsewhere has is read, not run.
 
 The hashes of the planned jobs are :func:`pipeline.run.plan`'s (the pre-flight of ``python -m
 pso_payload.run``: the sweep expanded as Hydra's basic sweeper does, every job composed, built and
@@ -28,18 +31,34 @@ def index(dirs: list[Path]) -> dict[str, Path]:
     return found
 
 
-def planned_hashes(sweep: Sweep) -> list[tuple[dict[str, str], str | None]]:
-    """(job overrides on the sweep's axes, config hash) of every job of ``sweep``, from ``run.plan``."""
+def _plan(sweep: Sweep, axes) -> list:
     from ..config import ConfigError
     from ..run import parse_args, plan
 
     try:
-        p = plan(parse_args(["-m", *sweep.overrides()]))
+        p = plan(parse_args(["-m", *sweep.fixed, *(f"{k}={','.join(v)}" for k, v in axes)]))
     except ConfigError as exc:
         raise StudyError(f"sweep {sweep.name}: {exc}") from None
+    return list(zip(p.jobs, p.hashes))
+
+
+def preflight(sweeps: list[Sweep]) -> None:
+    """Validate every sweep before any runs: each value of each key with the other keys at their first value
+    (so a bad value anywhere in any sweep stops the study before its first job); StudyError names it."""
+    for sw in sweeps:
+        if not sw.axes:
+            _plan(sw, [])
+        first = [(k, v[:1]) for k, v in sw.axes]
+        for i, (key, values) in enumerate(sw.axes):
+            if len(values) > 1 or i == 0:
+                _plan(sw, [*first[:i], (key, values), *first[i + 1:]])
+
+
+def planned_hashes(sweep: Sweep) -> list[tuple[dict[str, str], str | None]]:
+    """(job overrides on the sweep's axes, config hash) of every job of ``sweep``, from ``run.plan``."""
     keys = [k for k, _ in sweep.axes]
     out = []
-    for job, h in zip(p.jobs, p.hashes):
+    for job, h in _plan(sweep, sweep.axes):
         given = dict(o.split("=", 1) for o in job if "=" in o)
         out.append(({k: given[k] for k in keys}, h))
     return out

@@ -259,8 +259,12 @@ def job_budget(job: dict[str, str], fixed: tuple[str, ...]) -> tuple[int, int, i
 @functools.lru_cache(maxsize=None)
 def _base(fixed: tuple[str, ...]) -> tuple[int, int, int]:
     from ..config import compose
+    from ..run import describe
 
-    cfg = compose([o for o in fixed if not o.startswith("hydra")])
+    try:
+        cfg = compose([o for o in fixed if not o.startswith("hydra")])
+    except Exception as exc:  # noqa: BLE001 (Hydra and OmegaConf raise many types)
+        raise StudyError(f"the overrides {list(fixed)}: {describe(exc)}") from None
     return int(cfg.budget.particles), int(cfg.budget.iterations), int(cfg.scenario.train)
 
 
