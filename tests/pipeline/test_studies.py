@@ -180,7 +180,7 @@ def test_the_generalise_study_end_to_end_at_a_tiny_budget(tmp_path):
     assert dry.returncode == 0, dry.stderr
     assert "  2 jobs x 18 evaluations x 2 scenario(s) = 72 flights" in dry.stdout and not sweep.exists()
     assert "held-out evaluation: 4 jobs x 4 scenarios x 3 gain vectors = 48 flights" in dry.stdout
-    p = study(*args, cwd=tmp_path)
+    p = study(*args, cwd=tmp_path, timeout=900)  # a loaded machine: the former script test took ~300 s under load
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     jobs = sorted(d.parent for d in sweep.rglob(tk.SUMMARY))
     assert len(jobs) == 4 and all((d / ev.EVALUATION).is_file() for d in jobs)
