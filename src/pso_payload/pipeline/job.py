@@ -109,7 +109,7 @@ def _base_summary(cfg: DictConfig, spec: JobSpec | None, chash: str | None) -> J
             return getattr(node, "name", node) if node is not None else None
 
         s = JobSummary(variant=get("variant.name"), seed=get("seed"), layout=get("layout.name"),
-                       particles=get("pso.particles"), iterations=get("pso.iterations"))
+                       particles=get("budget.particles"), iterations=get("budget.iterations"))
     s.config_hash, s.package_version, s.git_commit = chash, __version__, git_commit()
     return s
 

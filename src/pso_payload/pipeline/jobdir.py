@@ -78,8 +78,8 @@ class JobSummary:
     fitness_time_s: float | None = None  # time in the fitness (flights) [s]
     optimiser_time_s: float | None = None  # the optimiser's own time [s]
     evaluations: int | None = None  # flights used by the optimiser
-    particles: int | None = None  # pso.particles
-    iterations: int | None = None  # pso.iterations
+    particles: int | None = None  # budget.particles
+    iterations: int | None = None  # budget.iterations
     tviw_schedule: str | None = None  # decreasing / printed for tviw, else None
     start: list[float] | None = None  # payload start [m]
     target: list[float] | None = None  # payload target [m]
