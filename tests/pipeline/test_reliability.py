@@ -285,7 +285,7 @@ def test_sweep_goes_on_past_a_full_and_a_read_only_job_directory(tmp_path):
     table = R.runs_table([d]).set_index("job")
     assert table.loc["seed=1", "status"] == "failed" and "Read-only" in table.loc["seed=1", "error"]
     assert table.loc["seed=2", "complete"] == True  # noqa: E712
-    from pso_payload.report.inputs import discover
+    from pso_payload.report.paper.collect import discover
 
     nu = {(r["kind"], r["seed"]): r["reason"] for r in discover([d]).not_used}
     assert "Read-only file system" in nu[("failed", 1)]  # the report lists it too

@@ -19,8 +19,11 @@ import pytest
 from pso_payload.optim.base import Budget
 from pso_payload.optim.registry import make_config, optimise
 from pso_payload.pipeline import config as C
-from pso_payload.report import budget as B
-from pso_payload.report.budget_text import pick_at
+from pso_payload.report.budget import build as B
+from pso_payload.report.budget import numbers as BN
+from pso_payload.report.budget.text import pick_at
+from pso_payload.report.core.jobs import ReportInputError
+from pso_payload.report.core.stats import wilson
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -38,7 +41,7 @@ def job(variant, seed, curve, particles=10, iterations=None, layout="paper", pat
 def test_prefix_variants_give_every_smaller_budget_and_others_only_their_own():
     jobs = [job("classic", 0, [9, 8, 7, 6]), job("tviw", 0, [9, 8, 7, 5]), job("tviw", 0, [9, 4], path="short"),
             job("cmaes", 0, [9, 3], iterations=4)]  # CMA-ES stopped early after 2 of 4 calls
-    df = B.best_at_budgets(jobs, [10, 20, 40]).set_index(["variant", "evaluations"])
+    df = BN.best_at_budgets(jobs, [10, 20, 40]).set_index(["variant", "evaluations"])
     assert df.loc[("classic", 10), "J"] == 9 and df.loc[("classic", 20), "J"] == 8 and df.loc[("classic", 40), "J"] == 6
     assert df.loc[("classic", 20), "source"] == "prefix of a 40-evaluation job"
     assert df.loc[("tviw", 20), "J"] == 4 and df.loc[("tviw", 40), "J"] == 5 and ("tviw", 10) not in df.index
@@ -50,7 +53,7 @@ def test_an_own_job_wins_over_a_prefix_and_duplicates_are_listed():
     nu = []
     jobs = [job("classic", 0, [9, 8, 7, 6]), job("classic", 0, [9, 5], path="own"),
             job("classic", 0, [9, 5], path="own-again")]
-    df = B.best_at_budgets(jobs, [20, 40], nu).set_index("evaluations")
+    df = BN.best_at_budgets(jobs, [20, 40], nu).set_index("evaluations")
     assert df.loc[20, "source"] == "own job" and df.loc[20, "path"] == "own"
     assert len(nu) == 1 and nu[0]["path"] == "own-again" and "duplicate" in nu[0]["reason"]
 
@@ -62,9 +65,9 @@ def test_success_rate_wilson_interval_and_evaluations_needed():
                              ("lhs", 10, [103, 104, 105, 106]), ("lhs", 20, [100.01, 103, 104, 105]))
             for s, J in enumerate(Js)]
     df = pd.DataFrame(rows)
-    jstar, source = B.best_known(df, None)
+    jstar, source = BN.best_known(df, None)
     assert jstar == {"paper": 100.0} and "best J of any run" in source
-    res = B.summarise(df, jstar).set_index(["variant", "evaluations"])
+    res = BN.summarise(df, jstar).set_index(["variant", "evaluations"])
     assert res.loc[("classic", 10), "successes"] == 2  # 100 and 100.05 are within 0.1 % of 100; 101 is not
     assert res.loc[("classic", 20), "successes"] == 3 and res.loc[("lhs", 20), "successes"] == 1
     k, n, z = 3, 4, 1.959963984540054
@@ -73,7 +76,7 @@ def test_success_rate_wilson_interval_and_evaluations_needed():
     assert res.loc[("classic", 20), "wilson_low"] == pytest.approx(centre - half, rel=1e-9)
     assert res.loc[("classic", 20), "wilson_high"] == pytest.approx(centre + half, rel=1e-9)
     assert res.loc[("classic", 10), "J_median"] == pytest.approx(100.525)
-    need = B.evaluations_needed(res.reset_index(), targets=(0.5, 0.75)).set_index("variant")
+    need = BN.evaluations_needed(res.reset_index(), targets=(0.5, 0.75)).set_index("variant")
     assert need.loc["classic", "evaluations_for_0.5"] == 10 and need.loc["classic", "evaluations_for_0.75"] == 20
     assert math.isnan(need.loc["lhs", "evaluations_for_0.5"])
 
@@ -82,20 +85,20 @@ def test_best_known_file_is_used_and_checked(tmp_path):
     df = pd.DataFrame({"layout": ["paper", "dense"], "J": [5.0, 6.0]})
     f = tmp_path / "ref.json"
     f.write_text(json.dumps({"paper": 4.0, "dense": 5.5}))
-    jstar, source = B.best_known(df, str(f))
+    jstar, source = BN.best_known(df, str(f))
     assert jstar == {"paper": 4.0, "dense": 5.5} and "ref.json" in source and "except" not in source
     f.write_text(json.dumps({"paper": 4.0, "dense": 7.0}))  # a run beat the reference on dense: J* is that run
-    jstar, source = B.best_known(df, str(f))
+    jstar, source = BN.best_known(df, str(f))
     assert jstar == {"paper": 4.0, "dense": 6.0} and "`dense`: 6.0 against the reference's 7.0" in source
     f.write_text(json.dumps({"paper": 4.0}))
-    with pytest.raises(B.ReportInputError, match="dense"):
-        B.best_known(df, str(f))
+    with pytest.raises(ReportInputError, match="dense"):
+        BN.best_known(df, str(f))
 
 
 def _res(rates: dict[str, tuple[int, int]], layout="paper", budget=5000):
     rows = []
     for v, (k, n) in rates.items():
-        lo, hi = B.wilson(k, n)
+        lo, hi = wilson(k, n)
         rows.append({"layout": layout, "variant": v, "evaluations": budget, "n": n, "successes": k,
                      "success_rate": k / n, "wilson_low": lo, "wilson_high": hi, "J_median": 1.0 + (n - k),
                      "J_star": 1.0})
@@ -238,13 +241,13 @@ def test_a_damaged_job_is_not_used_and_named(study, tmp_path):
     assert B.main([str(tmp_path / "s"), "--out", str(tmp_path / "rep"), "--budgets", "6,24",
                    "--paper-budget", "6"]) == 0
     nu = pd.read_csv(tmp_path / "rep" / "not_used.csv")
-    bad = nu[nu.reason.str.contains("damaged or incomplete outputs", na=False)]
+    bad = nu[nu.reason.str.startswith("corrupt: ", na=False)]
     assert len(bad) == 1 and "convergence.parquet" in bad.reason.iloc[0]
     assert len(pd.read_csv(tmp_path / "rep" / "runs.csv")) == 10  # 12 values less the damaged job's two budgets
 
 
 def test_many_reused_job_directories_are_counted_in_the_header():
-    from pso_payload.report.budget_text import shown_roots
+    from pso_payload.report.budget.text import shown_roots
 
     assert shown_roots(["a/prefix", "a/budgets"]) == "a/prefix a/budgets"
     roots = ["m/budget/prefix", "m/budget/ngopt"] + [f"m/paper/others/layout=static,seed={i},variant=de" for i in range(9)]
@@ -253,8 +256,8 @@ def test_many_reused_job_directories_are_counted_in_the_header():
 
 def test_a_budget_not_run_below_the_first_success_makes_it_an_upper_bound():
     """TVIW has no run at 20: its 100 % at 40 is '≤ 40 (20 not run)'; classic, run at every budget, reaches it at 20."""
-    from pso_payload.report.budget import show_needed
-    from pso_payload.report.budget_text import readme
+    from pso_payload.report.budget.build import show_needed
+    from pso_payload.report.budget.text import readme
 
     res = pd.concat([_res({"classic": (0, 10), "tviw": (0, 10), "ngopt": (0, 10)}, budget=10),
                      _res({"classic": (10, 10), "ngopt": (0, 10)}, budget=20),
@@ -262,7 +265,7 @@ def test_a_budget_not_run_below_the_first_success_makes_it_an_upper_bound():
                      _res({"classic": (10, 10), "tviw": (10, 10)}, budget=80)], ignore_index=True)
     res["J_q25"] = res["J_q75"] = res["J_median"]
     res["stopped_early"] = res["from_prefix"] = 0
-    need = B.evaluations_needed(res, targets=(0.5,)).set_index("variant")
+    need = BN.evaluations_needed(res, targets=(0.5,)).set_index("variant")
     assert need.loc["classic", "not_run_below_0.5"] == "" and need.loc["tviw", "not_run_below_0.5"] == "20"
     shown = show_needed(need.reset_index(), (0.5,)).set_index("variant")["evaluations for 50 % success"]
     assert shown["classic PSO"] == "20" and shown["PSO-TVIW"] == "≤ 40 (20 not run)" and shown["NGOpt (baseline)"] == "> 40"

@@ -19,10 +19,11 @@ from scipy import stats as sst
 from pso_payload.pipeline import evaluate as ev
 from pso_payload.pipeline import manifest
 from pso_payload.pipeline import tracking as tk
-from pso_payload.report import generalise as G
-from pso_payload.report import generalise_stats as GS
-from pso_payload.report.generalise_data import find_jobs
-from pso_payload.report.stats import holm
+from pso_payload.report.core.jobs import ReportInputError
+from pso_payload.report.core.stats import holm, mcnemar_exact
+from pso_payload.report.generalise import build as G
+from pso_payload.report.generalise import numbers as GS
+from pso_payload.report.generalise.collect import find_jobs
 from pso_payload.sim.scenarios import HELD_OUT_BASE
 from pso_payload.sim.settings import GAIN_NAMES
 
@@ -118,10 +119,10 @@ def test_table_numbers_equal_the_job_files(robust_better, tmp_path, monkeypatch)
 
 
 def test_mcnemar_exact_known_values():
-    p, pmin = GS.mcnemar_exact(2, 10)
+    p, pmin = mcnemar_exact(2, 10)
     assert p == pytest.approx(2 * (1 + 12 + 66) / 2 ** 12, rel=1e-12) and pmin == pytest.approx(2 / 2 ** 12)
-    assert GS.mcnemar_exact(0, 5) == (pytest.approx(0.0625), pytest.approx(0.0625))  # d = 5 can never reach 0.05
-    assert GS.mcnemar_exact(3, 3)[0] == pytest.approx(1.0) and GS.mcnemar_exact(0, 0) == (1.0, 1.0)
+    assert mcnemar_exact(0, 5) == (pytest.approx(0.0625), pytest.approx(0.0625))  # d = 5 can never reach 0.05
+    assert mcnemar_exact(3, 3)[0] == pytest.approx(1.0) and mcnemar_exact(0, 0) == (1.0, 1.0)
 
 
 def test_paired_comparison_on_known_discordant_pairs(tmp_path):
@@ -230,7 +231,7 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     assert (tmp_path / "rep" / "generalise.png").stat().st_size > 0 and (tmp_path / "rep" / "generalise.pdf").is_file()
     only = tmp_path / "only"
     write_job(only, "paper", "classic", 1, 0, coll(4, []), np.ones(4), evaluated=False)
-    with pytest.raises(G.ReportInputError, match="no complete job with a held-out evaluation"):
+    with pytest.raises(ReportInputError, match="no complete job with a held-out evaluation"):
         G.build_generalise_report([only], tmp_path / "none")
     assert not (tmp_path / "none").exists()
 

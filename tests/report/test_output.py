@@ -1,7 +1,7 @@
-"""report.output.atomic_dir: a report directory is replaced whole or not at all."""
+"""report.core.output.atomic_dir: a report directory is replaced whole or not at all."""
 import pytest
 
-from pso_payload.report.output import atomic_dir
+from pso_payload.report.core.output import atomic_dir
 
 
 def test_success_replaces_the_old_report_and_leaves_no_temporary(tmp_path):

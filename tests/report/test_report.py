@@ -21,9 +21,14 @@ import pandas as pd
 import pytest
 from scipy import stats as sps
 
-from pso_payload.report import build as rp
-from pso_payload.report import stats as rs
-from pso_payload.report import text as rt
+from pso_payload.report.core import stats as rs
+from pso_payload.report.core.jobs import NEEDED, ReportInputError
+from pso_payload.report.core.style import GAINS
+from pso_payload.report.core.tables import latex, markdown, sig
+from pso_payload.report.paper import build as rp
+from pso_payload.report.paper import text as rt
+from pso_payload.report.paper.collect import Job
+from pso_payload.report.paper.numbers import FLIGHT_STATUSES
 
 RUN = [sys.executable, "-m", "pso_payload.run", "-m", "experiment=quick", "job.record=false", "job.progress=false"]
 FIGS = tuple(f"{f}_{lay}" for lay in ("paper", "sparse")
@@ -84,9 +89,9 @@ def test_table_values_equal_the_summaries(sweep, report):
         assert res.loc[key, "n"] == len(g)
         for status in ("reached", "timeout", "collision", "diverged", "stuck", "swing"):  # counted separately
             assert res.loc[key, status] == int((g["status"] == status).sum()), status
-        assert res.loc[key, list(rp.FLIGHT_STATUSES)].sum() == len(g)
+        assert res.loc[key, list(FLIGHT_STATUSES)].sum() == len(g)
         k = pd.DataFrame(list(g["gains"]))
-        for name in rp.GAINS:
+        for name in GAINS:
             assert gains.loc[key, f"{name}_mean"] == pytest.approx(k[name].mean(), rel=1e-12)
             assert gains.loc[key, f"{name}_std"] == pytest.approx(k[name].std(ddof=1), rel=1e-12)
     assert gains.loc[("paper", "sapso"), "k_my_paper"] == 0.0646 and gains.loc[("paper", "sapso"), "k_mz_paper"] == 0.065
@@ -308,7 +313,7 @@ def test_jobs_of_one_cell_with_different_settings_are_refused(sweep, tmp_path):
     assert "settings that differ between cells:** sim.stop_hold: 3.0 (paper/classic); 2.0 (paper/sapso)" in readme
     (out / "marker").write_text("old report")
     set_stop_hold("seed=1,variant=classic", 2.0)  # now the classic cell pools 3.0 with 2.0: refused
-    with pytest.raises(rp.ReportInputError, match=r"classic: sim\.stop_hold = 3\.0 \(seed 0\), 2\.0 \(seed 1\)"):
+    with pytest.raises(ReportInputError, match=r"classic: sim\.stop_hold = 3\.0 \(seed 0\), 2\.0 \(seed 1\)"):
         rp.build_report([src], out)
     assert (out / "marker").read_text() == "old report"  # atomic: the failed build changed nothing
     assert not list(tmp_path.glob(".tmp-*"))
@@ -426,7 +431,7 @@ def test_fig3_claims_are_checked_one_by_one():
 
 
 def test_significant_digits():
-    assert [rp.sig(x) for x in (0.000123456, 0.0, 0.012345, 12.345, 4567.8, float("nan"))] == [
+    assert [sig(x) for x in (0.000123456, 0.0, 0.012345, 12.345, 4567.8, float("nan"))] == [
         "0.000123", "0", "0.0123", "12.3", "4568", "–"]
 
 
@@ -485,24 +490,23 @@ def test_too_few_pairs_are_not_tested():
 
 def test_table_writers_escape():
     df = pd.DataFrame({"a_b": ["x|y"], "c": ["1 ± 2 %"]})
-    assert "x\\|y" in rp.markdown(df)
-    tex = rp.latex(df, "cap_1", "t")
+    assert "x\\|y" in markdown(df)
+    tex = latex(df, "cap_1", "t")
     assert r"a\_b" in tex and r"1 $\pm$ 2 \%" in tex and r"\caption{cap\_1}" in tex
 
 
 def test_file_names_are_the_writers():
     from pso_payload.pipeline import tracking as tk
 
-    assert (rp.SUMMARY, rp.CONVERGENCE, rp.TRAJECTORY, rp.OBSTACLES) == (tk.SUMMARY, tk.CONVERGENCE, tk.TRAJECTORY,
-                                                                          tk.OBSTACLES)
-    assert rp.GAINS == tk.GAIN_COLUMNS
+    assert tuple(NEEDED) == (tk.CONVERGENCE, tk.TRAJECTORY, tk.OBSTACLES)
+    assert GAINS == tk.GAIN_COLUMNS
 
 
 def test_thesetting_line_says_which_of_the_two_settings_the_jobs_ran(report, tmp_path):
     out, _ = report
     assert ("**Setting:** the safety-aware benchmark (cost `safe`, collision margin 0.5 m"
             in (out / "README.md").read_text())
-    job = lambda cost, margin: rp.Job(tmp_path, {"cost": cost, "collision_margin_m": margin})  # noqa: E731
+    job = lambda cost, margin: Job(tmp_path, {"cost": cost, "collision_margin_m": margin})  # noqa: E731
     assert "the paper taken literally" in rp.setting_line([job("time", 0.0), job("time", 0.0)])
     assert "safety-aware benchmark (cost `time`, collision margin 0.3 m" in rp.setting_line([job("time", 0.3)])
     assert "do not share one setting" in rp.setting_line([job("safe", 0.5), job("time", 0.0)])

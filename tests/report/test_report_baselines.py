@@ -10,8 +10,8 @@ import sys
 import pandas as pd
 import pytest
 
-from pso_payload.report import build as rp
-from pso_payload.report.inputs import LABEL, LINESTYLE
+from pso_payload.report.core.style import LABEL, LINESTYLE
+from pso_payload.report.paper import build as rp
 
 ALL = ("classic", "tviw", "sapso", "de", "cmaes", "random", "lhs")
 

@@ -11,12 +11,13 @@ import pandas as pd
 import pytest
 from scipy import stats as sps
 
-from pso_payload.report import figures as rf
-from pso_payload.report import reference as ref
-from pso_payload.report import stats as rs
-from pso_payload.report import text as rt
-from pso_payload.report.figures_fig4 import closest_approach, fig4
-from pso_payload.report.inputs import Job, ReportInputError
+from pso_payload.report.core import best_known as ref
+from pso_payload.report.core import stats as rs
+from pso_payload.report.core.jobs import ReportInputError
+from pso_payload.report.paper import fig_errors as rf
+from pso_payload.report.paper import text as rt
+from pso_payload.report.paper.collect import Job
+from pso_payload.report.paper.fig4 import closest_approach, fig4
 
 
 # --------------------------------------------------------------------------- within numerical error
@@ -197,9 +198,10 @@ def test_a_reference_computed_with_other_settings_is_flagged(tmp_path):
                                                     "config": cfg}))
         return Job(d, json.loads((d / "summary.json").read_text()))
 
-    from pso_payload.report.inputs import settings
+    from pso_payload.report.core.settings import settings
 
-    ours = settings(job(tmp_path / "ours", 0.01, 50))
+    j = job(tmp_path / "ours", 0.01, 50)
+    ours = settings(j.dir, j.summary)
     f = tmp_path / "reports" / "reference" / "best_known.json"
     f.parent.mkdir(parents=True)
     job(tmp_path / "multirun" / "same", 0.01, 100)  # another budget only: the same problem

@@ -1,1 +1,2 @@
-"""Report stage: read the jobs' files (inputs), tables and statistics, Figures 3-6, README text (build)."""
+"""Report stage: the shared framework (core/) and one folder per study (paper/, budget/, generalise/, reference/,
+leader_limits/), each collect -> numbers -> render, the prose in its templates/."""

@@ -1,5 +1,5 @@
-"""``python -m pso_payload.report SWEEP_DIR ... --out reports/NAME`` (see report/build.py)."""
+"""``python -m pso_payload.report SWEEP_DIR ... --out reports/NAME`` (the paper report, report/paper/build.py)."""
 
-from .build import main
+from .paper.build import main
 
 raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""The budget study: best J and success rate against evaluations (``python -m pso_payload.report.budget``)."""

@@ -1,0 +1,198 @@
+"""Statistics of the reports: paired comparisons of the variants over seeds (and layouts), Holm's correction,
+Wilson intervals (scipy's, for the budget study) and McNemar's exact test (the generalisation study).
+
+The paper shows one run per variant. Here every variant is run on the same seeds (the seed drives
+the optimiser only; the obstacle field is fixed per layout), so two variants are compared on
+*pairs* (same layout, same seed) with the Wilcoxon signed-rank test, a matched-pairs
+rank-biserial correlation as the effect size, and Holm's step-down correction over every
+comparison of one family (one layout, or all layouts pooled).
+
+Conventions (also written into the report):
+
+* ``d = a - b`` per pair (for J: negative = ``a`` better).
+* rank-biserial ``r = (R+ - R-) / (R+ + R-)`` over the non-zero ``|d|`` ranks, in [-1, 1];
+  ``r = -1``: ``a`` lower in every pair; 0: no tendency.
+* A two-sided exact Wilcoxon test on ``n`` non-zero pairs cannot give p < 0.05 below
+  ``n = 6`` (its smallest p is ``2 / 2**n``: 0.0625 at n = 5), so below :data:`MIN_PAIRS` no
+  p-value is reported ("n/a (n = k)"), only the effect size and the median difference.
+* **Power.** With Holm over the m tested comparisons of a family, no comparison can be significant
+  unless ``m * 2 / 2**n < alpha`` (the smallest adjusted p is m times the smallest p); every row says
+  whether its n can reach significance at all (``can_reach``, ``power_note``).
+* **Numerical error.** J is computed at dt = 10 ms with an early stop; each job measures its own
+  relative error against dt = 1 ms without early stop (``J_rel_error``). A comparison whose
+  ``|median(a - b)|`` is below ``max(err_a, err_b) * max(|median a|, |median b|)`` (err = the median
+  relative error of each variant's jobs in the family) is **within numerical error**: its verdict
+  does not rank the two, whatever the test says.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+ALPHA = 0.05
+CONFIDENCE = 0.95
+MIN_PAIRS = 6  # smallest n whose two-sided exact Wilcoxon p can fall below 0.05
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm step-down adjusted p-values (same order as the input); NaN entries stay NaN and are not counted.
+
+    Sorted ascending ``p_(1) <= ... <= p_(m)``: ``adj_(i) = max_{j <= i} min(1, (m - j + 1) p_(j))``.
+    """
+    p = np.asarray(pvalues, dtype=np.float64)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    m = ok.size
+    if m == 0:
+        return out
+    order = ok[np.argsort(p[ok], kind="stable")]
+    running = 0.0
+    for rank, idx in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[idx]))
+        out[idx] = running
+    return out
+
+
+def rank_biserial(d) -> float:
+    """Matched-pairs rank-biserial correlation of differences ``d`` (zeros dropped); NaN if all are zero."""
+    d = np.asarray(d, dtype=np.float64)
+    d = d[d != 0]
+    if d.size == 0:
+        return math.nan
+    ranks = stats.rankdata(np.abs(d))
+    plus, minus = ranks[d > 0].sum(), ranks[d < 0].sum()
+    return float((plus - minus) / (plus + minus))
+
+
+@dataclass(frozen=True)
+class PairedTest:
+    n: int  # pairs
+    n_nonzero: int  # pairs with a != b (the Wilcoxon sample)
+    median_a: float
+    median_b: float
+    median_diff: float  # median of a - b
+    a_lower: int  # pairs with a < b
+    statistic: float  # Wilcoxon W (NaN when not tested)
+    p: float  # two-sided (NaN when not tested)
+    effect: float  # rank-biserial r of a - b
+    tested: bool
+    note: str  # "" or why no p-value
+
+
+def paired_test(a, b, min_pairs: int = MIN_PAIRS) -> PairedTest:
+    """Two-sided Wilcoxon signed-rank test of paired samples ``a``, ``b`` (NaN pairs must be removed first)."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError(f"paired samples need equal 1-D shapes, got {a.shape} and {b.shape}")
+    if not (np.isfinite(a).all() and np.isfinite(b).all()):
+        raise ValueError("paired samples must be finite (drop incomplete pairs first)")
+    d = a - b
+    n, nz = d.size, int(np.count_nonzero(d))
+    common = dict(n=n, n_nonzero=nz, median_a=_median(a), median_b=_median(b), median_diff=_median(d),
+                  a_lower=int((d < 0).sum()), effect=rank_biserial(d) if nz else 0.0)
+    if nz == 0 and n >= min_pairs:
+        return PairedTest(statistic=0.0, p=1.0, tested=True, note="identical in every pair", **common)
+    if nz < min_pairs:
+        return PairedTest(statistic=math.nan, p=math.nan, tested=False, note=f"n/a (n = {nz})", **common)
+    res = stats.wilcoxon(a, b, zero_method="wilcox", alternative="two-sided")
+    return PairedTest(statistic=float(res.statistic), p=float(res.pvalue), tested=True, note="", **common)
+
+
+def min_p(n: int) -> float:
+    """Smallest two-sided p of an exact Wilcoxon signed-rank test on ``n`` non-zero pairs: 2 / 2^n (1 for n = 0)."""
+    return min(1.0, 2.0 / 2.0 ** n) if n > 0 else 1.0
+
+
+def power_note(n: int, m: int, alpha: float = ALPHA) -> tuple[bool, str]:
+    """(can reach significance, why not) for a test on ``n`` non-zero pairs, Holm over ``m`` tests (m >= 1)."""
+    m = max(int(m), 1)
+    p, thr = min_p(n), alpha / m
+    if p < thr:
+        return True, ""
+    holm_txt = f", Holm over {m} comparisons: threshold {alpha:g}/{m} = {thr:.3g}" if m > 1 else f" (alpha {alpha:g})"
+    return False, f"cannot reach significance at n = {n}: smallest exact p = 2/2^{n} = {p:.3g}{holm_txt}"
+
+
+def numerical_error(median_a: float, median_b: float, err_a: float, err_b: float) -> float:
+    """J's numerical error of a comparison: the larger relative error times the larger |median| (NaN if unknown)."""
+    errs = [e for e in (err_a, err_b) if e is not None and math.isfinite(e)]
+    if not errs:
+        return math.nan
+    return max(errs) * max(abs(median_a), abs(median_b))
+
+
+def _median(x) -> float:
+    x = np.asarray(x, dtype=np.float64)
+    return float(np.median(x)) if x.size else math.nan
+
+
+def compare_variants(df: pd.DataFrame, value: str, variants, pair_on=("layout", "seed"),
+                     family: str = "all", min_pairs: int = MIN_PAIRS, alpha: float = ALPHA,
+                     rel_error: dict[str, float] | None = None) -> pd.DataFrame:
+    """Every pair of ``variants`` on column ``value`` of ``df`` (one row per job), paired on ``pair_on``.
+
+    Rows with a NaN ``value`` are dropped pair-wise. Holm's correction runs over the tested rows of
+    this table (one family). ``rel_error``: variant -> relative numerical error of ``value`` (J's
+    ``J_rel_error``, median over the variant's jobs); comparisons below it are "within numerical
+    error". Returns one row per pair with :class:`PairedTest` fields, ``p_holm``, ``significant``,
+    ``numerical_error``, ``within_error``, ``can_reach``, ``power_note`` and a plain-words ``verdict``.
+    """
+    key = list(pair_on)
+    wide = df.pivot_table(index=key, columns="variant", values=value, aggfunc="first")
+    rows = []
+    for va, vb in itertools.combinations([v for v in variants if v in wide.columns], 2):
+        both = wide[[va, vb]].dropna()
+        t = paired_test(both[va].to_numpy(), both[vb].to_numpy(), min_pairs=min_pairs)
+        rows.append({"family": family, "value": value, "a": va, "b": vb, **asdict(t)})
+    out = pd.DataFrame(rows, columns=["family", "value", "a", "b", *PairedTest.__dataclass_fields__])
+    out["p_holm"] = holm(out["p"].to_numpy()) if len(out) else []
+    out["significant"] = out["p_holm"] < alpha
+    err = rel_error or {}
+    out["numerical_error"] = [numerical_error(r.median_a, r.median_b, err.get(r.a, math.nan), err.get(r.b, math.nan))
+                              for r in out.itertuples()]
+    out["within_error"] = [bool(abs(d) < e) if math.isfinite(e) else False
+                           for d, e in zip(out["median_diff"], out["numerical_error"])]
+    m = int(out["tested"].sum()) if len(out) else 0
+    power = [power_note(r.n_nonzero, m if r.tested else 1, alpha) for r in out.itertuples()]
+    out["can_reach"] = [ok for ok, _ in power]
+    out["power_note"] = [note for _, note in power]
+    out["verdict"] = [_verdict(r, alpha) for r in out.itertuples()]
+    return out
+
+
+def _verdict(r, alpha: float) -> str:
+    weak = f"; {r.power_note}" if not r.can_reach else ""
+    if r.tested and r.n_nonzero == 0:
+        return "no difference (identical in every pair)"
+    if r.within_error:
+        return (f"within numerical error (|median(a - b)| = {abs(r.median_diff):.3g} < {r.numerical_error:.3g}): "
+                "not ranked")
+    if not r.tested:
+        return f"not tested: {r.note}{weak}"
+    if r.p_holm < alpha:
+        side = "lower" if r.effect < 0 else "higher"  # the direction the ranks (and the test) see
+        return f"{r.a} {side} than {r.b} (significant, Holm p = {r.p_holm:.3g})"
+    return f"not significant (Holm p = {r.p_holm:.3g}){weak}"
+
+
+def wilson(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Wilson score interval of k successes in n trials (NaN, NaN for n = 0)."""
+    if n == 0:
+        return math.nan, math.nan
+    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def mcnemar_exact(b: int, c: int) -> tuple[float, float]:
+    """(two-sided exact McNemar p, smallest p possible with b + c discordant pairs); (1, 1) without any."""
+    n = int(b) + int(c)
+    if n == 0:
+        return 1.0, 1.0
+    return float(stats.binomtest(int(b), n, 0.5).pvalue), float(min(1.0, 2.0 * 0.5 ** n))

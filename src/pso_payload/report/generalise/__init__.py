@@ -1,0 +1,1 @@
+"""The generalisation study: gains tuned on K scenarios, flown on held-out ones (``python -m pso_payload.report.generalise``)."""

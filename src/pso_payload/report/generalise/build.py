@@ -1,0 +1,203 @@
+"""Generalisation report: ``python -m pso_payload.report.generalise SWEEP_DIR ... --out reports/generalise``.
+
+Reads only the jobs' files (``summary.json``, ``evaluation.json``, ``evaluation.parquet`` of
+``python -m pso_payload.evaluate``; no flight is rerun; jobs without a matching evaluation are
+listed as not used, generalise/collect.py) and writes into ``--out`` (built in a temporary
+directory and renamed into place):
+
+* ``generalise.png/.pdf``: per layout family, box plots of the held-out J per variant and tuning
+  mode (per-scenario K = 1, robust K > 1; all seeds' flights pooled) and of the two references,
+  with the collision probability and its 95 % Wilson interval above each box (log y when J spans
+  more than 10x); last panel: training J (median over the job's K training scenarios) against the
+  job's held-out median J, one colour per mode, one marker per family;
+* tables ``generalisation`` (family x variant x mode, and the references: generalise/numbers.py),
+  ``comparisons`` (McNemar and Wilcoxon, paired on (seed, scenario), Holm per family), ``jobs``
+  (one row per job), ``not_used``; Markdown, CSV, LaTeX;
+* ``README.md``: text generated from the numbers (generalise/text.py, templates/README.md.j2), provenance last.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..core.figures import pyplot, save_figure
+from ..core.jobs import ReportInputError, rel_path
+from ..core.output import atomic_dir
+from ..core.style import LABEL
+from ..core.tables import fmt, write_table
+from ..core.templates import render
+from .collect import REFERENCE_LABEL, find_jobs, jobs_frame, mode_name
+from .numbers import ALPHA, comparisons, reference_rows, summary_table
+from .text import answer, collision, comparison_lines, design_line, gap_lines, provenance, reference_lines, success
+
+FIGURE = "generalise"
+MODE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
+REFERENCE_COLOUR = "0.6"
+MARKERS = ("o", "s", "^", "D", "v")
+
+
+def mode_colour(K: int, modes: list[int]) -> str:
+    return MODE_COLOURS[modes.index(K) % len(MODE_COLOURS)]
+
+
+def short_label(variant: str) -> str:
+    """The variant's label for a tick; a baseline not in the paper gets a star."""
+    return LABEL.get(variant, variant).replace(" (baseline)", "*")
+
+
+def _log_if_wide(ax, values, axis: str = "y") -> None:
+    v = np.asarray([x for x in values if np.isfinite(x) and x > 0])
+    if v.size and v.max() > 10 * v.min():
+        (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
+
+
+def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame) -> str:
+    """The report's figure (module docstring); returns its stem."""
+    plt = pyplot()
+    from matplotlib.transforms import blended_transform_factory
+
+    layouts = list(dict.fromkeys(table.layout))
+    modes = sorted({int(k) for k in table.K if k > 0})
+    nbox = max(int((table.layout == lay).sum()) for lay in layouts)
+    fig, axes = plt.subplots(1, len(layouts) + 1, figsize=(max(5.2, 0.95 * nbox + 1) * len(layouts) + 5.0, 5.0),
+                             squeeze=False)
+    axes = axes[0]
+    refs = {lay: j for lay, _, j in reversed(reference_rows(jobs))}  # the first held-out setting per family
+    for ax, lay in zip(axes, layouts):
+        sub = table[table.layout == lay]
+        boxes, labels, colours, rows = [], [], [], []
+        for r in sub[sub.K > 0].itertuples():
+            boxes.append(np.concatenate([j.rows("tuned").J.to_numpy(float) for j in jobs
+                                         if (j.layout, j.variant, j.K) == (lay, r.variant, r.K)]))
+            labels.append(f"{short_label(r.variant)}\nK = {r.K}")
+            colours.append(mode_colour(r.K, modes))
+            rows.append(r)
+        ref_rows = sub[sub.K == 0]
+        for who, lab in REFERENCE_LABEL.items():
+            r = ref_rows[ref_rows.variant == lab]
+            if len(r) and lay in refs:
+                boxes.append(refs[lay].rows(who).J.to_numpy(float))
+                labels.append(lab.replace(" gains", "").replace("paper's ", "paper\n"))
+                colours.append(REFERENCE_COLOUR)
+                rows.append(next(r.itertuples()))
+        bp = ax.boxplot(boxes, patch_artist=True, widths=0.6, flierprops={"markersize": 2, "alpha": 0.5})
+        for patch, c in zip(bp["boxes"], colours):
+            patch.set_facecolor(c)
+            patch.set_alpha(0.6)
+        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
+        _log_if_wide(ax, np.concatenate(boxes) if boxes else [])
+        tr = blended_transform_factory(ax.transData, ax.transAxes)
+        for i, r in enumerate(rows, start=1):
+            ax.text(i, 1.01, f"{100 * r.collision_probability:.0f} %\n[{100 * r.collision_low:.0f}, "
+                    f"{100 * r.collision_high:.0f}]", transform=tr, ha="center", va="bottom", fontsize=7)
+        ax.set_title(f"'{lay}': held-out J (collision probability, 95 % Wilson, above)", fontsize=9, pad=26)
+        ax.set_ylabel("held-out J (every flight of every seed)")
+        ax.grid(alpha=0.3, axis="y")
+    sx = axes[-1]
+    for i, lay in enumerate(layouts):
+        for K in modes:
+            g = per_job[(per_job.layout == lay) & (per_job.K == K)]
+            if len(g):
+                sx.scatter(g.train_J_median, g.J_median, color=mode_colour(K, modes), marker=MARKERS[i % len(MARKERS)],
+                           label=f"{lay}, {mode_name(K)}", s=28, alpha=0.85)
+    vals = np.concatenate([per_job.train_J_median.to_numpy(float), per_job.J_median.to_numpy(float)])
+    vals = vals[np.isfinite(vals) & (vals > 0)]
+    if vals.size:
+        lo, hi = vals.min() * 0.9, vals.max() * 1.1
+        sx.plot([lo, hi], [lo, hi], color="k", lw=0.6, ls=":", label="held-out = training")
+        _log_if_wide(sx, vals, "x")
+        _log_if_wide(sx, vals, "y")
+    sx.set(xlabel="training J (median over the job's K training scenarios)",
+           ylabel="held-out median J (M scenarios)", title="training against held-out J, one point per job")
+    sx.title.set_fontsize(9)
+    sx.grid(alpha=0.3)
+    sx.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, out, FIGURE)
+    return FIGURE
+
+
+def show_table(t: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({
+        "family": t.layout, "variant": [LABEL.get(v, v) for v in t.variant], "tuning": t["mode"], "jobs": t.jobs,
+        "train objective (median)": [fmt(x, ".4g") for x in t.train_objective_median],
+        "held-out J median": [fmt(x, ".4g") for x in t.J_median],
+        "held-out J IQR": [f"{fmt(a, '.4g')} – {fmt(b, '.4g')}" for a, b in zip(t.J_q25, t.J_q75)],
+        "collision [95 % Wilson] (pooled)": [collision(r) for r in t.itertuples()],
+        "collision per seed (min – max)": [f"{100 * a:.0f} – {100 * b:.0f} %" if np.isfinite(a) else "–"
+                                           for a, b in zip(t.seed_collision_min, t.seed_collision_max)],
+        "success [95 % Wilson]": [success(r) for r in t.itertuples()],
+        "min clearance [m] (median)": [fmt(x, ".2f") for x in t.min_clearance_m_median],
+    })
+
+
+def show_comparisons(c: pd.DataFrame) -> pd.DataFrame:
+    if c.empty:
+        return pd.DataFrame({"note": ["no variant in two tuning modes"]})
+    return pd.DataFrame({
+        "family": c.layout, "variant": [LABEL.get(v, v) for v in c.variant], "a vs b": c.a + " vs " + c.b,
+        "test": c.test, "pairs (seeds)": [f"{p} ({s})" for p, s in zip(c.pairs, c.seeds)],
+        "a / b": [f"{fmt(x, '.3g')} / {fmt(y, '.3g')}" for x, y in zip(c.value_a, c.value_b)],
+        "only a / only b (lower a / higher a for J)": [f"{x} / {y}" for x, y in zip(c.only_a, c.only_b)],
+        "p": [fmt(x, ".3g") for x in c.p], "smallest possible p": [fmt(x, ".3g") for x in c.p_min_possible],
+        "p (Holm)": [fmt(x, ".3g") for x in c.p_holm], "verdict": c.verdict,
+    })
+
+
+def readme(jobs, not_used, table, comp, per_job, fig: str, tables: dict, roots: list[str]) -> str:
+    lines, tally = comparison_lines(table, comp)
+    ev = jobs[0].evaluation
+    return render(__file__, "README.md.j2", n_jobs=len(jobs), n_not_used=len(not_used), held_out=ev.get("held_out"),
+                  held_out_seeds=ev.get("held_out_seeds"), design=design_line(jobs), answer=answer(tally),
+                  comparisons=lines, alpha=f"{ALPHA:g}", gaps=gap_lines(per_job), references=reference_lines(table),
+                  figure=fig, tables=tables, n_rows=len(per_job), not_used=not_used,
+                  provenance=provenance(jobs, roots))
+
+
+def build_generalise_report(roots, out) -> dict:
+    """Build the generalisation report into ``out`` atomically; returns what was written."""
+    jobs, not_used = find_jobs(roots)
+    if not jobs:
+        raise ReportInputError(f"no complete job with a held-out evaluation under {', '.join(map(str, roots))} "
+                               f"({len(not_used)} not used: " + "; ".join(sorted({r['reason'] for r in not_used}))
+                               + ")")
+    table, comp, per_job = summary_table(jobs), comparisons(jobs), jobs_frame(jobs)
+    out = Path(out)
+    with atomic_dir(out) as tmp:
+        fig = figure(tmp, jobs, table, per_job)
+        nu = pd.DataFrame(not_used, columns=["kind", "layout", "variant", "seed", "K", "path", "reason"])
+        tables = {"generalisation": write_table(tmp, "generalisation", table, show_table(table),
+                                                "Held-out statistics per family, variant and tuning mode, and the "
+                                                "references (95 % Wilson intervals)."),
+                  "comparisons": write_table(tmp, "comparisons", comp, show_comparisons(comp),
+                                             "Robust against per-scenario tuning, paired per (seed, scenario); "
+                                             "Holm within each family."),
+                  "jobs": write_table(tmp, "jobs", per_job, per_job, "One row per job."),
+                  "not_used": write_table(tmp, "not_used", nu, nu, "Jobs not used and why.")}
+        (tmp / "README.md").write_text(readme(jobs, not_used, table, comp, per_job, fig, tables,
+                                              [rel_path(r) for r in roots]))
+    return {"jobs": len(jobs), "not_used": len(not_used), "rows": len(table), "tests": len(comp), "figure": fig}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m pso_payload.report.generalise", description=__doc__.split("\n\n")[0])
+    ap.add_argument("dirs", nargs="+", help="sweep or job directories (summary.json found recursively)")
+    ap.add_argument("--out", required=True, help="report directory, e.g. reports/generalise")
+    a = ap.parse_args(argv)
+    try:
+        info = build_generalise_report(a.dirs, a.out)
+    except ReportInputError as exc:
+        print(f"pso_payload.report.generalise: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"generalisation report {a.out}: {info['jobs']} jobs, {info['not_used']} not used, {info['rows']} table "
+          f"rows, {info['tests']} paired tests")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

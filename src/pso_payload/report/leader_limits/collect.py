@@ -1,0 +1,35 @@
+"""Leader-limit study, collect: one row per complete, intact job (core/jobs.py's policy) of the speed-limit sweep
+and of the planner-feedback sweep, with the setting each varied (from the job's ``.hydra/config.yaml``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..core.jobs import scan
+
+
+def launched(d: Path, key: str):
+    """A setting of the config the job was launched with (``planner.v_max``, ``planner.feedback``)."""
+    from omegaconf import OmegaConf
+
+    return OmegaConf.select(OmegaConf.load(d / ".hydra" / "config.yaml"), key)
+
+
+def limit_rows(sweep: Path) -> list[dict]:
+    """Per job of the speed-limit sweep: v_max, seed, J, its speed floor, swing, clearance, settling, status."""
+    out = [{"v_max": float(launched(d, "planner.v_max")), "seed": s["seed"], "J": s.get("objective", s["J"]),
+            "J_time": s.get("J_time"), "J_floor": s.get("J_floor"), "floor_share": s.get("floor_share"),
+            "status": s["status"], "max_swing_deg": np.degrees(s["max_swing_rad"]),
+            "min_clearance_m": s["min_clearance_m"], "settling_time_s": s["settling_time_s"]}
+           for d, s in scan([sweep]).jobs]
+    return sorted(out, key=lambda r: (r["v_max"], r["seed"]))
+
+
+def feedback_rows(sweep: Path) -> list[dict]:
+    """Per job of the planner-feedback sweep: feedback (vehicle or leader), seed, J, status, clearance, swing."""
+    return [{"feedback": str(launched(d, "planner.feedback")), "seed": s["seed"], "J": s.get("objective", s["J"]),
+             "status": s["status"], "min_clearance_m": s["min_clearance_m"],
+             "max_swing_deg": np.degrees(s["max_swing_rad"]), "settling_time_s": s["settling_time_s"]}
+            for d, s in scan([sweep]).jobs]
