@@ -123,3 +123,29 @@ def test_stages_depend_only_downstream():
             if len(dp) >= 2 and dp[1] in STAGES and dp[1] != parts[1] and dp[1] not in ALLOWED[parts[1]]:
                 bad.append(f"{m} -> {d}")
     assert not bad, bad
+
+
+REPORT = PKG / "report"
+REPORT_STUDIES = ("paper", "budget", "generalise", "reference", "leader_limits")
+
+
+def test_the_report_is_a_framework_and_one_folder_per_study():
+    folders = sorted(p.name for p in REPORT.iterdir() if (p / "__init__.py").is_file())
+    assert folders == sorted(("core", *REPORT_STUDIES)), folders
+    flat = sorted(p.name for p in REPORT.glob("*.py"))
+    assert flat == ["__init__.py", "__main__.py"], f"report modules belong in core/ or a study folder: {flat}"
+
+
+def test_report_studies_import_core_and_not_each_other():
+    """report/core imports no study; a study imports core and its own modules only (``report/__main__`` is the paper
+    report's entry point)."""
+    bad = []
+    for m, deps in graph().items():
+        parts = m.split(".")
+        if parts[:2] != ["pso_payload", "report"] or len(parts) < 3 or parts[2] == "__main__":
+            continue
+        for d in deps:
+            dp = d.split(".")
+            if dp[:2] == ["pso_payload", "report"] and len(dp) >= 3 and dp[2] not in ("core", parts[2]):
+                bad.append(f"{m} -> {d}")
+    assert not bad, bad
