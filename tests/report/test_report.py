@@ -284,7 +284,7 @@ def test_damaged_jobs_are_listed_not_used_and_the_report_goes_on(sweep, tmp_path
     for text in ("trajectory.parquet: SHA-256 differs", "convergence.parquet: missing", "obstacles.parquet: 0 bytes"):
         assert text in reason, reason
     bad = row["seed=0,variant=sapso"]
-    assert bad.kind == "corrupt" and "not a job summary" in bad.reason
+    assert bad.kind == "corrupt" and "not a JSON object" in bad.reason
     assert (bad.variant, bad.seed) == ("sapso", 0)  # from the job's .hydra/config.yaml
     k = nu[(nu.variant == "classic") & (nu.seed == 1)]
     assert len(k) == 1 and k.iloc[0].kind == "missing"  # the killed job: listed once, with its key

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from ...pipeline.tracking import CONVERGENCE
+from ...pipeline.jobdir import CONVERGENCE
 from ..core.jobs import read_parquet, rel_path, scan
 
 NOT_USED_COLUMNS = ["layout", "variant", "seed", "particles", "iterations", "path", "reason"]
@@ -11,7 +11,7 @@ NOT_USED_COLUMNS = ["layout", "variant", "seed", "particles", "iterations", "pat
 
 def find_jobs(roots) -> tuple[list[dict], list[dict]]:
     """(complete jobs with their gbest curve, not-used rows) under ``roots``; unreadable Parquet raises."""
-    found = scan(roots, (CONVERGENCE,))
+    found = scan(roots)
     jobs = []
     for d, s in found.jobs:
         conv = read_parquet(d / CONVERGENCE, ["iteration", "gbest"]).sort_values("iteration")

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .jobs import ReportInputError, read_summary
+from ...pipeline.jobdir import SUMMARY
+from .jobs import ReportInputError, job_summary
 from .settings import settings
 from .style import LABEL
 
@@ -55,7 +56,7 @@ def default_file(out) -> Path | None:
 def _reference_job(job: str, file) -> Path | None:
     p = Path(job)
     for cand in ([p] if p.is_absolute() else [Path.cwd() / p, Path(file).resolve().parents[2] / p]):
-        if (cand / "summary.json").is_file():
+        if (cand / SUMMARY).is_file():
             return cand
     return None
 
@@ -66,7 +67,7 @@ def settings_check(entry: dict, file, ours: dict) -> str:
     d = _reference_job(str(entry["job"]), file) if entry.get("job") and file is not None else None
     if d is None:
         return "settings not checked: the reference job's directory is not available"
-    theirs = settings(d, read_summary(d / "summary.json"))
+    theirs = settings(d, job_summary(d))
     keys = sorted(k for k in set(theirs) | set(ours) if not k.startswith(FREE_SETTINGS)
                   and theirs.get(k, "(absent)") != ours.get(k, "(absent)"))
     if not keys:

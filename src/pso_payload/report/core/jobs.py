@@ -1,31 +1,32 @@
-"""The job finder of every report: find the jobs under sweep directories, read their files, and sort them into
-used jobs and the not-used list, with one policy.
+"""The job finder of every report: the jobs under sweep directories as ``pipeline.jobdir.iter_jobs`` finds them,
+sorted into used jobs and the not-used list with one policy, and the readers of their files.
 
-Only what the jobs wrote is read (``summary.json``, ``manifest.json``, Parquet). A job is used only if its
-summary says complete and its manifest matches every file (pipeline/manifest.py), the files a report needs
-included. Everything else is **not used**, listed with its kind and the reason, never dropped silently:
+A job is used only if jobdir calls it complete (its summary says complete, its manifest matches every file,
+the summary agrees with convergence.parquet). Everything else is **not used**, listed with its kind and the
+reason, never dropped silently:
 
-* ``missing``: a job directory (Hydra's ``.hydra/``) without summary.json (killed, or still running), or a
-  job a sweep's ``multirun.yaml`` asked for that has no directory;
-* ``corrupt``: an unreadable summary.json, or files that do not match the manifest (every bad file named);
-* ``failed``: ``complete: false`` (or recorded in the sweep's ``failed_jobs.jsonl``);
-* ``incomplete outputs``: no manifest, or one without a file the report needs;
+* ``missing``: a job directory without summary.json (killed, or still running), or a job a sweep's
+  ``multirun.yaml`` asked for that has no directory;
+* ``corrupt``: jobdir's ``damaged`` (an unreadable summary.json, files that do not match the manifest: every
+  bad file named);
+* ``failed``: the job ran and failed (its summary, or its line in the sweep's ``failed_jobs.jsonl``);
+* ``incomplete outputs``: a summary but no manifest;
 * ``duplicate``: the same job twice (a study's key): the newest is used.
 
-Directories under a temporary ``.tmp-*`` directory are skipped.
+Reports read a summary as a dict (:func:`summary_dict`: summary.json's keys as ``JobSummary`` names them).
 """
 
 import itertools
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 import pyarrow.parquet as pq
 
-from ...pipeline import manifest
-from ...pipeline.runs import recorded_failures
-from ...pipeline.tracking import CONVERGENCE, MANIFEST, OBSTACLES, SUMMARY, TMP_PREFIX, TRAJECTORY
+from ...pipeline.jobdir import (
+    COMPLETE, CONVERGENCE, DAMAGED, FAILED, HYDRA_CONFIG, OBSTACLES, SUMMARY, TMP_PREFIX, TRAJECTORY, JobSummary, iter_jobs,
+    read_summary,
+)
 
 NEEDED = {  # columns a report reads from each job file
     CONVERGENCE: ("iteration", "gbest"),
@@ -80,14 +81,21 @@ def seed_of(v) -> int:
         return -1
 
 
-def read_summary(path: Path) -> dict:
+def summary_dict(s: JobSummary) -> dict:
+    """A job's summary as the reports read it (``JobSummary.to_dict``); ``objective`` of a job written before it
+    existed is its J (the same flight's J for one training scenario)."""
+    d = s.to_dict()
+    if d.get("objective") is None:
+        d["objective"] = d.get("J")
+    return d
+
+
+def job_summary(directory: Path) -> dict:
+    """The :func:`summary_dict` of the job in ``directory``; ReportInputError if it is unreadable."""
     try:
-        s = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ReportInputError(f"{path}: unreadable summary ({type(exc).__name__}: {exc})") from None
-    if not isinstance(s, dict) or not {"variant", "seed", "layout", "complete"} <= s.keys():
-        raise ReportInputError(f"{path}: not a job summary (needs variant, seed, layout, complete)")
-    return s
+        return summary_dict(read_summary(directory))
+    except (OSError, ValueError) as exc:
+        raise ReportInputError(f"{directory / SUMMARY}: unreadable summary ({type(exc).__name__}: {exc})") from None
 
 
 def read_parquet(path: Path, columns=None) -> pd.DataFrame:
@@ -111,29 +119,11 @@ def hydra_key(d: Path) -> dict:
     from omegaconf import OmegaConf
 
     try:
-        cfg = OmegaConf.load(d / ".hydra" / "config.yaml")
+        cfg = OmegaConf.load(d / HYDRA_CONFIG)
         return {"layout": OmegaConf.select(cfg, "layout.name"), "variant": OmegaConf.select(cfg, "variant.name"),
                 "seed": OmegaConf.select(cfg, "seed")}
     except Exception:  # noqa: BLE001 (no or unreadable config: the key stays unknown)
         return {}
-
-
-def job_directories(roots) -> dict[Path, dict | str | None]:
-    """Every job directory under ``roots``: its summary, the problem reading it (str), or None (no summary)."""
-    found: dict[Path, dict | str | None] = {}
-    for root in map(Path, roots):
-        if not root.is_dir():
-            raise ReportInputError(f"{root}: no such directory")
-        for p in root.rglob(SUMMARY):
-            if not skipped(p):
-                try:
-                    found[p.parent.resolve()] = read_summary(p)
-                except ReportInputError as exc:
-                    found[p.parent.resolve()] = str(exc)
-        for p in root.rglob(".hydra"):
-            if p.is_dir() and not skipped(p):
-                found.setdefault(p.parent.resolve(), None)
-    return found
 
 
 def expected_grid(multirun_yaml: Path) -> set[tuple[str, str, int]]:
@@ -172,31 +162,25 @@ def missing_from_sweeps(roots, known: dict[Path, dict]) -> list[NotUsed]:
     return out
 
 
-def scan(roots, required=()) -> Scan:
-    """Sort every job under ``roots`` into used and not used (module docstring; duplicates: :func:`newest`);
-    ``required``: the job files (besides summary.json) the report reads. ReportInputError if there is no job."""
+def scan(roots) -> Scan:
+    """Sort every job under ``roots`` into used and not used (module docstring; duplicates: :func:`newest`).
+    ReportInputError if a root does not exist or there is no job at all."""
     roots = [Path(r) for r in roots]
-    found = job_directories(roots)
-    failures = [(d, s) for _, d, s in recorded_failures(roots) if d not in found]
-    if not found and not failures:
+    try:
+        records = list(iter_jobs(roots))
+    except FileNotFoundError as exc:
+        raise ReportInputError(str(exc)) from None
+    if not records:
         raise ReportInputError(f"no job (summary.json or .hydra/) under {', '.join(map(str, roots))}")
     out = Scan()
-    for d, s in sorted(found.items()):
-        if isinstance(s, str):
-            out.not_used.append(NotUsed("corrupt", d, hydra_key(d), s))
-        elif s is None:
-            out.not_used.append(NotUsed("missing", d, hydra_key(d),
-                                        "job directory without summary.json (killed, or still running)"))
-        elif s.get("complete") is not True:
-            out.not_used.append(NotUsed("failed", d, s, str(s.get("error")
-                                                            or f"status {s.get('status')}, complete = false")))
-        elif problems := manifest.check(d, (SUMMARY, *required)):
-            kind = "corrupt" if (d / MANIFEST).exists() else "incomplete outputs"
-            out.not_used.append(NotUsed(kind, d, s, "; ".join(problems)))
+    for rec in records:
+        s = summary_dict(rec.summary) if rec.summary is not None else hydra_key(rec.dir)
+        if rec.state == COMPLETE:
+            out.jobs.append((rec.dir, s))
         else:
-            out.jobs.append((d, s))
-    out.not_used += [NotUsed("failed", d, s, f"{s.get('error')} (recorded in the sweep's failed_jobs.jsonl)")
-                     for d, s in failures]
+            kind = {FAILED: "failed", DAMAGED: "corrupt"}.get(rec.state, "incomplete outputs" if rec.summary
+                                                                   else "missing")
+            out.not_used.append(NotUsed(kind, rec.dir, s, rec.reason))
     known = {n.dir: n.summary for n in out.not_used} | dict(out.jobs)
     out.not_used += missing_from_sweeps(roots, known)
     return out

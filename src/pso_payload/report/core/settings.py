@@ -4,6 +4,7 @@ of one table cell differ only in the seed."""
 import json
 from pathlib import Path
 
+from ...pipeline.jobdir import HYDRA_CONFIG
 from .jobs import ReportInputError
 
 
@@ -24,7 +25,7 @@ def settings(directory: Path, summary: dict) -> dict:
         from omegaconf import OmegaConf
 
         try:
-            cfg = OmegaConf.to_container(OmegaConf.load(directory / ".hydra" / "config.yaml"), resolve=True)
+            cfg = OmegaConf.to_container(OmegaConf.load(directory / HYDRA_CONFIG), resolve=True)
             cfg = {k: v for k, v in cfg.items() if k not in ("job", "hydra")}
         except Exception:  # noqa: BLE001
             cfg = {"config": "unknown (no config in summary.json or .hydra/config.yaml)"}

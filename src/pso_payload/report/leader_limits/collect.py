@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...pipeline.jobdir import HYDRA_CONFIG
 from ..core.jobs import scan
 
 
@@ -14,7 +15,7 @@ def launched(d: Path, key: str):
     """A setting of the config the job was launched with (``planner.v_max``, ``planner.feedback``)."""
     from omegaconf import OmegaConf
 
-    return OmegaConf.select(OmegaConf.load(d / ".hydra" / "config.yaml"), key)
+    return OmegaConf.select(OmegaConf.load(d / HYDRA_CONFIG), key)
 
 
 def limit_rows(sweep: Path) -> list[dict]:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ...pipeline.tracking import CONVERGENCE, OBSTACLES, TRAJECTORY
+from ...pipeline.jobdir import CONVERGENCE, OBSTACLES, TRAJECTORY
 from ..core.jobs import NEEDED, NotUsed, ReportInputError, read_parquet, rel_path, scan, seed_of, newest
 from ..core.settings import check_cells
 from ..core.style import GAINS, variant_rank
@@ -27,6 +27,7 @@ SUMMARY_COLUMNS = ("layout", "variant", "seed", "status", "J", "objective", "J_r
                    "max_swing_rad", "final_error_m", "path_length_m", "wall_time_s", "evaluations",
                    "pruned_evaluations", "flight_steps", "pruned_flight_steps", "particles", "iterations", "horizon_s",
                    "dt_s", "package_version", "git_commit", "config_hash")
+FROM_SUMMARY = {"J_ref": "J_fine_step", "J_rel_error": "J_fine_step_rel_error"}  # column -> summary key, where they differ
 
 
 @dataclass
@@ -57,7 +58,7 @@ def sort_key(key):
 
 def discover(roots) -> Inputs:
     """Find every job under ``roots``; sort them into used jobs and the not-used list (no Parquet read yet)."""
-    found = scan(roots, NEEDED)
+    found = scan(roots)
     best, duplicates = newest([Job(d, s) for d, s in found.jobs], lambda j: j.key, "layout, variant and seed")
     inp = Inputs(roots=[Path(r) for r in roots], jobs=[best[k] for k in sorted(best, key=sort_key)],
                  not_used=[n.row(NOT_USED_COLUMNS) for n in found.not_used + duplicates])
@@ -102,15 +103,14 @@ def not_used_frame(inp: Inputs) -> pd.DataFrame:
 def jobs_frame(inp: Inputs) -> pd.DataFrame:
     """One row per used job: the summary's scalars and gains (values exactly as in summary.json).
 
-    ``objective`` is the J the optimiser minimised (summary ``objective``; ``J`` for older jobs);
+    ``objective`` is the J the optimiser minimised (core.jobs.summary_dict); ``J_ref``, ``J_rel_error``: J at the
+    fine step and its relative error (summary ``J_fine_step``, ``J_fine_step_rel_error``);
     the numerical-error, floor and pruning columns are NaN for jobs that did not record them.
     """
     rows = []
     for j in inp.jobs:
         s = j.summary
-        row = {k: s.get(k) for k in SUMMARY_COLUMNS}
-        if row["objective"] is None:
-            row["objective"] = s.get("J")
+        row = {c: s.get(FROM_SUMMARY.get(c, c)) for c in SUMMARY_COLUMNS}
         row.update({g: (s.get("gains") or {}).get(g) for g in GAINS})
         row["path"] = rel_path(j.dir)
         rows.append(row)

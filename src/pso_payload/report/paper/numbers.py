@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 
 from ...pipeline.evaluate import wilson
-from ...pipeline.summary import STATUS_MEANING
+from ...pipeline.console import STATUS_MEANING
 from ..core import best_known as ref
 from ..core import stats as rs
 from ..core.style import GAINS, layouts_of, variants_of
