@@ -28,11 +28,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 import pandas as pd
 
+from ..core import cli
 from ..core.figures import pyplot, save_figure
 from ..core.jobs import ReportInputError, rel_path
 from ..core.output import atomic_dir
@@ -160,14 +160,13 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if not (0 <= a.tolerance < 1):
         ap.error(f"--tolerance must lie in [0, 1), got {a.tolerance}")
-    try:
+
+    def build() -> str:
         info = build_budget_report(a.dirs, a.out, a.budgets, a.best_known, a.tolerance, paper_budget=a.paper_budget)
-    except ReportInputError as exc:
-        print(f"pso_payload.report.budget: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"budget report {a.out}: {info['jobs']} jobs, {info['values']} (run, budget) values, {info['not_used']} "
-          f"not used, {len(info['figures'])} figures")
-    return 0
+        return (f"budget report {a.out}: {info['jobs']} jobs, {info['values']} (run, budget) values, "
+                f"{info['not_used']} not used, {len(info['figures'])} figures")
+
+    return cli.run(ap.prog, build)
 
 
 if __name__ == "__main__":

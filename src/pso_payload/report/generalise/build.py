@@ -19,12 +19,12 @@ directory and renamed into place):
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from ..core import cli
 from ..core.figures import pyplot, save_figure
 from ..core.jobs import ReportInputError, rel_path
 from ..core.output import atomic_dir
@@ -189,14 +189,13 @@ def main(argv=None) -> int:
     ap.add_argument("dirs", nargs="+", help="sweep or job directories (summary.json found recursively)")
     ap.add_argument("--out", required=True, help="report directory, e.g. reports/generalise")
     a = ap.parse_args(argv)
-    try:
+
+    def build() -> str:
         info = build_generalise_report(a.dirs, a.out)
-    except ReportInputError as exc:
-        print(f"pso_payload.report.generalise: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"generalisation report {a.out}: {info['jobs']} jobs, {info['not_used']} not used, {info['rows']} table "
-          f"rows, {info['tests']} paired tests")
-    return 0
+        return (f"generalisation report {a.out}: {info['jobs']} jobs, {info['not_used']} not used, {info['rows']} "
+                f"table rows, {info['tests']} paired tests")
+
+    return cli.run(ap.prog, build)
 
 
 if __name__ == "__main__":

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +52,8 @@ import pandas as pd
 from ... import __version__
 from ...pipeline.provenance import source_commit
 from ..core import best_known as ref
-from ..core.jobs import ReportInputError, rel_path
+from ..core import cli
+from ..core.jobs import rel_path
 from ..core.output import atomic_dir
 from ..core.settings import settings, settings_across_cells
 from ..core.style import GAINS, IN_PAPER, LABEL, layouts_of, variants_of
@@ -255,14 +255,13 @@ def main(argv=None) -> int:
                     f"best_known.json); default: {ref.REFERENCE_FILE} next to the report directory if it exists, else "
                     "the best run")
     a = ap.parse_args(argv)
-    try:
+
+    def build() -> str:
         info = build_report(a.dirs, a.out, a.best_known)
-    except ReportInputError as exc:
-        print(f"pso_payload.report: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"report {a.out}: {info['jobs']} jobs used, {info['not_used']} not used (listed), "
-          f"{len(info['figures'])} figures, {len(info['tables'])} tables")
-    return 0
+        return (f"report {a.out}: {info['jobs']} jobs used, {info['not_used']} not used (listed), "
+                f"{len(info['figures'])} figures, {len(info['tables'])} tables")
+
+    return cli.run(ap.prog, build)
 
 
 if __name__ == "__main__":
