@@ -17,8 +17,8 @@ import pytest
 from scipy import stats as sst
 
 from pso_payload.pipeline import evaluate as ev
-from pso_payload.pipeline import manifest
-from pso_payload.pipeline import tracking as tk
+from pso_payload.pipeline import jobdir as jd
+from pso_payload.pipeline import jobfiles as tk
 from pso_payload.report.core.jobs import ReportInputError
 from pso_payload.report.core.stats import holm, mcnemar_exact
 from pso_payload.report.generalise import build as G
@@ -49,8 +49,11 @@ def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_co
                "overrides": ["experiment=paper", "scenario=robust", f"scenario.train={K}", f"seed={seed}"]}
     if K > 1:
         summary.update(train_J=train_J, train_status=["reached"] * K, train_seeds=list(range(K)))
-    tk.write_json(d / tk.SUMMARY, summary)
-    manifest.write(d, [tk.SUMMARY], summary["config_hash"])  # as the job writes it, last
+    tk.write_json(d / jd.SUMMARY, summary)
+    tk.write_table(d / jd.CONVERGENCE, tk.table({"iteration": np.arange(1), "gbest": np.array([summary["objective"]])}))
+    for name in (jd.TRAJECTORY, jd.PARTICLES, jd.OBSTACLES):  # not read by this report, but every job has them
+        tk.write_table(d / name, tk.table({"t_s": np.zeros(1)}))
+    tk.write_manifest(d, [jd.SUMMARY, *jd.OUTPUTS], summary["config_hash"])  # as the job writes it, last
     if not evaluated:
         return d
     seeds = HELD_OUT_BASE + np.arange(m)
@@ -207,15 +210,15 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     stale = write_job(root, "paper", "sapso", 8, 0, coll(100, []), np.ones(100))
     (stale / ev.EVALUATION).write_bytes((stale / ev.EVALUATION).read_bytes() + b"x")  # not the table described
     other = write_job(root, "paper", "tviw", 8, 0, coll(100, []), np.ones(100))
-    s = json.loads((other / tk.SUMMARY).read_text())
+    s = json.loads((other / jd.SUMMARY).read_text())
     s["config_hash"] = "changed"
-    (other / tk.SUMMARY).write_text(json.dumps(s))
-    manifest.write(other, [tk.SUMMARY], "changed")  # a rerun job (new manifest) whose evaluation is stale
+    (other / jd.SUMMARY).write_text(json.dumps(s))
+    manifest.write(other, [jd.SUMMARY], "changed")  # a rerun job (new manifest) whose evaluation is stale
     damaged = write_job(root, "paper", "cmaes", 8, 0, coll(100, []), np.ones(100))
-    (damaged / tk.SUMMARY).write_text((damaged / tk.SUMMARY).read_text().replace('"seed": 0', '"seed": 7'))
+    (damaged / jd.SUMMARY).write_text((damaged / jd.SUMMARY).read_text().replace('"seed": 0', '"seed": 7'))
     failed = root / "failed"
     failed.mkdir()
-    (failed / tk.SUMMARY).write_text(json.dumps({"variant": "classic", "seed": 9, "layout": "paper", "complete": False,
+    (failed / jd.SUMMARY).write_text(json.dumps({"variant": "classic", "seed": 9, "layout": "paper", "complete": False,
                                                 "error": "ConfigError: boom"}))
     (root / "killed" / ".hydra").mkdir(parents=True)
     text = readme(root, tmp_path / "rep")
@@ -254,17 +257,17 @@ def test_pipeline_end_to_end_at_a_tiny_budget(tmp_path):
     assert "tuning K = 2: 2 jobs x 18 evaluations x 2 scenario(s) = 72 flights" in dry.stdout and not sweep.exists()
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    jobs = sorted(d.parent for d in sweep.rglob(tk.SUMMARY))
+    jobs = sorted(d.parent for d in sweep.rglob(jd.SUMMARY))
     assert len(jobs) == 4 and all((d / ev.EVALUATION).is_file() for d in jobs)
     recorded = [d for d in jobs if (d / ev.HELDOUT_RECORDING).is_file()]
-    assert sorted(json.loads((d / tk.SUMMARY).read_text())["layout"] for d in recorded) == ["paper", "static"]
+    assert sorted(json.loads((d / jd.SUMMARY).read_text())["layout"] for d in recorded) == ["paper", "static"]
     assert all("scenario.train=2" in d.name for d in recorded)  # one per family: the larger K
     for d in jobs:  # both modes: family draws with robust.yaml's noise; only K differs
         e = json.loads((d / ev.EVALUATION_SUMMARY).read_text())
         assert e["held_out"] == 4 and e["scenario"]["distribution"] == "family" and e["scenario"]["swing_noise"] == 0.1
     table = pd.read_csv(out / "generalisation.csv")
     for d in jobs:
-        s = json.loads((d / tk.SUMMARY).read_text())
+        s = json.loads((d / jd.SUMMARY).read_text())
         t = pd.read_parquet(d / ev.EVALUATION)
         t = t[t.gains == "tuned"]
         row = table[(table.layout == s["layout"]) & (table.K == s["train_scenarios"])].iloc[0]

@@ -223,7 +223,7 @@ def test_the_report_never_reads_particle_fitness(sweep, tmp_path, monkeypatch):
     shutil.copytree(sweep / "sweep", src)
     monkeypatch.chdir(tmp_path)
     rp.build_report([Path("jobs")], tmp_path / "a")
-    from pso_payload.pipeline import manifest
+    from pso_payload.pipeline.jobfiles import write_manifest
 
     for p in src.rglob("particles.parquet"):  # every fitness replaced (a consistent, resealed job)
         parts = pd.read_parquet(p)
@@ -231,7 +231,7 @@ def test_the_report_never_reads_particle_fitness(sweep, tmp_path, monkeypatch):
         parts["pruned"] = True
         parts.to_parquet(p)
         m = json.loads((p.parent / "manifest.json").read_text())
-        manifest.write(p.parent, m["files"], m.get("config_hash"))
+        write_manifest(p.parent, m["files"], m.get("config_hash"))
     rp.build_report([Path("jobs")], tmp_path / "b")
     assert _all_files(tmp_path / "a") == _all_files(tmp_path / "b")
 
@@ -244,11 +244,11 @@ def _copy(sweep: Path, tmp_path: Path) -> Path:
 
 def _rewrite_summary(path: Path, s: dict) -> None:
     """Replace a job's summary.json and reseal its manifest (as a job that wrote it would)."""
-    from pso_payload.pipeline import manifest
+    from pso_payload.pipeline.jobfiles import write_manifest
 
     path.write_text(json.dumps(s))
     if (path.parent / "manifest.json").exists():
-        manifest.write(path.parent, json.loads((path.parent / "manifest.json").read_text())["files"], s.get("config_hash"))
+        write_manifest(path.parent, json.loads((path.parent / "manifest.json").read_text())["files"], s.get("config_hash"))
 
 
 def _flip(path: Path) -> None:
@@ -294,7 +294,7 @@ def test_damaged_jobs_are_listed_not_used_and_the_report_goes_on(sweep, tmp_path
 
 
 def test_jobs_of_one_cell_with_different_settings_are_refused(sweep, tmp_path):
-    from pso_payload.pipeline import manifest
+    from pso_payload.pipeline.jobfiles import write_manifest
 
     src = _copy(sweep, tmp_path)
 
@@ -303,7 +303,7 @@ def test_jobs_of_one_cell_with_different_settings_are_refused(sweep, tmp_path):
         s = json.loads((d / "summary.json").read_text())
         s["config"]["sim"]["stop_hold"] = value
         (d / "summary.json").write_text(json.dumps(s))
-        manifest.write(d, json.loads((d / "manifest.json").read_text())["files"], s["config_hash"])
+        write_manifest(d, json.loads((d / "manifest.json").read_text())["files"], s["config_hash"])
 
     for job in ("seed=0,variant=classic", "seed=1,variant=classic"):
         set_stop_hold(job, 3.0)  # a whole cell at 3.0: allowed, and said in the budget line
@@ -340,10 +340,10 @@ def test_different_obstacles_on_one_layout_are_flagged(sweep, tmp_path):
     obs = pd.read_parquet(path)
     obs["cx_m"] += 1.0
     obs.to_parquet(path)
-    from pso_payload.pipeline import manifest
+    from pso_payload.pipeline.jobfiles import write_manifest
 
     files = json.loads((path.parent / "manifest.json").read_text())["files"]  # a consistent job, other obstacles
-    manifest.write(path.parent, files, None)
+    write_manifest(path.parent, files, None)
     rp.build_report([src], tmp_path / "rep")
     assert "do not all have the same obstacles" in (tmp_path / "rep" / "README.md").read_text()
 
@@ -496,10 +496,11 @@ def test_table_writers_escape():
 
 
 def test_file_names_are_the_writers():
-    from pso_payload.pipeline import tracking as tk
+    from pso_payload.pipeline import jobdir as jd
+    from pso_payload.sim.settings import GAIN_NAMES
 
-    assert tuple(NEEDED) == (tk.CONVERGENCE, tk.TRAJECTORY, tk.OBSTACLES)
-    assert GAINS == tk.GAIN_COLUMNS
+    assert tuple(NEEDED) == (jd.CONVERGENCE, jd.TRAJECTORY, jd.OBSTACLES)
+    assert GAINS == GAIN_NAMES
 
 
 def test_thesetting_line_says_which_of_the_two_settings_the_jobs_ran(report, tmp_path):
