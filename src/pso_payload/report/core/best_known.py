@@ -26,7 +26,7 @@ from .style import LABEL
 TOLERANCE = 1e-3  # success: J within 0.1 % of J*
 REFERENCE_FILE = Path("reference") / "best_known.json"  # next to the report: reports/reference/best_known.json
 # settings a reference search may change without changing the problem (its optimiser and budget)
-FREE_SETTINGS = ("variant.", "pso.", "job.")
+FREE_SETTINGS = ("variant.", "budget.", "pso.", "job.")  # pso.: the budget group of older jobs
 
 
 def read_best_known(path) -> dict[str, dict]:

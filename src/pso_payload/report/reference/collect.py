@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from ..core.jobs import rel_path, scan
 
-# what a search may change and still count for the layout's best known J under the default settings
-SEARCH_KEYS = ("variant", "pso", "seed")
+# what a search may change and still count for the layout's best known J under the default settings (its budget
+# group is ``pso`` in jobs written before it was named ``budget``)
+SEARCH_KEYS = ("variant", "budget", "pso", "seed")
 
 
 def default_settings(layout: str) -> dict:
