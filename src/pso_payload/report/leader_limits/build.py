@@ -5,7 +5,8 @@ speed limit ``planner.v_max`` (DE on `paper`, ``pipelines/leader_limits.py`` run
 the ideal straight flight at the limits (the speed floor) and its share of J, the optimum's swing, clearance,
 settling time and statuses (``leader_limits.csv``); and, from the planner-feedback sweep (``--feedback DIR``,
 default ``<SWEEP_DIR>_feedback`` if it exists), J per evaluation point and seed (``planner_feedback.csv``).
-``README.md`` says both. Exit status 1 if the speed-limit sweep has no complete job, 2 if a directory is missing.
+``README.md`` says both
+(``--out`` is replaced whole, core/output.py). Exit status 1 if the speed-limit sweep has no complete job, 2 if a directory is missing.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ..core.jobs import ReportInputError
+from ..core.output import atomic_dir
 from ..core.templates import render
 from .collect import feedback_rows, limit_rows
 
@@ -49,16 +51,16 @@ def feedback_facts(fb: pd.DataFrame) -> dict:
 
 
 def report(out: Path, data: list[dict], command: str, feedback: list[dict]) -> None:
-    """``leader_limits.csv``, ``planner_feedback.csv`` (if any feedback job) and ``README.md`` in ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
+    """``out`` replaced by ``leader_limits.csv``, ``planner_feedback.csv`` (if any feedback job) and ``README.md``."""
     df = pd.DataFrame(data)
-    df.to_csv(out / "leader_limits.csv", index=False)
     fb = {"feedback": [], "median": None}
-    if feedback:
-        frame = pd.DataFrame(feedback)
-        frame.to_csv(out / "planner_feedback.csv", index=False)
-        fb = feedback_facts(frame)
-    (out / "README.md").write_text(render(__file__, "README.md.j2", command=command, **limits_facts(df), **fb))
+    with atomic_dir(out) as tmp:
+        df.to_csv(tmp / "leader_limits.csv", index=False)
+        if feedback:
+            frame = pd.DataFrame(feedback)
+            frame.to_csv(tmp / "planner_feedback.csv", index=False)
+            fb = feedback_facts(frame)
+        (tmp / "README.md").write_text(render(__file__, "README.md.j2", command=command, **limits_facts(df), **fb))
 
 
 def main(argv=None) -> int:

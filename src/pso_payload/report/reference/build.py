@@ -6,7 +6,7 @@ directories (other sweeps whose jobs used the default settings: only the optimis
 differ; collect.py), the best J per layout becomes ``best_known.json`` ({"command", "layouts": {layout: {"J",
 "variant", "seed", "gains", "evaluations", "status", "min_clearance_m", "job", "git_commit"}}}), which the paper
 and budget reports read for the optimality gap and the success rate, and ``README.md`` says where each comes
-from. Exit status 2 if a directory does not exist, 1 if a layout has no complete job with the default settings.
+from (``--out`` is replaced whole, core/output.py). Exit status 2 if a directory does not exist, 1 if a layout has no complete job with the default settings.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from ..core.jobs import ReportInputError
+from ..core.output import atomic_dir
 from ..core.templates import render
 from .collect import best_runs
 
@@ -25,12 +26,14 @@ BEST_KNOWN = "best_known.json"
 
 def write_report(out: Path, best: dict, command: str, minutes: float | None, factor: int, also: list[str],
                  notes: list[str]) -> None:
-    """``best_known.json`` and ``README.md`` in ``out`` (``minutes``: the sweep's time, None if not run now)."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / BEST_KNOWN).write_text(json.dumps({"command": command, "layouts": best}, indent=2, sort_keys=True) + "\n")
-    (out / "README.md").write_text(render(__file__, "README.md.j2", command=command, factor=factor, also=also,
-                                          best=sorted(best.items()), minutes=minutes, notes=notes,
-                                          commits=sorted({str(b.get("git_commit")) for b in best.values()})))
+    """``out`` replaced by ``best_known.json`` and ``README.md`` (``minutes``: the sweep's time, None if not run
+    now)."""
+    with atomic_dir(out) as tmp:
+        (tmp / BEST_KNOWN).write_text(json.dumps({"command": command, "layouts": best}, indent=2, sort_keys=True)
+                                      + "\n")
+        (tmp / "README.md").write_text(render(__file__, "README.md.j2", command=command, factor=factor, also=also,
+                                              best=sorted(best.items()), minutes=minutes, notes=notes,
+                                              commits=sorted({str(b.get("git_commit")) for b in best.values()})))
 
 
 def main(argv=None) -> int:
