@@ -5,8 +5,8 @@ speed limit ``planner.v_max`` (DE on `paper`, ``pipelines/leader_limits.py`` run
 the ideal straight flight at the limits (the speed floor) and its share of J, the optimum's swing, clearance,
 settling time and statuses (``leader_limits.csv``); and, from the planner-feedback sweep (``--feedback DIR``,
 default ``<SWEEP_DIR>_feedback`` if it exists), J per evaluation point and seed (``planner_feedback.csv``).
-``README.md`` says both
-(``--out`` is replaced whole, core/output.py). Exit status 1 if the speed-limit sweep has no complete job, 2 if a directory is missing.
+``README.md`` says both (``--out`` is replaced whole, core/output.py). Exit status 1 if the speed-limit sweep
+has no complete job, 2 if a directory is missing.
 """
 
 from __future__ import annotations
