@@ -39,7 +39,9 @@ from ..core.output import atomic_dir
 from ..core.style import COLOR, LABEL, LINESTYLE, layouts_of, variants_of
 from ..core.tables import fmt, write_table
 from .collect import find_jobs
-from .numbers import PAPER_BUDGET, TARGETS, TOLERANCE, best_at_budgets, best_known, evaluations_needed, interval, summarise
+from .numbers import (
+    PAPER_BUDGET, TARGETS, TOLERANCE, best_at_budgets, best_known, evaluations_needed, interval, summarise,
+)
 from .text import readme
 
 

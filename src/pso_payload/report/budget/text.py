@@ -134,7 +134,8 @@ def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, fig
     early = res[(res.stopped_early > 0) & (res.evaluations == res.evaluations.max())]
     return render(__file__, "README.md.j2", roots=shown_roots(roots), version=__version__,
                   commits=[f"`{c}` ({n})" for c, n in commits.items()], budgets=", ".join(f"{b:,}" for b in budgets),
-                  n_jobs=len(jobs), n_values=len(df), n_prefix=int(res.from_prefix.sum()), tolerance=f"{100 * tolerance:g}",
+                  n_jobs=len(jobs), n_values=len(df), n_prefix=int(res.from_prefix.sum()),
+                  tolerance=f"{100 * tolerance:g}",
                   source=source, jstar=[f"`{lay}` J* = {v:.2f}" for lay, v in jstar.items()], gaps=gaps,
                   ngopt_small=ngopt_small, others=others,
                   early=[f"{LABEL.get(r.variant, r.variant)} on `{r.layout}` in {r.stopped_early} of {r.n} runs"

@@ -24,8 +24,8 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from ...pipeline.jobdir import (
-    COMPLETE, CONVERGENCE, DAMAGED, FAILED, HYDRA_CONFIG, OBSTACLES, SUMMARY, TMP_PREFIX, TRAJECTORY, JobSummary, iter_jobs,
-    read_summary,
+    COMPLETE, CONVERGENCE, DAMAGED, FAILED, HYDRA_CONFIG, OBSTACLES, SUMMARY, TMP_PREFIX, TRAJECTORY, JobSummary,
+    iter_jobs, read_summary,
 )
 
 NEEDED = {  # columns a report reads from each job file

@@ -1,1 +1,2 @@
-"""The generalisation study: gains tuned on K scenarios, flown on held-out ones (``python -m pso_payload.report.generalise``)."""
+"""The generalisation study: gains tuned on K scenarios, flown on held-out ones
+(``python -m pso_payload.report.generalise``)."""

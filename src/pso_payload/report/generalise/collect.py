@@ -79,7 +79,7 @@ class Evaluated:
         tj = self.summary.get("train_J")
         if tj:
             return [float(x) for x in tj]
-        return [float(self.summary.get("objective", self.summary.get("J")))]
+        return [float(self.summary["objective"])]
 
 
 def heldout_key(ev: dict) -> str:
@@ -171,7 +171,7 @@ def jobs_frame(jobs: list[Evaluated]) -> pd.DataFrame:
         st = statistics(t.J, t.status, t.min_clearance_m)
         s = j.summary
         rows.append({"layout": j.layout, "variant": j.variant, "K": j.K, "mode": mode_name(j.K), "seed": j.seed,
-                     "train_objective": float(s.get("objective", s.get("J"))),
+                     "train_objective": float(s["objective"]),
                      "train_J_median": float(np.median(j.train_J)), "train_status": ",".join(
                          s.get("train_status") or [str(s.get("status"))]),
                      "held_out": st["n"], "J_median": st["J_median"], "J_q25": st["J_q25"], "J_q75": st["J_q75"],

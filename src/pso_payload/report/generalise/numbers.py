@@ -84,8 +84,7 @@ def summary_table(jobs: list[Evaluated]) -> pd.DataFrame:
             per_seed_J = [float(np.median(j.rows("tuned").J)) for j in group]
             rows.append({"layout": lay, "variant": var, "K": K, "mode": mode_name(K), "jobs": len(group),
                          "seeds": ",".join(str(j.seed) for j in sorted(group, key=lambda j: j.seed)),
-                         "train_objective_median": float(np.median([float(j.summary.get("objective", j.summary.get(
-                             "J"))) for j in group])),
+                         "train_objective_median": float(np.median([float(j.summary["objective"]) for j in group])),
                          "train_J_median": float(np.median([np.median(j.train_J) for j in group])),
                          **_stat_row(t.J, t.status, t.min_clearance_m),
                          "seed_collision_min": min(per_seed_p), "seed_collision_max": max(per_seed_p),

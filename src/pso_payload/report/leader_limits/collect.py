@@ -8,19 +8,22 @@ from pathlib import Path
 import numpy as np
 
 from ...pipeline.jobdir import HYDRA_CONFIG
-from ..core.jobs import scan
+from ..core.jobs import ReportInputError, scan
 
 
 def launched(d: Path, key: str):
     """A setting of the config the job was launched with (``planner.v_max``, ``planner.feedback``)."""
     from omegaconf import OmegaConf
 
-    return OmegaConf.select(OmegaConf.load(d / HYDRA_CONFIG), key)
+    value = OmegaConf.select(OmegaConf.load(d / HYDRA_CONFIG), key)
+    if value is None:
+        raise ReportInputError(f"{d / HYDRA_CONFIG}: no {key} (not a job of this sweep?)")
+    return value
 
 
 def limit_rows(sweep: Path) -> list[dict]:
     """Per job of the speed-limit sweep: v_max, seed, J, its speed floor, swing, clearance, settling, status."""
-    out = [{"v_max": float(launched(d, "planner.v_max")), "seed": s["seed"], "J": s.get("objective", s["J"]),
+    out = [{"v_max": float(launched(d, "planner.v_max")), "seed": s["seed"], "J": s["objective"],
             "J_time": s.get("J_time"), "J_floor": s.get("J_floor"), "floor_share": s.get("floor_share"),
             "status": s["status"], "max_swing_deg": np.degrees(s["max_swing_rad"]),
             "min_clearance_m": s["min_clearance_m"], "settling_time_s": s["settling_time_s"]}
@@ -30,7 +33,7 @@ def limit_rows(sweep: Path) -> list[dict]:
 
 def feedback_rows(sweep: Path) -> list[dict]:
     """Per job of the planner-feedback sweep: feedback (vehicle or leader), seed, J, status, clearance, swing."""
-    return [{"feedback": str(launched(d, "planner.feedback")), "seed": s["seed"], "J": s.get("objective", s["J"]),
+    return [{"feedback": str(launched(d, "planner.feedback")), "seed": s["seed"], "J": s["objective"],
              "status": s["status"], "min_clearance_m": s["min_clearance_m"],
              "max_swing_deg": np.degrees(s["max_swing_rad"]), "settling_time_s": s["settling_time_s"]}
             for d, s in scan([sweep]).jobs]

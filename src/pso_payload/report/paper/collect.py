@@ -27,7 +27,8 @@ SUMMARY_COLUMNS = ("layout", "variant", "seed", "status", "J", "objective", "J_r
                    "max_swing_rad", "final_error_m", "path_length_m", "wall_time_s", "evaluations",
                    "pruned_evaluations", "flight_steps", "pruned_flight_steps", "particles", "iterations", "horizon_s",
                    "dt_s", "package_version", "git_commit", "config_hash")
-FROM_SUMMARY = {"J_ref": "J_fine_step", "J_rel_error": "J_fine_step_rel_error"}  # column -> summary key, where they differ
+# column -> summary key, where they differ
+FROM_SUMMARY = {"J_ref": "J_fine_step", "J_rel_error": "J_fine_step_rel_error"}
 
 
 @dataclass

@@ -31,7 +31,7 @@ def best_runs(sweep_dirs, layouts: list[str]) -> tuple[dict, list[str]]:
         key = (rel_path(n.dir.parent), n.kind)
         skipped[key] = skipped.get(key, 0) + 1
     for job, s in found.jobs:
-        J = s.get("objective", s.get("J"))
+        J = s["objective"]
         if s.get("layout") not in layouts or J is None:
             continue
         cfg = {k: v for k, v in (s.get("config") or {}).items() if k not in SEARCH_KEYS}
