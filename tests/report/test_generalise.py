@@ -213,7 +213,7 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     s = json.loads((other / jd.SUMMARY).read_text())
     s["config_hash"] = "changed"
     (other / jd.SUMMARY).write_text(json.dumps(s))
-    manifest.write(other, [jd.SUMMARY], "changed")  # a rerun job (new manifest) whose evaluation is stale
+    tk.write_manifest(other, [jd.SUMMARY, *jd.OUTPUTS], "changed")  # a rerun job (new manifest) whose evaluation is stale
     damaged = write_job(root, "paper", "cmaes", 8, 0, coll(100, []), np.ones(100))
     (damaged / jd.SUMMARY).write_text((damaged / jd.SUMMARY).read_text().replace('"seed": 0', '"seed": 7'))
     failed = root / "failed"
@@ -224,7 +224,7 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     text = readme(root, tmp_path / "rep")
     nu = pd.read_csv(tmp_path / "rep" / "not_used.csv")
     assert len(nu) == 6 and set(nu.kind) == {"not evaluated", "failed", "missing", "corrupt"}
-    assert "without summary.json" in nu[nu.kind == "missing"].reason.iloc[0]
+    assert "no summary.json" in nu[nu.kind == "missing"].reason.iloc[0]
     nu = nu[nu.kind != "missing"]
     why = dict(zip(nu.variant, nu.reason))
     assert "no held-out evaluation" in why["de"] and "SHA-256" in why["sapso"] and "config hash" in why["tviw"]
