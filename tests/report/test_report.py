@@ -162,10 +162,10 @@ def test_gap_success_error_floor_pruning_and_clearance_equal_a_direct_computatio
             k = int((g["objective"] <= j_star * 1.001).sum())
             assert r.successes == k and r.success_rate == k / len(g)
             assert (r.success_low, r.success_high) == pytest.approx(_wilson(k, len(g)), abs=1e-12)
-            direct = (g["J"] - g["J_ref"]).abs() / g["J_ref"]
-            np.testing.assert_allclose(direct, g["J_rel_error"], rtol=1e-12)  # the column is what it says
-            assert r.J_rel_error_median == pytest.approx(np.median(g["J_rel_error"]), rel=1e-12)
-            assert r.J_rel_error_max == g["J_rel_error"].max()
+            direct = (g["J"] - g["J_fine_step"]).abs() / g["J_fine_step"]
+            np.testing.assert_allclose(direct, g["J_fine_step_rel_error"], rtol=1e-12)  # the column is what it says
+            assert r.J_rel_error_median == pytest.approx(np.median(g["J_fine_step_rel_error"]), rel=1e-12)
+            assert r.J_rel_error_max == g["J_fine_step_rel_error"].max()
             assert r.floor_share_median == pytest.approx(np.median(g["floor_share"]), rel=1e-12)
             assert r.floor_share_layout_best == best["floor_share"]
             assert r.pruned_evaluations == g["pruned_evaluations"].sum()
