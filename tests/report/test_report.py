@@ -400,8 +400,9 @@ def test_one_seed_per_variant_and_unknown_commits(sweep, tmp_path, monkeypatch):
 def test_jobs_written_before_the_new_summary_keys_still_report(sweep, tmp_path):
     src = tmp_path / "old"
     shutil.copytree(sweep / "sweep", src)
-    new_keys = ("objective", "J_ref", "J_rel_error", "J_time", "barrier_s", "J_floor", "floor_share", "flight_steps",
-                "pruned_flight_steps", "pruned_evaluations", "collision_margin_m")
+    new_keys = ("version", "objective", "J_fine_step", "J_fine_step_rel_error", "fine_step_s", "J_time", "barrier_s",
+                "J_floor", "floor_share", "flight_steps", "pruned_flight_steps", "pruned_evaluations",
+                "collision_margin_m")  # a version-1 summary of a job written before these keys existed
     for p in src.rglob("summary.json"):
         s = json.loads(p.read_text())
         _rewrite_summary(p, {k: v for k, v in s.items() if k not in new_keys})
