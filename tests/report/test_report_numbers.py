@@ -195,7 +195,7 @@ def test_a_reference_computed_with_other_settings_is_flagged(tmp_path):
         cfg = {"sim": {"dt": dt, "horizon": 60.0}, "pso": {"particles": particles}, "variant": {"name": "de"},
                "seed": 0}
         (d / "summary.json").write_text(json.dumps({"variant": "de", "seed": 0, "layout": "paper", "complete": True,
-                                                    "config": cfg}))
+                                                    "gains": {"k_mx": 0.1}, "config": cfg}))
         return Job(d, json.loads((d / "summary.json").read_text()))
 
     from pso_payload.report.core.settings import settings
