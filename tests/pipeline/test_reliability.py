@@ -264,4 +264,8 @@ def test_sweep_goes_on_past_a_full_and_a_read_only_job_directory(tmp_path, run_c
     found = {rec.name: rec for rec in iter_jobs([d])}  # what every reader (the report too) sees
     assert found["seed=1"].state == "failed" and "Read-only file system" in found["seed=1"].reason
     assert found["seed=1"].summary.seed == 1
+    from pso_payload.report.paper.collect import discover
+
+    nu = {(r["kind"], r["seed"]): r["reason"] for r in discover([d]).not_used}
+    assert "Read-only file system" in nu[("failed", 1)]  # the report lists it too
     assert elapsed < 200

@@ -14,12 +14,13 @@ import pytest
 from scipy import stats as sst
 
 from pso_payload.pipeline import evaluate as ev
-from pso_payload.pipeline import manifest
-from pso_payload.pipeline import tracking as tk
-from pso_payload.report import generalise as G
-from pso_payload.report import generalise_stats as GS
-from pso_payload.report.generalise_data import find_jobs
-from pso_payload.report.stats import holm
+from pso_payload.pipeline import jobdir as jd
+from pso_payload.pipeline import jobfiles as tk
+from pso_payload.report.core.jobs import ReportInputError
+from pso_payload.report.core.stats import holm, mcnemar_exact
+from pso_payload.report.generalise import build as G
+from pso_payload.report.generalise import numbers as GS
+from pso_payload.report.generalise.collect import find_jobs
 from pso_payload.sim.scenario_draws import HELD_OUT_BASE
 from pso_payload.sim.gains import GAIN_NAMES
 
@@ -44,8 +45,11 @@ def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_co
                "overrides": ["experiment=paper", "scenario=robust", f"scenario.train={K}", f"seed={seed}"]}
     if K > 1:
         summary.update(train_J=train_J, train_status=["reached"] * K, train_seeds=list(range(K)))
-    tk.write_json(d / tk.SUMMARY, summary)
-    manifest.write(d, [tk.SUMMARY], summary["config_hash"])  # as the job writes it, last
+    tk.write_json(d / jd.SUMMARY, summary)
+    tk.write_table(d / jd.CONVERGENCE, tk.table({"iteration": np.arange(1), "gbest": np.array([summary["objective"]])}))
+    for name in (jd.TRAJECTORY, jd.PARTICLES, jd.OBSTACLES):  # not read by this report, but every job has them
+        tk.write_table(d / name, tk.table({"t_s": np.zeros(1)}))
+    tk.write_manifest(d, [jd.SUMMARY, *jd.OUTPUTS], summary["config_hash"])  # as the job writes it, last
     if not evaluated:
         return d
     seeds = HELD_OUT_BASE + np.arange(m)
@@ -114,10 +118,10 @@ def test_table_numbers_equal_the_job_files(robust_better, tmp_path, monkeypatch)
 
 
 def test_mcnemar_exact_known_values():
-    p, pmin = GS.mcnemar_exact(2, 10)
+    p, pmin = mcnemar_exact(2, 10)
     assert p == pytest.approx(2 * (1 + 12 + 66) / 2 ** 12, rel=1e-12) and pmin == pytest.approx(2 / 2 ** 12)
-    assert GS.mcnemar_exact(0, 5) == (pytest.approx(0.0625), pytest.approx(0.0625))  # d = 5 can never reach 0.05
-    assert GS.mcnemar_exact(3, 3)[0] == pytest.approx(1.0) and GS.mcnemar_exact(0, 0) == (1.0, 1.0)
+    assert mcnemar_exact(0, 5) == (pytest.approx(0.0625), pytest.approx(0.0625))  # d = 5 can never reach 0.05
+    assert mcnemar_exact(3, 3)[0] == pytest.approx(1.0) and mcnemar_exact(0, 0) == (1.0, 1.0)
 
 
 def test_paired_comparison_on_known_discordant_pairs(tmp_path):
@@ -202,21 +206,21 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     stale = write_job(root, "paper", "sapso", 8, 0, coll(100, []), np.ones(100))
     (stale / ev.EVALUATION).write_bytes((stale / ev.EVALUATION).read_bytes() + b"x")  # not the table described
     other = write_job(root, "paper", "tviw", 8, 0, coll(100, []), np.ones(100))
-    s = json.loads((other / tk.SUMMARY).read_text())
+    s = json.loads((other / jd.SUMMARY).read_text())
     s["config_hash"] = "changed"
-    (other / tk.SUMMARY).write_text(json.dumps(s))
-    manifest.write(other, [tk.SUMMARY], "changed")  # a rerun job (new manifest) whose evaluation is stale
+    (other / jd.SUMMARY).write_text(json.dumps(s))
+    tk.write_manifest(other, [jd.SUMMARY, *jd.OUTPUTS], "changed")  # a rerun job (new manifest) whose evaluation is stale
     damaged = write_job(root, "paper", "cmaes", 8, 0, coll(100, []), np.ones(100))
-    (damaged / tk.SUMMARY).write_text((damaged / tk.SUMMARY).read_text().replace('"seed": 0', '"seed": 7'))
+    (damaged / jd.SUMMARY).write_text((damaged / jd.SUMMARY).read_text().replace('"seed": 0', '"seed": 7'))
     failed = root / "failed"
     failed.mkdir()
-    (failed / tk.SUMMARY).write_text(json.dumps({"variant": "classic", "seed": 9, "layout": "paper", "complete": False,
+    (failed / jd.SUMMARY).write_text(json.dumps({"variant": "classic", "seed": 9, "layout": "paper", "complete": False,
                                                 "error": "ConfigError: boom"}))
     (root / "killed" / ".hydra").mkdir(parents=True)
     text = readme(root, tmp_path / "rep")
     nu = pd.read_csv(tmp_path / "rep" / "not_used.csv")
     assert len(nu) == 6 and set(nu.kind) == {"not evaluated", "failed", "missing", "corrupt"}
-    assert "without summary.json" in nu[nu.kind == "missing"].reason.iloc[0]
+    assert "no summary.json" in nu[nu.kind == "missing"].reason.iloc[0]
     nu = nu[nu.kind != "missing"]
     why = dict(zip(nu.variant, nu.reason))
     assert "no held-out evaluation" in why["de"] and "SHA-256" in why["sapso"] and "config hash" in why["tviw"]
@@ -226,7 +230,7 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     assert (tmp_path / "rep" / "generalise.png").stat().st_size > 0 and (tmp_path / "rep" / "generalise.pdf").is_file()
     only = tmp_path / "only"
     write_job(only, "paper", "classic", 1, 0, coll(4, []), np.ones(4), evaluated=False)
-    with pytest.raises(G.ReportInputError, match="no complete job with a held-out evaluation"):
+    with pytest.raises(ReportInputError, match="no complete job with a held-out evaluation"):
         G.build_generalise_report([only], tmp_path / "none")
     assert not (tmp_path / "none").exists()
 

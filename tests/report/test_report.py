@@ -21,9 +21,14 @@ import pandas as pd
 import pytest
 from scipy import stats as sps
 
-from pso_payload.report import build as rp
-from pso_payload.report import stats as rs
-from pso_payload.report import text as rt
+from pso_payload.report.core import stats as rs
+from pso_payload.report.core.jobs import NEEDED, ReportInputError
+from pso_payload.report.core.style import GAINS
+from pso_payload.report.core.tables import latex, markdown, sig
+from pso_payload.report.paper import build as rp
+from pso_payload.report.paper import text as rt
+from pso_payload.report.paper.collect import Job
+from pso_payload.report.paper.numbers import FLIGHT_STATUSES
 
 RUN = [sys.executable, "-m", "pso_payload.run", "-m", "experiment=quick", "job.record=false", "job.progress=false"]
 FIGS = tuple(f"{f}_{lay}" for lay in ("paper", "sparse")
@@ -84,9 +89,9 @@ def test_table_values_equal_the_summaries(sweep, report):
         assert res.loc[key, "n"] == len(g)
         for status in ("reached", "timeout", "collision", "diverged", "stuck", "swing"):  # counted separately
             assert res.loc[key, status] == int((g["status"] == status).sum()), status
-        assert res.loc[key, list(rp.FLIGHT_STATUSES)].sum() == len(g)
+        assert res.loc[key, list(FLIGHT_STATUSES)].sum() == len(g)
         k = pd.DataFrame(list(g["gains"]))
-        for name in rp.GAINS:
+        for name in GAINS:
             assert gains.loc[key, f"{name}_mean"] == pytest.approx(k[name].mean(), rel=1e-12)
             assert gains.loc[key, f"{name}_std"] == pytest.approx(k[name].std(ddof=1), rel=1e-12)
     assert gains.loc[("paper", "sapso"), "k_my_paper"] == 0.0646 and gains.loc[("paper", "sapso"), "k_mz_paper"] == 0.065
@@ -157,10 +162,10 @@ def test_gap_success_error_floor_pruning_and_clearance_equal_a_direct_computatio
             k = int((g["objective"] <= j_star * 1.001).sum())
             assert r.successes == k and r.success_rate == k / len(g)
             assert (r.success_low, r.success_high) == pytest.approx(_wilson(k, len(g)), abs=1e-12)
-            direct = (g["J"] - g["J_ref"]).abs() / g["J_ref"]
-            np.testing.assert_allclose(direct, g["J_rel_error"], rtol=1e-12)  # the column is what it says
-            assert r.J_rel_error_median == pytest.approx(np.median(g["J_rel_error"]), rel=1e-12)
-            assert r.J_rel_error_max == g["J_rel_error"].max()
+            direct = (g["J"] - g["J_fine_step"]).abs() / g["J_fine_step"]
+            np.testing.assert_allclose(direct, g["J_fine_step_rel_error"], rtol=1e-12)  # the column is what it says
+            assert r.J_rel_error_median == pytest.approx(np.median(g["J_fine_step_rel_error"]), rel=1e-12)
+            assert r.J_rel_error_max == g["J_fine_step_rel_error"].max()
             assert r.floor_share_median == pytest.approx(np.median(g["floor_share"]), rel=1e-12)
             assert r.floor_share_layout_best == best["floor_share"]
             assert r.pruned_evaluations == g["pruned_evaluations"].sum()
@@ -218,7 +223,7 @@ def test_the_report_never_reads_particle_fitness(sweep, tmp_path, monkeypatch):
     shutil.copytree(sweep / "sweep", src)
     monkeypatch.chdir(tmp_path)
     rp.build_report([Path("jobs")], tmp_path / "a")
-    from pso_payload.pipeline import manifest
+    from pso_payload.pipeline.jobfiles import write_manifest
 
     for p in src.rglob("particles.parquet"):  # every fitness replaced (a consistent, resealed job)
         parts = pd.read_parquet(p)
@@ -226,7 +231,7 @@ def test_the_report_never_reads_particle_fitness(sweep, tmp_path, monkeypatch):
         parts["pruned"] = True
         parts.to_parquet(p)
         m = json.loads((p.parent / "manifest.json").read_text())
-        manifest.write(p.parent, m["files"], m.get("config_hash"))
+        write_manifest(p.parent, m["files"], m.get("config_hash"))
     rp.build_report([Path("jobs")], tmp_path / "b")
     assert _all_files(tmp_path / "a") == _all_files(tmp_path / "b")
 
@@ -239,11 +244,11 @@ def _copy(sweep: Path, tmp_path: Path) -> Path:
 
 def _rewrite_summary(path: Path, s: dict) -> None:
     """Replace a job's summary.json and reseal its manifest (as a job that wrote it would)."""
-    from pso_payload.pipeline import manifest
+    from pso_payload.pipeline.jobfiles import write_manifest
 
     path.write_text(json.dumps(s))
     if (path.parent / "manifest.json").exists():
-        manifest.write(path.parent, json.loads((path.parent / "manifest.json").read_text())["files"], s.get("config_hash"))
+        write_manifest(path.parent, json.loads((path.parent / "manifest.json").read_text())["files"], s.get("config_hash"))
 
 
 def _flip(path: Path) -> None:
@@ -279,7 +284,7 @@ def test_damaged_jobs_are_listed_not_used_and_the_report_goes_on(sweep, tmp_path
     for text in ("trajectory.parquet: SHA-256 differs", "convergence.parquet: missing", "obstacles.parquet: 0 bytes"):
         assert text in reason, reason
     bad = row["seed=0,variant=sapso"]
-    assert bad.kind == "corrupt" and "not a job summary" in bad.reason
+    assert bad.kind == "corrupt" and "not a JSON object" in bad.reason
     assert (bad.variant, bad.seed) == ("sapso", 0)  # from the job's .hydra/config.yaml
     k = nu[(nu.variant == "classic") & (nu.seed == 1)]
     assert len(k) == 1 and k.iloc[0].kind == "missing"  # the killed job: listed once, with its key
@@ -289,7 +294,7 @@ def test_damaged_jobs_are_listed_not_used_and_the_report_goes_on(sweep, tmp_path
 
 
 def test_jobs_of_one_cell_with_different_settings_are_refused(sweep, tmp_path):
-    from pso_payload.pipeline import manifest
+    from pso_payload.pipeline.jobfiles import write_manifest
 
     src = _copy(sweep, tmp_path)
 
@@ -298,7 +303,7 @@ def test_jobs_of_one_cell_with_different_settings_are_refused(sweep, tmp_path):
         s = json.loads((d / "summary.json").read_text())
         s["config"]["sim"]["stop_hold"] = value
         (d / "summary.json").write_text(json.dumps(s))
-        manifest.write(d, json.loads((d / "manifest.json").read_text())["files"], s["config_hash"])
+        write_manifest(d, json.loads((d / "manifest.json").read_text())["files"], s["config_hash"])
 
     for job in ("seed=0,variant=classic", "seed=1,variant=classic"):
         set_stop_hold(job, 3.0)  # a whole cell at 3.0: allowed, and said in the budget line
@@ -308,7 +313,7 @@ def test_jobs_of_one_cell_with_different_settings_are_refused(sweep, tmp_path):
     assert "settings that differ between cells:** sim.stop_hold: 3.0 (paper/classic); 2.0 (paper/sapso)" in readme
     (out / "marker").write_text("old report")
     set_stop_hold("seed=1,variant=classic", 2.0)  # now the classic cell pools 3.0 with 2.0: refused
-    with pytest.raises(rp.ReportInputError, match=r"classic: sim\.stop_hold = 3\.0 \(seed 0\), 2\.0 \(seed 1\)"):
+    with pytest.raises(ReportInputError, match=r"classic: sim\.stop_hold = 3\.0 \(seed 0\), 2\.0 \(seed 1\)"):
         rp.build_report([src], out)
     assert (out / "marker").read_text() == "old report"  # atomic: the failed build changed nothing
     assert not list(tmp_path.glob(".tmp-*"))
@@ -335,10 +340,10 @@ def test_different_obstacles_on_one_layout_are_flagged(sweep, tmp_path):
     obs = pd.read_parquet(path)
     obs["cx_m"] += 1.0
     obs.to_parquet(path)
-    from pso_payload.pipeline import manifest
+    from pso_payload.pipeline.jobfiles import write_manifest
 
     files = json.loads((path.parent / "manifest.json").read_text())["files"]  # a consistent job, other obstacles
-    manifest.write(path.parent, files, None)
+    write_manifest(path.parent, files, None)
     rp.build_report([src], tmp_path / "rep")
     assert "do not all have the same obstacles" in (tmp_path / "rep" / "README.md").read_text()
 
@@ -395,8 +400,9 @@ def test_one_seed_per_variant_and_unknown_commits(sweep, tmp_path, monkeypatch):
 def test_jobs_written_before_the_new_summary_keys_still_report(sweep, tmp_path):
     src = tmp_path / "old"
     shutil.copytree(sweep / "sweep", src)
-    new_keys = ("objective", "J_ref", "J_rel_error", "J_time", "barrier_s", "J_floor", "floor_share", "flight_steps",
-                "pruned_flight_steps", "pruned_evaluations", "collision_margin_m")
+    new_keys = ("version", "objective", "J_fine_step", "J_fine_step_rel_error", "fine_step_s", "J_time", "barrier_s",
+                "J_floor", "floor_share", "flight_steps", "pruned_flight_steps", "pruned_evaluations",
+                "collision_margin_m")  # a version-1 summary of a job written before these keys existed
     for p in src.rglob("summary.json"):
         s = json.loads(p.read_text())
         _rewrite_summary(p, {k: v for k, v in s.items() if k not in new_keys})
@@ -426,7 +432,7 @@ def test_fig3_claims_are_checked_one_by_one():
 
 
 def test_significant_digits():
-    assert [rp.sig(x) for x in (0.000123456, 0.0, 0.012345, 12.345, 4567.8, float("nan"))] == [
+    assert [sig(x) for x in (0.000123456, 0.0, 0.012345, 12.345, 4567.8, float("nan"))] == [
         "0.000123", "0", "0.0123", "12.3", "4568", "–"]
 
 
@@ -485,24 +491,24 @@ def test_too_few_pairs_are_not_tested():
 
 def test_table_writers_escape():
     df = pd.DataFrame({"a_b": ["x|y"], "c": ["1 ± 2 %"]})
-    assert "x\\|y" in rp.markdown(df)
-    tex = rp.latex(df, "cap_1", "t")
+    assert "x\\|y" in markdown(df)
+    tex = latex(df, "cap_1", "t")
     assert r"a\_b" in tex and r"1 $\pm$ 2 \%" in tex and r"\caption{cap\_1}" in tex
 
 
 def test_file_names_are_the_writers():
-    from pso_payload.pipeline import tracking as tk
+    from pso_payload.pipeline import jobdir as jd
+    from pso_payload.sim.settings import GAIN_NAMES
 
-    assert (rp.SUMMARY, rp.CONVERGENCE, rp.TRAJECTORY, rp.OBSTACLES) == (tk.SUMMARY, tk.CONVERGENCE, tk.TRAJECTORY,
-                                                                          tk.OBSTACLES)
-    assert rp.GAINS == tk.GAIN_COLUMNS
+    assert tuple(NEEDED) == (jd.CONVERGENCE, jd.TRAJECTORY, jd.OBSTACLES)
+    assert GAINS == GAIN_NAMES
 
 
 def test_thesetting_line_says_which_of_the_two_settings_the_jobs_ran(report, tmp_path):
     out, _ = report
     assert ("**Setting:** the safety-aware benchmark (cost `safe`, collision margin 0.5 m"
             in (out / "README.md").read_text())
-    job = lambda cost, margin: rp.Job(tmp_path, {"cost": cost, "collision_margin_m": margin})  # noqa: E731
+    job = lambda cost, margin: Job(tmp_path, {"cost": cost, "collision_margin_m": margin})  # noqa: E731
     assert "the paper taken literally" in rp.setting_line([job("time", 0.0), job("time", 0.0)])
     assert "safety-aware benchmark (cost `time`, collision margin 0.3 m" in rp.setting_line([job("time", 0.3)])
     assert "do not share one setting" in rp.setting_line([job("safe", 0.5), job("time", 0.0)])
