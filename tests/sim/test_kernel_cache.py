@@ -1,26 +1,155 @@
-"""Numba's cache is keyed on the whole simulator's source (sim/__init__.py): a changed callee is never stale."""
+"""Numba's cache of the kernels can never be stale nor corrupt (sim/jit_cache.py).
 
-import numba
+The fault-injection tests run a copy of the simulator package, with two small probe kernels added to
+``sim/`` (a caller and its callee in another module), in subprocesses: an unwritable cache
+directory, a changed callee, a truncated entry, flipped bytes in one.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
 
 import pso_payload.sim as sim
 
+CALLER = "from numba import njit\n\nfrom .probe_callee import value\n\n\n@njit(cache=True)\ndef run():\n    return value() + 0.5\n"
+CALLEE = "from numba import njit\n\n\n@njit(cache=True)\ndef value():\n    return {}\n"
+RUN = "from pso_payload.sim import probe; print(probe.run())"
 
-def test_the_cache_directory_is_keyed_on_every_module(tmp_path):
+
+def probe_tree(tmp_path: Path, callee_value: float = 1.0) -> Path:
+    """A copy of pso_payload (its __init__ and sim/) under tmp_path/src, plus sim/probe.py calling sim/probe_callee.py."""
+    pkg = tmp_path / "src" / "pso_payload"
+    shutil.copytree(Path(sim.__file__).parent, pkg / "sim", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(Path(sim.__file__).parents[1] / "__init__.py", pkg / "__init__.py")
+    (pkg / "sim" / "probe.py").write_text(CALLER)
+    (pkg / "sim" / "probe_callee.py").write_text(CALLEE.format(callee_value))
+    return tmp_path / "src"
+
+
+def run(src: Path, code: str = RUN, **env) -> subprocess.CompletedProcess:
+    full = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "TMPDIR", "PYTHONPATH")}
+    full.update(PYTHONPATH=str(src), **env)
+    return subprocess.run([sys.executable, "-c", code], env=full, capture_output=True, text=True, timeout=300)
+
+
+def numba_files(root: Path) -> list[Path]:
+    return [p for p in root.rglob("*") if p.suffix in (".nbi", ".nbc")]
+
+
+def test_a_changed_callee_is_never_stale_when_the_cache_dir_is_not_writable(tmp_path):
+    src = probe_tree(tmp_path)
+    (tmp_path / "a_file").write_text("")
+    env = dict(NUMBA_CACHE_DIR=str(tmp_path / "a_file" / "cache"), TMPDIR=str(tmp_path / "tmp"))
+    first = run(src, **env)
+    assert first.returncode == 0 and first.stdout.strip() == "1.5", first.stderr
+    (src / "pso_payload" / "sim" / "probe_callee.py").write_text(CALLEE.format(2.0))  # the caller's file is unchanged
+    p = run(src, **env)
+    assert p.returncode == 0 and p.stdout.strip() == "2.5", (p.stdout, p.stderr)  # numba alone: 1.5, stale
+    assert not numba_files(src), f"numba cached next to the sources: {numba_files(src)}"
+    assert numba_files(tmp_path / "tmp"), "the fallback directory holds the cache"
+    lines = first.stderr.strip().splitlines()
+    assert len(lines) == 1 and "is not writable; caching the kernels in" in lines[0], first.stderr
+
+
+def test_no_writable_directory_turns_caching_off_and_writes_nothing(tmp_path):
+    src = probe_tree(tmp_path)
+    (tmp_path / "a_file").write_text("")
+    p = run(src, NUMBA_CACHE_DIR=str(tmp_path / "a_file" / "cache"), TMPDIR=str(tmp_path / "a_file" / "tmp"))
+    assert p.returncode == 0 and p.stdout.strip() == "1.5", p.stderr
+    assert not numba_files(tmp_path), f"cache files written: {numba_files(tmp_path)}"
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "numba caching is off" in lines[0], p.stderr
+
+
+def truncate(path: Path) -> None:
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+
+
+def flip_elf_header(path: Path) -> None:
+    """Invert 32 bytes of the object code's ELF header (numba alone: 'LLVM ERROR: section header table goes
+    past the end of the file', SIGABRT)."""
+    b = bytearray(path.read_bytes())
+    i = b.find(b"\x7fELF")
+    assert i >= 0
+    for k in range(i + 16, i + 48):
+        b[k] ^= 0xFF
+    path.write_bytes(b)
+
+
+@pytest.mark.parametrize("suffix, damage", [(".nbi", truncate), (".nbc", truncate), (".nbc", flip_elf_header)],
+                         ids=["truncated-index", "truncated-data", "flipped-bytes"])
+def test_a_corrupt_entry_is_dropped_and_rebuilt_with_one_line(tmp_path, suffix, damage):
+    src = probe_tree(tmp_path)
+    cache = tmp_path / "cache"
+    p = run(src, NUMBA_CACHE_DIR=str(cache))
+    assert p.returncode == 0 and p.stdout.strip() == "1.5" and not p.stderr, p.stderr
+    entry, = [e for e in numba_files(cache) if e.name.startswith("probe.run-") and e.suffix == suffix]
+    damage(entry)
+    p = run(src, NUMBA_CACHE_DIR=str(cache))  # numba alone: UnpicklingError, or an LLVM abort (exit 134)
+    assert p.returncode == 0 and p.stdout.strip() == "1.5", (p.returncode, p.stderr[-500:])
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "did not match its checksum" in lines[0] and entry.name in lines[0], p.stderr
+    p = run(src, NUMBA_CACHE_DIR=str(cache))  # rebuilt and sealed: nothing to say
+    assert p.returncode == 0 and p.stdout.strip() == "1.5" and not p.stderr, p.stderr
+
+
+def test_a_cold_cache_is_announced_once(tmp_path):
+    src = probe_tree(tmp_path)
+    code = "from pso_payload.sim import jit_cache, probe\nwith jit_cache.compiling(probe.run):\n    print(probe.run())"
+    first = run(src, code, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    second = run(src, code, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    assert first.stdout.strip() == second.stdout.strip() == "1.5", first.stderr + second.stderr
+    assert first.stderr.startswith("pso_payload: compiling the flight kernels once (about ") and \
+        len(first.stderr.splitlines()) == 1, first.stderr
+    assert not second.stderr, second.stderr
+
+
+def test_the_key_covers_every_module_of_the_closure_and_the_toolchain(tmp_path, monkeypatch):
+    from pso_payload.sim import jit_cache
+
     files = []
     for name, text in (("a.py", "x = 1\n"), ("b.py", "def f():\n    return 1\n")):
         (tmp_path / name).write_text(text)
         files.append(tmp_path / name)
-    d0 = sim.source_digest(files)
+    k0 = jit_cache.cache_key(files, tmp_path)
     (tmp_path / "b.py").write_text("def f():\n    return 2\n")  # a callee changes, its caller does not
-    d1 = sim.source_digest(files)
+    k1 = jit_cache.cache_key(files, tmp_path)
     (tmp_path / "b.py").rename(tmp_path / "c.py")  # a renamed module changes the key too
-    d2 = sim.source_digest([tmp_path / "a.py", tmp_path / "c.py"])
-    assert len({d0, d1, d2}) == 3 and all(len(d) == 16 for d in (d0, d1, d2))
-    assert sim.source_digest(files[:1]) == sim.source_digest(files[:1])
+    k2 = jit_cache.cache_key([tmp_path / "a.py", tmp_path / "c.py"], tmp_path)
+    monkeypatch.setattr(jit_cache.numpy, "__version__", "0.0")  # so does another numpy (numba, llvmlite, CPU)
+    k3 = jit_cache.cache_key([tmp_path / "a.py", tmp_path / "c.py"], tmp_path)
+    assert len({k0, k1, k2, k3}) == 4 and all(len(k) == 16 for k in (k0, k1, k2, k3))
 
 
-def test_numba_uses_the_keyed_directory(monkeypatch, tmp_path):
-    assert numba.config.CACHE_DIR == str(sim.kernel_cache_dir())
-    assert sim.kernel_cache_dir().name == f"numba-{sim.source_digest()}"
+def test_the_closure_follows_imports_out_of_sim(tmp_path):
+    from pso_payload.sim import jit_cache
+
+    pkg = tmp_path / "pkg"
+    (pkg / "sim").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "util.py").write_text("from . import helpers\n")
+    (pkg / "helpers.py").write_text("")
+    (pkg / "unused.py").write_text("")
+    (pkg / "sim" / "__init__.py").write_text("")
+    (pkg / "sim" / "k.py").write_text("import math\n\n\ndef f():\n    from ..util import g\n")
+    got = {p.relative_to(tmp_path).as_posix() for p in jit_cache.source_closure(pkg / "sim")}
+    assert got == {"pkg/__init__.py", "pkg/sim/__init__.py", "pkg/sim/k.py", "pkg/util.py", "pkg/helpers.py"}
+    real = {p.name for p in jit_cache.source_closure()}
+    assert {"kernel.py", "steps.py", "plant.py", "control.py", "jit_cache.py"} <= real
+
+
+def test_the_kernels_use_the_keyed_directory(monkeypatch, tmp_path):
+    from pso_payload.sim import jit_cache, kernel
+
+    assert jit_cache.STATE.directory in jit_cache.candidate_dirs(jit_cache.cache_key())
+    assert jit_cache.STATE.directory.name == f"numba-{jit_cache.STATE.key}"
+    assert kernel.fly_batch._cache.cache_path.startswith(str(jit_cache.STATE.directory))
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    assert sim.kernel_cache_dir("abc") == tmp_path / "numba-abc"
+    monkeypatch.setenv("TMPDIR", str(tmp_path / "t"))
+    assert jit_cache.candidate_dirs("abc") == [tmp_path / "numba-abc", tmp_path / "t" / f"pso_payload-{os.getuid()}" / "numba-abc"]

@@ -16,6 +16,7 @@ import numpy as np
 from . import plant as _plant
 from .control import ControlParams
 from .cost import CostConfig
+from .jit_cache import compiling
 from .kernel import FLIGHT_DTYPE, fly_batch, record_dtype
 from .layouts import Scenario
 from .leader import LeaderParams
@@ -219,8 +220,9 @@ def simulate(scenario, gains, vehicle: VehicleParams | None = None, control: Con
     b = np.broadcast_to(np.inf if bound is None else np.asarray(bound, dtype=np.float64), (S, N)).copy()
     if np.any(np.isnan(b)):
         raise ValueError("bound must not be NaN (inf = no pruning)")
-    fly_batch(g, setup.params(), packed.obstacles, packed.n_obstacles, packed.start, packed.target, packed.init,
-              packed.dist, b, slot, rec, out)
+    with compiling(fly_batch):  # a notice when the kernels must be compiled; the cache sealed after
+        fly_batch(g, setup.params(), packed.obstacles, packed.n_obstacles, packed.start, packed.target,
+                  packed.init, packed.dist, b, slot, rec, out)
     res = BatchResult(**{name: out[name].copy() for name in BatchResult.FIELDS})
     for j in range(S):
         for i in record:
