@@ -6,6 +6,7 @@ job, its status, the failures and the next commands; a sweep with a failed job e
 from __future__ import annotations
 
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -176,6 +177,22 @@ def test_render_of_a_sweep_with_every_kind_of_job(tmp_path):
     assert not re.search(r"\bok\b", text)
     assert sm.failure_line(rows) == "pso_payload.run: 2 of 3 job(s) failed: b (failed); c (incomplete)"
     assert [r["job"] for r in sm.job_rows(tmp_path, None)] == ["a", "b", "c"]  # unknown subdirs: found by scanning
+
+
+def test_the_next_commands_paste_back_into_a_shell(tmp_path):
+    d = tmp_path / "my sweep" / "it's here"
+    (d / "a").mkdir(parents=True)
+    (d / "a" / tk.SUMMARY).write_text(__import__("json").dumps(dict(variant="classic", seed=0, layout="paper",
+                                                                    status="timeout", complete=True, error=None)))
+    (d / "a" / tk.RECORDING).write_bytes(b"")
+    from pso_payload.pipeline import manifest
+
+    manifest.write(d / "a", [tk.SUMMARY, tk.RECORDING], None)
+    text = sm.render(sm.job_rows(d, ["a"]), d, "multirun")
+    commands = [line.split("    #")[0].strip() for line in text[text.index("next:"):].splitlines()[1:]]
+    assert [c.split()[2] for c in commands] == ["pso_payload.runs", "pso_payload.report", "pso_payload.view"]
+    for c in commands:  # what a shell makes of the pasted line: the directory is one argument
+        assert shlex.split(c)[3] == str(d / "a" if "view" in c else d), c
 
 
 @pytest.mark.parametrize("launcher", ["basic", "joblib"])

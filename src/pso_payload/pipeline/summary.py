@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shlex
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -207,12 +208,13 @@ def render(rows: list[dict[str, Any]], directory, mode: str) -> str:
     if any(r["skipped"] for r in rows):
         lines += ["  (kept) = complete outputs of an earlier run with the same config were kept (job.resume)"]
     recorded = [r for r in rows if r["recording"] and r["complete"]]
+    arg = shlex.quote(where)  # the commands paste back into a shell, spaces and all
     lines += ["next:",
-              f"  python -m pso_payload.runs {where}    # runs table of every job (also written as runs.parquet)",
-              f"  python -m pso_payload.report {where} --out reports/NAME    # figures 3-6, tables, statistics"]
+              f"  python -m pso_payload.runs {arg}    # runs table of every job (also written as runs.parquet)",
+              f"  python -m pso_payload.report {arg} --out reports/NAME    # figures 3-6, tables, statistics"]
     if recorded:
         target = where if mode == "multirun" and len(recorded) > 1 else shown(recorded[0]["dir"])
-        lines += [f"  python -m pso_payload.view {target}    # the recorded flight(s) in a browser (rerun web viewer)"]
+        lines += [f"  python -m pso_payload.view {shlex.quote(target)}    # the recorded flight(s) in a browser (rerun web viewer)"]
     return "\n".join(lines)
 
 
