@@ -1,7 +1,7 @@
 """``python -m pso_payload.view``: finds the recordings, serves the viewer page and the recordings (with their
 blueprint) on 127.0.0.1 only, stops cleanly on Ctrl-C / SIGTERM / the parent's death; in headless Chromium
-(Debian's ``chromium`` + Playwright, skipped where either is missing) the viewer starts without console errors
-and reads the recordings from our server."""
+(Debian's ``chromium`` + Playwright; skipped where either is missing, failed instead under ``CI=true``: .ci/run
+installs Chromium) the viewer starts without console errors and reads the recordings from our server."""
 
 from __future__ import annotations
 
@@ -129,6 +129,12 @@ def test_find_recordings(jobs, tmp_path):
     assert V.RECORDING == tk.RECORDING
 
 
+def test_help_is_plain_text():
+    p = subprocess.run([sys.executable, "-m", "pso_payload.view", "--help"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "View recordings in a browser" in p.stdout
+    assert "``" not in p.stdout and "*" not in p.stdout, p.stdout  # no reStructuredText markup
+
+
 def test_url_and_command_bind_to_localhost():
     assert V.viewer_url(9090, 9876) == "http://localhost:9090/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A9876%2Fproxy"
     cmd = V.command(9090, 9876)
@@ -200,11 +206,39 @@ def chromium() -> str | None:
     return os.environ.get("PSO_PAYLOAD_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def test_the_viewer_starts_in_headless_chromium(jobs):
-    sync_api = pytest.importorskip("playwright.sync_api", reason="Playwright not installed (pip install playwright)")
+def missing(what: str):
+    """Skip the browser test where ``what`` is missing; under CI (``CI=true``) fail it: CI must test the viewer."""
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(f"{what}, and CI=true: the viewer must be tested in CI (.ci/run installs Debian's chromium)")
+    pytest.skip(what)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """(Playwright's sync API, the Chromium executable); set up before ``jobs``, so a missing one costs nothing."""
+    try:
+        from playwright import sync_api
+    except ImportError:
+        missing("Playwright not installed (pip install playwright)")
     exe = chromium()
     if not exe:
-        pytest.skip("no Chromium (apt-get install chromium, or set PSO_PAYLOAD_CHROMIUM)")
+        missing("no Chromium (apt-get install chromium, or set PSO_PAYLOAD_CHROMIUM)")
+    return sync_api, exe
+
+
+@pytest.mark.parametrize("ci, outcome", [("true", "1 error"), ("", "1 skipped")])  # error: in the fixture, exit 1
+def test_the_browser_test_fails_under_ci_where_chromium_is_missing(tmp_path, ci, outcome):
+    env = {k: v for k, v in os.environ.items() if k not in ("PSO_PAYLOAD_CHROMIUM", "CI")}
+    env.update(CI=ci, PATH=os.path.dirname(sys.executable))  # no chromium on this PATH
+    p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                        f"{__file__}::test_the_viewer_starts_in_headless_chromium"], env=env, cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)
+    assert outcome in p.stdout and p.returncode == (1 if ci else 0), p.stdout[-2000:]
+    assert "no Chromium" in p.stdout and ("CI=true" in p.stdout) == (ci == "true"), p.stdout[-2000:]
+
+
+def test_the_viewer_starts_in_headless_chromium(browser, jobs):
+    sync_api, exe = browser
     proc, s = start([str(jobs), "--web-port", "0", "--grpc-port", "0"], jobs)
     errors, console, external, reads = [], [], [], []
     try:
