@@ -179,6 +179,14 @@ def test_render_of_a_sweep_with_every_kind_of_job(tmp_path):
     assert [r["job"] for r in sm.job_rows(tmp_path, None)] == ["a", "b", "c"]  # unknown subdirs: found by scanning
 
 
+def test_the_top_level_keys_of_a_config_error_include_experiment():
+    with pytest.raises(C.ConfigError) as e:
+        S.check_key("experimnt")
+    assert "(did you mean 'experiment'?)" in str(e.value)
+    assert str(e.value).endswith("valid keys under the top level: " + ", ".join([*S.schema_fields(S.PipelineConf),
+                                                                                  "experiment"]))
+
+
 def test_the_next_commands_paste_back_into_a_shell(tmp_path):
     d = tmp_path / "my sweep" / "it's here"
     (d / "a").mkdir(parents=True)

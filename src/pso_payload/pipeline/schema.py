@@ -224,9 +224,10 @@ def check_key(key: str) -> None:
             where = ".".join(path) or "the top level"
             if cls is None:
                 raise ConfigError(f"unknown config key {key!r}: {'.'.join(path)} is a value, not a group of keys")
-            close = difflib.get_close_matches(part, list(names), n=1)
+            listed = [*names, *(g for g in GROUPS if g not in names)] if not path else list(names)  # + experiment
+            close = difflib.get_close_matches(part, listed, n=1)
             hint = f" (did you mean {'.'.join([*path, close[0]])!r}?)" if close else ""
-            raise ConfigError(f"unknown config key {key!r}{hint}; valid keys under {where}: {', '.join(names)}")
+            raise ConfigError(f"unknown config key {key!r}{hint}; valid keys under {where}: {', '.join(listed)}")
         path.append(part)
         cls = schema_child(cls, part)
 

@@ -205,8 +205,13 @@ def instructions(server: Server) -> str:
             "Ctrl-C stops the server.")
 
 
+DESCRIPTION = ("View recordings in a browser: serves every recording.rrd under the given job or sweep directories "
+               "(or the given .rrd files) with rerun's web viewer, bound to 127.0.0.1, and prints the URL to open. "
+               "Ctrl-C stops it.")
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m pso_payload.view", description=__doc__.split("\n\n")[0],
+    ap = argparse.ArgumentParser(prog="python -m pso_payload.view", description=DESCRIPTION,
                                  epilog="Ports and SSH tunnels: see docs/pipeline.md (Viewing recordings).")
     ap.add_argument("paths", nargs="+", help="job or sweep directories (recording.rrd found recursively) or .rrd files")
     ap.add_argument("--web-port", type=int, default=WEB_PORT, help=f"HTTP port of the viewer page (default {WEB_PORT}; "
