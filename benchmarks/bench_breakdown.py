@@ -1,0 +1,253 @@
+"""Where one closed-loop step's time goes (issue 21): run with
+
+    python -m pytest benchmarks/bench_breakdown.py --benchmark-only -s
+
+Default settings, the 50 gain vectors of bench_closed_loop.py on `paper`, 1 numba thread (per core).
+The total is the whole step: ``closed_loop.simulate`` of the batch (``kernel.fly_batch``), wall time
+per particle-step, 5 rounds. The parts are kernel.fly's named steps, each timed alone (median of 5
+rounds) in a numba loop over realistic states: every 5th step of the batch's own 50 flights,
+captured by flying them once with recording. What no part holds (kernel.fly's loop, its branches
+and inline arithmetic: the error norm, path length, early-stop and termination tests, and
+fly_batch's parallel loop) is the rest, by difference. A step timed alone is not exactly what it
+costs inside the kernel, where LLVM inlines and schedules the steps together: the shares are a
+guide to where the time goes, the total is the measurement.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+
+import numba
+import numpy as np
+from numba import njit
+
+from pso_payload.sim.closed_loop import Setup, pack, simulate
+from pso_payload.sim.control import control_step
+from pso_payload.sim.kernel import FLIGHT_DTYPE, fly_batch, record_dtype
+from pso_payload.sim.layouts import make_layout
+from pso_payload.sim.leader import iapf_force
+from pso_payload.sim.plant import plant_work, rk4_step
+from pso_payload.sim.steps import (
+    advance_leader, barrier, below_ground, clearance, diverged, payload_position, record_step, stuck_timer,
+    swing_and_tilt, trapezoid,
+)
+
+SCENARIO = make_layout("paper")
+GAINS = np.random.default_rng(0).uniform(0.001, 1.0, (50, 6))  # = bench_closed_loop.GAINS
+STRIDE = 5  # capture every 5th step of each flight
+ROUNDS = 5
+
+
+def capture(setup: Setup):
+    """The states of the batch's flights: (S state, L leader, U thrust+torque, T time, C running clearance,
+    P particle index), one row per captured step, and the number of particle-steps flown."""
+    cap = dataclasses.replace(setup, sim=dataclasses.replace(setup.sim, record_every=STRIDE))  # the same flights
+    packed = pack(SCENARIO, cap)
+    n = len(GAINS)
+    rec = np.zeros((n, cap.sim.steps // cap.sim.record_stride + 2), dtype=record_dtype(cap.vehicle.n))
+    out = np.zeros((1, n), dtype=FLIGHT_DTYPE)
+    fly_batch(GAINS, cap.params(), packed.obstacles, packed.n_obstacles, packed.start, packed.target, packed.init,
+              packed.dist, np.full((1, n), np.inf), np.arange(n).reshape(1, n), rec, out)
+    rows = np.concatenate([rec[i, : out["n_rec"][0, i]] for i in range(n)])
+    P = np.concatenate([np.full(out["n_rec"][0, i], i) for i in range(n)])
+    U = np.column_stack([rows["thrust"], rows["torque"]])
+    return rows["state"].copy(), rows["leader"].copy(), U, rows["t"].copy(), rows["clearance"].copy(), P
+
+
+@njit
+def rk4_loop(S, U, p, reps, step):
+    """Plant: rk4_step from each state (``step`` False: the same loop without it, the baseline)."""
+    veh = p.vehicle
+    ws = plant_work(veh.n)
+    s = np.empty(S.shape[1])
+    acc = 0.0
+    for _ in range(reps):
+        for i in range(S.shape[0]):
+            s[:] = S[i]
+            if step:
+                rk4_step(s, U[i, 0], U[i, 1], U[i, 2], U[i, 3], 0.0, 0.0, 0.0, veh, p.sim.dt, ws)
+            acc += s[0]
+    return acc
+
+
+@njit
+def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
+    """Leader: advance_leader (IAPF field + leader step), or the field alone (iapf_force at the same point)."""
+    lp = p.leader
+    cable = p.vehicle.cable_length
+    lead = np.empty(6)
+    F = np.zeros(3)
+    A = np.empty((S.shape[0], 3))
+    acc = 0.0
+    for _ in range(reps):
+        for i in range(S.shape[0]):
+            s = S[i]
+            if field_only:
+                if lp.feedback == 1:
+                    fx, fy, fz = iapf_force(s[0], s[1], s[2] + cable, target[0], target[1], target[2], gains[P[i]],
+                                            obs, T[i], lp)
+                else:
+                    fx, fy, fz = iapf_force(L[i, 0], L[i, 1], L[i, 2], target[0], target[1], target[2], gains[P[i]],
+                                            obs, T[i], lp)
+                acc += fx + fy + fz
+            else:
+                lead[:] = L[i]
+                r = advance_leader(lead, F, gains[P[i]], obs, T[i], target, lp, p.sim.dt, s, cable)
+                A[i, 0], A[i, 1], A[i, 2] = r[6], r[7], r[8]
+                acc += r[6]
+    return acc, A
+
+
+@njit
+def control_loop(S, L, A, p, reps):
+    """Position (sliding mode) and attitude (PID) control: control_step."""
+    integ = np.zeros(3)
+    acc = 0.0
+    for _ in range(reps):
+        for i in range(S.shape[0]):
+            f, tx, ty, tz, phi_d, theta_d = control_step(S[i], L[i, 0], L[i, 1], L[i, 2], L[i, 3], L[i, 4], L[i, 5],
+                                                         A[i, 0], A[i, 1], A[i, 2], p.position, p.attitude,
+                                                         p.vehicle, integ, p.sim.dt)
+            acc += f + tx
+    return acc
+
+
+@njit
+def collision_loop(S, T, C, SW, obs, p, reps):
+    """Collision and clearance: clearance (cut off as in kernel.fly), the barriers, below_ground."""
+    veh, sim, cost = p.vehicle, p.sim, p.cost
+    margin = sim.collision_margin
+    safe = cost.kind == 1
+    reach = margin + cost.band if safe else -np.inf
+    broad = veh.cable_length + veh.body_radius + margin + 0.5
+    if safe:
+        broad = max(broad, veh.cable_length + reach)
+    acc = 0.0
+    for _ in range(reps):
+        for i in range(S.shape[0]):
+            d = clearance(obs, T[i], S[i], veh, max(C[i], reach), broad)
+            if safe:
+                d += barrier(d, margin, cost.band)
+                if sim.swing_limit < np.inf:
+                    d += barrier(sim.swing_limit - SW[i], 0.0, cost.swing_band)
+            if sim.ground and below_ground(S[i], veh, sim.ground_tolerance):
+                d += 1.0
+            acc += d
+    return acc
+
+
+@njit
+def bookkeeping_loop(S, L, T, target, p, reps):
+    """Metrics and termination: payload_position, trapezoid (eq 24), swing_and_tilt, diverged, stuck_timer.
+    Also returns the swing of every state (collision_loop's swing barrier)."""
+    veh, sim, lp = p.vehicle, p.sim, p.leader
+    iR = 6 + 6 * veh.n
+    cos_tilt = math.cos(sim.tilt_limit)
+    SW = np.empty(S.shape[0])
+    J = 0.0
+    prev_e = 0.0
+    slow = 0.0
+    for _ in range(reps):
+        for i in range(S.shape[0]):
+            s = S[i]
+            px, py, pz = payload_position(s, veh)
+            e = math.sqrt((target[0] - px) ** 2 + (target[1] - py) ** 2 + (target[2] - pz) ** 2)
+            J = trapezoid(J, sim.dt, T[i], prev_e, e)
+            prev_e = e
+            SW[i], tl = swing_and_tilt(s, px, py, pz, iR)
+            if diverged(s, sim, iR, cos_tilt):
+                J += 1.0
+            slow = stuck_timer(L[i], target, lp, slow, sim.dt)
+    return J + slow, SW
+
+
+@njit
+def record_loop(rec, S, L, U, T, C, reps):
+    """Recording: record_step into the row rec[0] (only recorded flights do it; none in a fitness batch)."""
+    for _ in range(reps):
+        for i in range(S.shape[0]):
+            record_step(rec[0], T[i], S[i], L[i, 0], L[i, 1], L[i, 2], L[i, 3], L[i, 4], L[i, 5], U[i, 0], U[i, 1],
+                        U[i, 2], U[i, 3], 0.0, 0.0, C[i])
+    return rec[0].t
+
+
+def interleaved(runs: dict, rounds: int = ROUNDS) -> dict[str, float]:
+    """Median wall time [ns] of each ``runs[name]()`` over ``rounds``, the runs taking turns within each round
+    (so that a change in the machine's load affects every part alike); each is run once before, to compile."""
+    for run in runs.values():
+        run()
+    times: dict[str, list[int]] = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, run in runs.items():
+            t0 = time.perf_counter_ns()
+            run()
+            times[name].append(time.perf_counter_ns() - t0)
+    return {name: float(np.median(t)) for name, t in times.items()}
+
+
+RK4, LEADER, FIELD = "plant RK4 (plant.rk4_step)", "IAPF field + leader step (steps.advance_leader)", \
+    "  of which the obstacle field (leader.iapf_force)"
+CONTROL = "position + attitude control (control.control_step)"
+COLLISION = "collision and clearance (clearance, barrier, below_ground)"
+BOOKKEEPING = "bookkeeping (payload_position, trapezoid, swing_and_tilt, diverged, stuck_timer)"
+REST = "rest of kernel.fly: loop, branches, inline arithmetic (by difference)"
+TOTAL = "total: one closed-loop step (simulate -> kernel.fly_batch)"
+RECORD = "recording one row (steps.record_step; only recorded flights, none in a fitness batch)"
+
+
+def breakdown(setup: Setup, reps: int = 2) -> tuple[dict[str, float], int, float]:
+    """ns per particle-step of the whole step and of each part (RECORD: per recorded row), the number of
+    captured states, the particle-steps of one batch."""
+    S, L, U, T, C, P = capture(setup)
+    packed = pack(SCENARIO, setup)
+    p = setup.params()[0]
+    obs, target = packed.obstacles[0, : packed.n_obstacles[0]], packed.target[0]
+    _, A = leader_loop(S, L, T, P, GAINS, obs, target, p, 1, False)  # the leader's accelerations: control's input
+    _, SW = bookkeeping_loop(S, L, T, target, p, 1)  # the swing angles: the swing barrier's input
+    rec = np.zeros(1, dtype=record_dtype(setup.vehicle.n))
+    res = simulate(SCENARIO, GAINS, setup=setup, packed=packed)
+    steps = float(np.sum(np.round(res.t_end / setup.sim.dt)))
+    ns = interleaved({
+        TOTAL: lambda: simulate(SCENARIO, GAINS, setup=setup, packed=packed),
+        "baseline": lambda: rk4_loop(S, U, p, reps, False),
+        RK4: lambda: rk4_loop(S, U, p, reps, True),
+        LEADER: lambda: leader_loop(S, L, T, P, GAINS, obs, target, p, reps, False),
+        FIELD: lambda: leader_loop(S, L, T, P, GAINS, obs, target, p, reps, True),
+        CONTROL: lambda: control_loop(S, L, A, p, reps),
+        COLLISION: lambda: collision_loop(S, T, C, SW, obs, p, reps),
+        BOOKKEEPING: lambda: bookkeeping_loop(S, L, T, target, p, reps),
+        RECORD: lambda: record_loop(rec, S, L, U, T, C, reps),
+    })
+    calls = reps * S.shape[0]
+    out = {name: v / calls for name, v in ns.items()}
+    out[TOTAL] = ns[TOTAL] / steps
+    out[RK4] -= out.pop("baseline")  # the state copy is not part of the step
+    out[REST] = out[TOTAL] - sum(out[k] for k in (RK4, LEADER, CONTROL, COLLISION, BOOKKEEPING))
+    return out, S.shape[0], steps
+
+
+def table(ns: dict[str, float], states: int, steps: float) -> str:
+    names = (RK4, LEADER, FIELD, CONTROL, COLLISION, BOOKKEEPING, REST, TOTAL)
+    width = max(len(k) for k in names)
+    lines = [f"one closed-loop step, default settings, 50 gain vectors on 'paper', 1 numba thread ({steps:.0f} "
+             f"particle-steps a batch; the parts timed alone over {states} states of its flights)",
+             f"{'part':<{width}}  {'ns/step':>8}  {'share':>6}"]
+    lines += [f"{k:<{width}}  {ns[k]:8.1f}  {100 * ns[k] / ns[TOTAL]:5.1f} %" for k in names]
+    lines.append(f"{RECORD}: {ns[RECORD]:.1f} ns")
+    lines.append("load average (1, 5, 15 min) after the run: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+    return "\n".join(lines)
+
+
+def test_breakdown(benchmark):
+    setup = Setup()
+    prev = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        ns, states, steps = benchmark.pedantic(breakdown, args=(setup,), rounds=1, iterations=1)
+    finally:
+        numba.set_num_threads(prev)
+    benchmark.extra_info.update(ns_per_step=ns, states=states, particle_steps=steps)
+    print("\n" + table(ns, states, steps))
