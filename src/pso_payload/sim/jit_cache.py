@@ -46,8 +46,9 @@ SIM_DIR = Path(__file__).resolve().parent
 ENTRY_SUFFIXES = (".nbi", ".nbc")
 SEAL_SUFFIX = ".sha256"
 # wall time of the first closed-loop batch on an empty cache (fly_batch and every callee compiled,
-# 1 thread), measured on the 2-core development machine (numba 0.68.1): 37.1 s, load average 2.8
-COMPILE_SECONDS = 35
+# 1 thread), measured on the 2-core development machine (numba 0.68.1): 37.1 s at a load average of
+# 2.8; 81.1 and 86.6 s at 7 (other work sharing the 2 cores)
+COMPILE_SECONDS = 40
 
 
 @dataclass
