@@ -159,7 +159,7 @@ def _seal_of(entry: Path) -> Path:
 
 def verify(directory: Path) -> list[str]:
     """Delete every entry whose sidecar is missing or does not match; returns the names of the sealed
-    ones that no longer matched (corrupt, or rewritten by a process that was killed before sealing)."""
+    ones that no longer matched (corrupt, or rewritten by a process that was killed or has not sealed yet)."""
     bad = []
     for entry in entries(directory):
         seal_file = _seal_of(entry)
@@ -186,9 +186,7 @@ def seal() -> None:
         with contextlib.suppress(OSError):  # an entry another process removed or replaced meanwhile
             d = digest(entry)
             if not seal_file.exists() or seal_file.read_text().strip() != d:
-                tmp = seal_file.with_name(f".tmp-{seal_file.name}-{os.getpid()}")
-                tmp.write_text(d + "\n")
-                os.replace(tmp, seal_file)
+                seal_file.write_text(d + "\n")  # a torn write only makes verify drop a good entry
 
 
 def cached(kernel) -> bool:
@@ -281,6 +279,7 @@ def configure() -> None:
     bad = verify(STATE.directory)
     if bad:
         print(f"pso_payload: {len(bad)} numba cache entr{'y' if len(bad) == 1 else 'ies'} in {STATE.directory} did "
-              f"not match its checksum (corrupt, or left by a killed process): dropped, to be compiled again: "
+              f"not match its checksum (corrupt, or written by a process that was killed or is still running): "
+              f"dropped, to be compiled again: "
               f"{', '.join(bad)}", file=sys.stderr, flush=True)
     atexit.register(seal)
