@@ -4,13 +4,14 @@
 
 Default settings, the 50 gain vectors of bench_closed_loop.py on `paper`, 1 numba thread (per core).
 The total is the whole step: ``closed_loop.simulate`` of the batch (``kernel.fly_batch``), wall time
-per particle-step, 5 rounds. The parts are kernel.fly's named steps, each timed alone (median of 5
-rounds) in a numba loop over realistic states: every 5th step of the batch's own 50 flights,
-captured by flying them once with recording. What no part holds (kernel.fly's loop, its branches
-and inline arithmetic: the error norm, path length, early-stop and termination tests, and
-fly_batch's parallel loop) is the rest, by difference. A step timed alone is not exactly what it
-costs inside the kernel, where LLVM inlines and schedules the steps together: the shares are a
-guide to where the time goes, the total is the measurement.
+per particle-step. The parts are kernel.fly's named steps, each timed alone in a numba loop over
+realistic states: every 5th step of the batch's own 50 flights, captured by flying them once with
+recording. What no part holds (kernel.fly's loop, its branches and inline arithmetic: the error
+norm, path length, early-stop and termination tests, and fly_batch's parallel loop) is the rest,
+by difference. All take turns in each of 9 rounds (medians), so that a change in the machine's
+load affects them alike. A step timed alone is not exactly what it costs inside the kernel, where
+LLVM inlines and schedules the steps together: the shares are a guide to where the time goes (the
+rest can come out slightly negative), the total is the measurement.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from pso_payload.sim.steps import (
 SCENARIO = make_layout("paper")
 GAINS = np.random.default_rng(0).uniform(0.001, 1.0, (50, 6))  # = bench_closed_loop.GAINS
 STRIDE = 5  # capture every 5th step of each flight
-ROUNDS = 5
+ROUNDS = 9
 
 
 def capture(setup: Setup):
