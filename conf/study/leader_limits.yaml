@@ -33,7 +33,6 @@ sweeps:
       budget.particles: 50
       budget.iterations: 40
 report:
-  # until report.leader_limits exists (branch h-report): then `module: pso_payload.report.leader_limits`
-  module: pso_payload.pipeline.study.interim_reports
-  args: [leader_limits, "{sweep:limits}"]
+  module: pso_payload.report.leader_limits
+  args: ["{sweep:limits}"]
   options: {--feedback: "{sweep:feedback}", --out: "${out}", --command: "{command}"}

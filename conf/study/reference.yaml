@@ -32,9 +32,8 @@ sweeps:
       budget.particles: 50
       budget.evaluations: ${study.times:${factor},5000}
 report:
-  # until report.reference exists (branch h-report): then `module: pso_payload.report.reference`
-  module: pso_payload.pipeline.study.interim_reports
-  args: [reference, "{inputs}"]
+  module: pso_payload.report.reference
+  args: ["{inputs}"]
   options: {--layouts: "${layouts}", --factor: "${factor}", --out: "${out}", --command: "{command}",
             --minutes: "{sweep_minutes}"}
   repeated: {--also: "${also}"}

@@ -3,7 +3,7 @@
 The values below are that commit's `python -m pso_payload.run -m variant=classic,de experiment=quick`
 (6 particles x 3 iterations, dt 10 ms, horizon 60 s), read from its summary.json files; today's
 code with `experiment=paper_literal` and the same budget must give the same J and gains exactly.
-At the paper budget the same holds flight by flight (tests/sim/test_reference.py); the previous
+At the paper budget the same holds flight by flight (tests/sim/test_regression.py); the previous
 reports/paper numbers are therefore reproduced exactly, far inside J's numerical error.
 """
 

@@ -1,5 +1,5 @@
 """Studies as configs (issue 22 item 3): conf/study/*.yaml planned by pipeline/study/, the commands they run,
-reuse by config hash, the best known J of the reference study, the generalise study end to end."""
+reuse by config hash, the generalise study end to end (the reference study's best known J: tests/report/test_study_reports.py)."""
 
 from __future__ import annotations
 
@@ -11,17 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 import pytest
 
 from pso_payload.pipeline import evaluate as ev
 from pso_payload.pipeline import jobdir
-from pso_payload.pipeline import manifest
-from pso_payload.pipeline import tracking as tk
-from pso_payload.pipeline.config import compose, resolved_config
-from pso_payload.pipeline.study import cli, cost, execute, interim_reports, spec
-from pso_payload.sim.settings import GAIN_NAMES
+from pso_payload.pipeline.study import cli, cost, execute, spec
 
 
 def study(*args: str, cwd=None, timeout=300) -> subprocess.CompletedProcess:
@@ -129,43 +123,10 @@ def test_the_report_command_fills_inputs_and_leaves_out_null_options(tmp_path):
     assert cmd[cmd.index("--budgets") + 1] == "500,1000" and "--best-known" not in cmd
     ref = spec.load("reference", [("also", ["x", "y"])], tmp_path)
     cmd = execute.report_command(ref, {**values, "sweep_minutes": 2.5})
-    assert cmd[3:6] == ["reference", str(tmp_path / "a"), str(tmp_path / "b")]
+    assert cmd[1:5] == ["-m", "pso_payload.report.reference", str(tmp_path / "a"), str(tmp_path / "b")]
     assert cmd[-4:] == ["--also", "x", "--also", "y"] and cmd[cmd.index("--minutes") + 1] == "2.5"
     lim = spec.load("leader_limits", [("seeds", 0)], tmp_path)  # no job planned: no {sweep:...} directory
-    assert execute.report_command(lim, {**values, "sweeps": {}})[3:5] == ["leader_limits", "--out"]
-
-
-# --------------------------------------------------------------------------- the reference study's best known J
-
-
-def _job(d: Path, J: float, overrides: list[str]) -> Path:
-    """A complete job by jobdir's rules, without a flight: the summary, a convergence.parquet ending at J,
-    placeholders for the other outputs, the manifest."""
-    d.mkdir(parents=True)
-    cfg = resolved_config(compose(overrides))
-    s = {"layout": cfg["layout"]["name"], "variant": cfg["variant"]["name"], "seed": cfg["seed"], "J": J,
-         "objective": J, "best_fitness": J, "gains": {g: 0.5 for g in GAIN_NAMES}, "evaluations": 100,
-         "status": "reached", "min_clearance_m": 0.6, "git_commit": "abc", "complete": True, "config": cfg}
-    (d / jobdir.SUMMARY).write_text(json.dumps(s))
-    pq.write_table(pa.table({"gbest": [J]}), d / jobdir.CONVERGENCE)
-    for name in jobdir.OUTPUTS:
-        if name != jobdir.CONVERGENCE:
-            (d / name).write_bytes(b"placeholder")
-    manifest.write(d, [jobdir.SUMMARY, *jobdir.OUTPUTS], None)
-    return d
-
-
-def test_only_intact_default_setting_jobs_count_for_the_best_known_j(tmp_path):
-    _job(tmp_path / "ref" / "a", 12.0, ["layout=paper", "variant=de", "budget.particles=100", "seed=0"])
-    _job(tmp_path / "also" / "b", 11.0, ["layout=paper", "variant=cmaes", "budget.iterations=40", "seed=3"])
-    _job(tmp_path / "also" / "c", 5.0, ["layout=paper", "variant=de", "planner.feedback=leader"])  # other settings
-    bad = _job(tmp_path / "also" / "d", 1.0, ["layout=paper", "variant=de"])
-    (bad / "summary.json").write_text((bad / "summary.json").read_text().replace('"J": 1.0', '"J": 0.5'))  # tampered
-    best, notes = interim_reports.best_known([tmp_path / "ref"], ["paper"])
-    assert best["paper"]["J"] == 12.0 and notes == []
-    best, notes = interim_reports.best_known([tmp_path / "ref", tmp_path / "also"], ["paper"])
-    assert best["paper"]["J"] == 11.0 and best["paper"]["variant"] == "cmaes"  # not 5.0 (settings), not 0.5 (manifest)
-    assert len(notes) == 1 and "1 job(s)" in notes[0] and "settings other than the defaults" in notes[0]
+    assert execute.report_command(lim, {**values, "sweeps": {}})[2:4] == ["pso_payload.report.leader_limits", "--out"]
 
 
 # --------------------------------------------------------------------------- the generalise study end to end
@@ -182,17 +143,17 @@ def test_the_generalise_study_end_to_end_at_a_tiny_budget(tmp_path):
     assert "held-out evaluation: 4 jobs x 4 scenarios x 3 gain vectors = 48 flights" in dry.stdout
     p = study(*args, cwd=tmp_path, timeout=900)  # a loaded machine: the former script test took ~300 s under load
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    jobs = sorted(d.parent for d in sweep.rglob(tk.SUMMARY))
+    jobs = sorted(d.parent for d in sweep.rglob(jobdir.SUMMARY))
     assert len(jobs) == 4 and all((d / ev.EVALUATION).is_file() for d in jobs)
     recorded = [d for d in jobs if (d / ev.HELDOUT_RECORDING).is_file()]
-    assert sorted(json.loads((d / tk.SUMMARY).read_text())["layout"] for d in recorded) == ["paper", "static"]
+    assert sorted(json.loads((d / jobdir.SUMMARY).read_text())["layout"] for d in recorded) == ["paper", "static"]
     assert all("scenario.train=2" in d.name for d in recorded)  # one per family: the larger K
     for d in jobs:  # both modes: family draws with robust.yaml's noise; only K differs
         e = json.loads((d / ev.EVALUATION_SUMMARY).read_text())
         assert e["held_out"] == 4 and e["scenario"]["distribution"] == "family" and e["scenario"]["swing_noise"] == 0.1
     table = pd.read_csv(out / "generalisation.csv")
     for d in jobs:
-        s = json.loads((d / tk.SUMMARY).read_text())
+        s = json.loads((d / jobdir.SUMMARY).read_text())
         t = pd.read_parquet(d / ev.EVALUATION)
         t = t[t.gains == "tuned"]
         row = table[(table.layout == s["layout"]) & (table.K == s["train_scenarios"])].iloc[0]

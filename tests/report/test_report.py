@@ -498,7 +498,7 @@ def test_table_writers_escape():
 
 def test_file_names_are_the_writers():
     from pso_payload.pipeline import jobdir as jd
-    from pso_payload.sim.settings import GAIN_NAMES
+    from pso_payload.sim.gains import GAIN_NAMES
 
     assert tuple(NEEDED) == (jd.CONVERGENCE, jd.TRAJECTORY, jd.OBSTACLES)
     assert GAINS == GAIN_NAMES

@@ -15,7 +15,7 @@ from pso_payload.pipeline import jobfiles as jf
 from pso_payload.report.leader_limits.build import main as leader_limits
 from pso_payload.report.reference.build import main as reference
 from pso_payload.report.reference.collect import default_settings
-from pso_payload.sim.settings import GAIN_NAMES
+from pso_payload.sim.gains import GAIN_NAMES
 
 
 def job(d, J: float, hydra: dict, **summary) -> None:

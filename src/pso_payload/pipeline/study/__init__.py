@@ -9,7 +9,5 @@
 * :mod:`.reuse`: the pre-flight of every sweep and the jobs of identical config hash found in other
   sweeps (read, not run again), both from ``run.plan``;
 * :mod:`.execute`: the one subprocess wrapper, the sweeps (``python -m pso_payload.run -m ...``), the
-  held-out evaluation step and the report CLI;
-* :mod:`.interim_reports`: the reference and leader-limit report writers until ``report.reference`` and
-  ``report.leader_limits`` exist (see its docstring).
+  held-out evaluation step and the report CLI (``report.module`` of the study file).
 """

@@ -233,7 +233,7 @@ def ngopt_filter(jobs: list[dict[str, str]], fixed: tuple[str, ...]) -> tuple[li
                 ["ngopt left out: nevergrad is not installed (pip install 'pso-payload[nevergrad]')"])
     from ...optim.base import Budget
     from ...optim.ngopt import choice_for
-    from ...sim.settings import GAIN_NAMES
+    from ...sim.gains import GAIN_NAMES
 
     keep, notes = [], []
     for j in jobs:

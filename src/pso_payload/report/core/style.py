@@ -4,7 +4,7 @@ import pandas as pd
 
 from ...optim.registry import REGISTRY
 from ...optim.registry import VARIANTS as ORDER  # report order = the optimisers' order
-from ...sim.settings import GAIN_NAMES as GAINS  # noqa: F401  (the gains' names, for the study reports)
+from ...sim.gains import GAIN_NAMES as GAINS  # noqa: F401  (the gains' names, for the study reports)
 
 LABEL = {name: e.label for name, e in REGISTRY.items()}
 COLOR = {"classic": "tab:blue", "tviw": "tab:orange", "sapso": "tab:green", "de": "tab:gray", "cmaes": "tab:red",

@@ -69,7 +69,7 @@ from .summary import SUMMARY_FILE, narrative_gains, narrative_stats, summary_aga
 from .text import narrative_layout
 
 PROVENANCE = "PROVENANCE.md"
-LITERAL_TESTS = "tests/sim/test_reference.py, tests/pipeline/test_paper_literal.py"
+LITERAL_TESTS = "tests/sim/test_regression.py, tests/pipeline/test_paper_literal.py"
 JOB_COLUMNS = ["layout", "variant", "seed", "status", "J", "J_rel_error", "floor_share", "settling_time_s",
                "min_clearance_m", "collision_margin_m", "max_swing_rad", "final_error_m", "pruned_evaluations", *GAINS,
                "path"]

@@ -12,7 +12,7 @@ from ..core import best_known as ref
 from ..core import stats as rs
 from ..core.style import GAINS, layouts_of, variants_of
 
-# how a final flight ended, in the results table (sim.settings.STATUS without "pruned": a recorded
+# how a final flight ended, in the results table (sim.statuses.STATUS without "pruned": a recorded
 # re-flight is never bounded)
 FLIGHT_STATUSES = ("reached", "timeout", "collision", "diverged", "stuck", "swing")
 STATUS_LEGEND = "Statuses of the final flights: " + "; ".join(f"{s} = {STATUS_MEANING[s]}" for s in FLIGHT_STATUSES) + "."
