@@ -57,7 +57,7 @@ def test_help_says_what_it_does_with_keys_units_and_examples(tmp_path):
         assert unit in out
     examples = re.findall(r"^\s+(python -m pso_payload\.run .*?)\s+#", out, re.M)
     assert len(examples) == 3
-    keys = set(re.findall(r"\b((?:sim|pso|variant|layout|vehicle|planner|job|cost|scenario)\.[a-z_]+)\b", out))
+    keys = set(re.findall(r"\b((?:sim|budget|variant|layout|vehicle|planner|job|cost|scenario)\.[a-z_]+)\b", out))
     assert len(keys) > 20
     for key in keys:  # the help cannot drift from the schema
         S.check_key(key)

@@ -22,7 +22,8 @@ footer: |
 
   Afterwards: python -m pso_payload.runs DIR (runs table), python -m pso_payload.report DIR --out reports/NAME
   (figures and statistics), python -m pso_payload.view DIR (recordings in a browser).
-  Studies (grids of sweeps and their report, conf/study/): python -m pso_payload.study NAME [--dry-run].
+  study: not a group of a job; the studies (grids of sweeps and their report, conf/study/) run with
+  python -m pso_payload.study NAME [--dry-run].
   Print the composed config without running: --cfg job [OVERRIDES]. Docs: README.md, docs/pipeline.md.
   Hydra's own options: --hydra-help.
 

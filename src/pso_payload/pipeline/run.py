@@ -182,7 +182,7 @@ def app_config_groups(conf_dir: Path = CONF_DIR) -> str:
     groups = {}
     for f in conf_dir.rglob("*.yaml"):
         group = f.parent.relative_to(conf_dir).as_posix()
-        if group != "." and group.split("/")[0] not in ("hydra", "study"):  # study/: python -m pso_payload.study
+        if group != "." and group.split("/")[0] != "hydra":
             groups.setdefault(group, []).append(f.stem)
     return "".join(f"{g}: {', '.join(sorted(o))}\n" for g, o in sorted(groups.items()))
 
