@@ -164,8 +164,12 @@ def _is_number(x: Any) -> bool:
 
 
 def read_summary(job_dir: str | os.PathLike) -> JobSummary:
-    """``job_dir/summary.json`` as a JobSummary; OSError if unreadable, ValueError if not a summary."""
-    return JobSummary.from_dict(json.loads((Path(job_dir) / SUMMARY).read_text()))
+    """``job_dir/summary.json`` as a JobSummary; OSError if unreadable, ValueError (naming the file) if not one."""
+    try:
+        d = json.loads((Path(job_dir) / SUMMARY).read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{SUMMARY}: not JSON ({exc})") from None
+    return JobSummary.from_dict(d)
 
 
 # --------------------------------------------------------------------------- manifest.json
@@ -305,7 +309,7 @@ def read_job(job_dir: str | os.PathLike, root: str | os.PathLike | None = None,
     try:
         s = read_summary(d)
     except (OSError, ValueError) as exc:
-        return JobRecord(d, root, DAMAGED, f"{SUMMARY}: {exc}" if isinstance(exc, OSError) else str(exc), None, who)
+        return JobRecord(d, root, DAMAGED, str(exc) if isinstance(exc, ValueError) else f"{SUMMARY}: {exc}", None, who)
     if not s.complete:
         return JobRecord(d, root, FAILED, s.error or f"status {s.status}, complete = false", s, who)
     problems = check_manifest(d, required)
