@@ -3,7 +3,7 @@
 # paper_literal): no collision margin, no swing limit, no ground, the paper's J alone, the leader at
 # 2 m/s and 2 m/s^2 with the IAPF evaluated at the leader, early stop at 5 cm / 5 cm/s, an 80 s horizon.
 # `python -m pso_payload.run experiment=paper_literal` reproduces the previous reports/paper
-# numbers (bitwise for the same gains: tests/sim/test_reference.py). Command-line values win.
+# numbers (bitwise for the same gains: tests/sim/test_regression.py). Command-line values win.
 defaults:
   - override /cost: time
 sim:

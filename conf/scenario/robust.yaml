@@ -1,4 +1,4 @@
-# Robust tuning (sim/scenarios.py, sim/fitness.py): every evaluation flies the same K = 8 training
+# Robust tuning (sim/scenario_draws.py, sim/fitness.py): every evaluation flies the same K = 8 training
 # scenarios drawn from the layout's family with the job seed (obstacle fields, moving-obstacle
 # speeds and headings, gusts when on, initial-state noise), objective = CVaR at alpha = 0.75 (the
 # mean of the 2 worst of 8). The held-out evaluation draws M = 100 other scenarios.

@@ -74,7 +74,7 @@ class JobSpec:
         return make_layout(self.layout, seed=self.layout_seed, **self.layout_overrides)
 
     def training_scenarios(self) -> list:
-        """The job's K training scenarios (sim.scenarios.training; K = 1, fixed: the layout itself)."""
+        """The job's K training scenarios (sim.scenario_draws.training; K = 1, fixed: the layout itself)."""
         from ..sim.scenario_draws import training
 
         return training(self.layout, self.seed, self.scenario_config, self.vehicle, self.layout_seed,

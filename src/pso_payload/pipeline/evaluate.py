@@ -3,7 +3,7 @@
 For every complete job under the given directories (jobdir.iter_jobs; checked again under the job's lock:
 its manifest seals ``.hydra/config.yaml``, and that config must have the summary's config hash): rebuild
 its configuration (``.hydra/config.yaml``),
-draw the M held-out scenarios of its layout family (sim/scenarios.py: seeds HELD_OUT_BASE + m,
+draw the M held-out scenarios of its layout family (sim/scenario_draws.py: seeds HELD_OUT_BASE + m,
 never used for training; distribution ``family`` with the job's noise settings, or as given) and fly
 its best gains on all of them in one parallel kernel call, next to the references: the hand-set
 gains (:data:`HAND_SET`, docs/model.md) and the paper's printed SAPSO gains. Writes into the job

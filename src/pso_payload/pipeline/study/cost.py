@@ -3,7 +3,7 @@
 A job of ``budget.particles`` x ``budget.iterations`` evaluations on K training scenarios
 (``scenario.train``) flies evaluations x K flights in its optimiser (a K-scenario evaluation is K
 flights in one kernel call); then its best gains are re-flown with recording and once more at
-dt = 1 ms (about :data:`REFERENCE_DT_STEPS` flights' worth, no early stop) per training scenario;
+dt = 1 ms (about :data:`FINE_DT_FLIGHTS` flights' worth, no early stop) per training scenario;
 the held-out evaluation flies M scenarios x 3 gain vectors per job.
 """
 
@@ -13,7 +13,7 @@ from collections import Counter
 
 from .spec import Study, Sweep, describe, job_budget
 
-REFERENCE_DT_STEPS = 10  # the 1 ms assessment flight is ~10 flights at 10 ms
+FINE_DT_FLIGHTS = 10  # the 1 ms assessment flight is ~10 flights at 10 ms
 HELD_OUT_GAINS = 3  # tuned, hand-set and the paper's gains
 
 
@@ -30,7 +30,7 @@ def lines(study: Study, sweeps: list[Sweep]) -> tuple[list[str], int]:
         for (evals, train), n in groups.items():
             out.append(f"  {n} jobs x {evals:,} evaluations x {train} scenario(s) = {n * evals * train:,} flights")
             tuning += n * evals * train
-            extra += n * train * (2 + REFERENCE_DT_STEPS)
+            extra += n * train * (2 + FINE_DT_FLIGHTS)
             jobs += n
     held = 0
     ev = study.cfg.get("evaluate")

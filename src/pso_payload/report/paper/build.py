@@ -1,6 +1,6 @@
 """Paper report: ``python -m pso_payload.report SWEEP_DIR [SWEEP_DIR ...] --out reports/NAME [--best-known FILE]``.
 
-Reads only what the jobs wrote (``summary.json`` and the Parquet files, see ``tracking.py``); it
+Reads only what the jobs wrote (``summary.json`` and the Parquet files, see ``pipeline/jobdir.py``); it
 never reruns a simulation. Writes, into ``--out`` (built in a temporary directory next to it and
 renamed into place, so a failed report never leaves a half-written one):
 
