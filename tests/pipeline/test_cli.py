@@ -17,7 +17,7 @@ from pso_payload.pipeline import config as C
 from pso_payload.pipeline import run as R
 from pso_payload.pipeline import schema as S
 from pso_payload.pipeline import console as sm
-from pso_payload.pipeline.jobdir import read_summary
+from pso_payload.pipeline.jobdir import RECORDING, read_summary
 from pso_payload.sim.gains import GAIN_NAMES
 from pso_payload.sim.statuses import STATUS
 
@@ -182,15 +182,11 @@ def test_the_top_level_keys_of_a_config_error_include_experiment():
                                                                                   "experiment"]))
 
 
-def test_the_next_commands_paste_back_into_a_shell(tmp_path):
+def test_the_next_commands_paste_back_into_a_shell(tmp_path, fake_job):
     d = tmp_path / "my sweep" / "it's here"
-    (d / "a").mkdir(parents=True)
-    (d / "a" / tk.SUMMARY).write_text(__import__("json").dumps(dict(variant="classic", seed=0, layout="paper",
-                                                                    status="timeout", complete=True, error=None)))
-    (d / "a" / tk.RECORDING).write_bytes(b"")
-    from pso_payload.pipeline import manifest
-
-    manifest.write(d / "a", [tk.SUMMARY, tk.RECORDING], None)
+    fake_job(d / "a", dict(variant="classic", seed=0, layout="paper", status="timeout", J=1.0, complete=True,
+                           error=None, gains=dict.fromkeys(GAIN_NAMES, 0.5)))
+    (d / "a" / RECORDING).write_bytes(b"")
     text = sm.render(sm.job_rows(d, ["a"]), d, "multirun")
     commands = [line.split("    #")[0].strip() for line in text[text.index("next:"):].splitlines()[1:]]
     assert [c.split()[2] for c in commands] == ["pso_payload.runs", "pso_payload.report", "pso_payload.view"]
