@@ -36,10 +36,12 @@ def stat_row(stats: pd.DataFrame, scope: str, value: str, a: str, b: str):
 
 
 def stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> str:
-    """The paired comparison of a and b in words: within numerical error beats any test result."""
+    """The paired comparison of a and b in words: within numerical error beats any test result. The effect size
+    printed is r of a - b (negative = a lower), whichever order the stats table holds the pair in."""
     r = stat_row(stats, scope, value, a, b)
     if r is None:
         return ""
+    effect = r.effect if r.a == a else -r.effect  # rank-biserial r is antisymmetric: r(b - a) = -r(a - b)
     if r.within_error and not (r.tested and r.n_nonzero == 0):
         return (f"within numerical error (|median difference| {abs(r.median_diff):.3g} < {r.numerical_error:.3g} "
                 "m s^2): not ranked")
@@ -49,7 +51,7 @@ def stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> 
         return "identical in every pair"
     weak = "" if r.can_reach else f"; {r.power_note}"
     return (("significant" if r.significant else "not significant")
-            + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {r.effect:+.2f}{weak})")
+            + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {effect:+.2f}{weak})")
 
 
 def within(fin: dict, err: dict, a: str, b: str) -> bool:
