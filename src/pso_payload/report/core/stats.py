@@ -12,6 +12,8 @@ Conventions (also written into the report):
 * ``d = a - b`` per pair (for J: negative = ``a`` better).
 * rank-biserial ``r = (R+ - R-) / (R+ + R-)`` over the non-zero ``|d|`` ranks, in [-1, 1];
   ``r = -1``: ``a`` lower in every pair; 0: no tendency.
+* The Wilcoxon test runs on the non-zero differences (zeros dropped and counted), exact unless tied
+  ``|d|`` force scipy's permutation test or normal approximation; the ``method`` field says which.
 * A two-sided exact Wilcoxon test on ``n`` non-zero pairs cannot give p < 0.05 below
   ``n = 6`` (its smallest p is ``2 / 2**n``: 0.0625 at n = 5), so below :data:`MIN_PAIRS` no
   p-value is reported ("n/a (n = k)"), only the effect size and the median difference.
@@ -83,6 +85,7 @@ class PairedTest:
     effect: float  # rank-biserial r of a - b
     tested: bool
     note: str  # "" or why no p-value
+    method: str  # how p was computed (:func:`wilcoxon_nonzero`), "" when not tested
 
 
 def paired_test(a, b, min_pairs: int = MIN_PAIRS) -> PairedTest:
@@ -98,11 +101,30 @@ def paired_test(a, b, min_pairs: int = MIN_PAIRS) -> PairedTest:
     common = dict(n=n, n_nonzero=nz, median_a=_median(a), median_b=_median(b), median_diff=_median(d),
                   a_lower=int((d < 0).sum()), effect=rank_biserial(d) if nz else 0.0)
     if nz == 0 and n >= min_pairs:
-        return PairedTest(statistic=0.0, p=1.0, tested=True, note="identical in every pair", **common)
+        return PairedTest(statistic=0.0, p=1.0, tested=True, note="identical in every pair", method="", **common)
     if nz < min_pairs:
-        return PairedTest(statistic=math.nan, p=math.nan, tested=False, note=f"n/a (n = {nz})", **common)
-    res = stats.wilcoxon(a, b, zero_method="wilcox", alternative="two-sided")
-    return PairedTest(statistic=float(res.statistic), p=float(res.pvalue), tested=True, note="", **common)
+        return PairedTest(statistic=math.nan, p=math.nan, tested=False, note=f"n/a (n = {nz})", method="", **common)
+    w, p, method = wilcoxon_nonzero(d)
+    return PairedTest(statistic=w, p=p, tested=True, note="", method=method, **common)
+
+
+def wilcoxon_nonzero(d) -> tuple[float, float, str]:
+    """(W, two-sided p, method) of the Wilcoxon signed-rank test on the non-zero differences of ``d``.
+
+    Zeros are dropped first (Wilcoxon's own rule), so scipy never switches silently away from the exact
+    null distribution because of them. Without tied ``|d|`` the test is exact; with ties no exact
+    signed-rank table applies and scipy's choice is taken and named: an exact permutation test over
+    all 2^n sign flips (n <= 13) or the normal approximation. The method string says which, with the
+    count of zeros dropped (e.g. "exact on 22 non-zero of 25 (3 zeros dropped)")."""
+    d = np.asarray(d, dtype=np.float64)
+    nz = d[d != 0]
+    ties = np.unique(np.abs(nz)).size < nz.size
+    res = stats.wilcoxon(nz, alternative="two-sided", method="auto" if ties else "exact")
+    how = ("exact" if not ties else "exact permutation (tied |d|)" if nz.size <= 13
+           else "normal approximation (tied |d|)")
+    zeros = d.size - nz.size
+    dropped = f" ({zeros} zero{'' if zeros == 1 else 's'} dropped)" if zeros else ""
+    return float(res.statistic), float(res.pvalue), f"{how} on {nz.size} non-zero of {d.size}{dropped}"
 
 
 def min_p(n: int) -> float:

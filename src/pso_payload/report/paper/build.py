@@ -157,7 +157,9 @@ def tables_of(df, res, lays, gains, stats) -> list[tuple]:
             ("gains", gains, show_gains(gains), "Optimised gains per variant (mean ± std over seeds) and the "
              "paper's §IV values."),
             ("stats", stats, show_stats(stats) if len(stats) else stats,
-             f"Paired comparisons over seeds ({n_per}). Wilcoxon signed-rank, Holm within each scope and value; "
+             f"Paired comparisons over seeds ({n_per}). Wilcoxon signed-rank on the non-zero differences (test: exact, "
+             "or with tied |d| scipy's exact permutation test (n <= 13) or normal approximation; zeros dropped and "
+             "counted), Holm within each scope and value; "
              "r = rank-biserial of a - b, negative = a lower; settling time of a flight that never settled = the "
              "horizon. Numerical error (J only) = the larger of the two variants' median relative errors of J "
              "times the larger median: a smaller |median(a - b)| is within numerical error and not ranked. Can "

@@ -79,7 +79,7 @@ def show_stats(t: pd.DataFrame) -> pd.DataFrame:
         "median(a - b)": [fmt(x, ".4g") for x in t.median_diff],
         "numerical error": [fmt(x, ".3g") for x in t.numerical_error],
         "a lower": [f"{k}/{n}" for k, n in zip(t.a_lower, t.n)],
-        "W": [fmt(x, ".1f") for x in t.statistic],
+        "W": [fmt(x, ".1f") for x in t.statistic], "test": t.method,
         "p": [fmt(x, ".3g") if ok else note for x, ok, note in zip(t.p, t.tested, t.note)],
         "p (Holm)": [fmt(x, ".3g") if ok else note for x, ok, note in zip(t.p_holm, t.tested, t.note)],
         "r (rank-biserial)": [fmt(x, "+.2f") for x in t.effect],

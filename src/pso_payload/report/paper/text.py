@@ -51,7 +51,7 @@ def stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> 
         return "identical in every pair"
     weak = "" if r.can_reach else f"; {r.power_note}"
     return (("significant" if r.significant else "not significant")
-            + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {effect:+.2f}{weak})")
+            + f" (Wilcoxon {r.method}, Holm p = {r.p_holm:.3g}, r = {effect:+.2f}{weak})")
 
 
 def within(fin: dict, err: dict, a: str, b: str) -> bool:
