@@ -17,9 +17,11 @@ Conventions (also written into the report):
 * A two-sided exact Wilcoxon test on ``n`` non-zero pairs cannot give p < 0.05 below
   ``n = 6`` (its smallest p is ``2 / 2**n``: 0.0625 at n = 5), so below :data:`MIN_PAIRS` no
   p-value is reported ("n/a (n = k)"), only the effect size and the median difference.
-* **Power.** With Holm over the m tested comparisons of a family, no comparison can be significant
-  unless ``m * 2 / 2**n < alpha`` (the smallest adjusted p is m times the smallest p); every row says
-  whether its n can reach significance at all (``can_reach``, ``power_note``).
+* **Power.** A comparison on n non-zero pairs can be significant for some data only if its smallest
+  exact p, ``2 / 2**n``, is below the most lenient Holm threshold open to it: ``alpha / j`` with j = m
+  (the tested comparisons of the family) minus the others that can pass Holm's steps before it
+  (:func:`holm_steps`): ``alpha`` itself if all can, ``alpha / m`` (the first step) if none can; every row
+  says whether it can (``can_reach``) and, if not, which threshold its n misses (``power_note``).
 * **Numerical error.** J is computed at dt = 10 ms with an early stop; each job measures its own
   relative error against dt = 1 ms without early stop (``J_rel_error``). A comparison whose
   ``|median(a - b)|`` is below ``max(err_a, err_b) * max(|median a|, |median b|)`` (err = the median
@@ -132,14 +134,39 @@ def min_p(n: int) -> float:
     return min(1.0, 2.0 / 2.0 ** n) if n > 0 else 1.0
 
 
-def power_note(n: int, m: int, alpha: float = ALPHA) -> tuple[bool, str]:
-    """(can reach significance, why not) for a test on ``n`` non-zero pairs, Holm over ``m`` tests (m >= 1)."""
-    m = max(int(m), 1)
-    p, thr = min_p(n), alpha / m
+def holm_steps(min_ps, alpha: float = ALPHA) -> list[int]:
+    """For each test of one Holm family, given the smallest p its sample allows (``min_p``): the divisor ``j`` of
+    the most lenient Holm threshold ``alpha / j`` it can face under any data.
+
+    Holm's step k compares the k-th smallest p with ``alpha / (m - k + 1)`` and stops at the first failure. A
+    test is tested last among those ahead of it; the most others can be ahead of it is the longest run of them,
+    smallest ``min_p`` first, that passes steps 1, 2, ... (c of them), so ``j = m - c``: 1 when every other test
+    can pass before it (alpha itself), m when none can (Holm's first step, so a family where no ``min_p`` is
+    below ``alpha / m`` can reach no significance at all). ``min_p < alpha / j`` is necessary for significance,
+    and sufficient when every comparison's pairs all point one way (each at its ``min_p``)."""
+    q = [float(x) for x in min_ps]
+    m = len(q)
+    steps = []
+    for i in range(m):
+        others = sorted(q[:i] + q[i + 1:])
+        c = 0
+        while c < len(others) and others[c] < alpha / (m - c):
+            c += 1
+        steps.append(m - c)
+    return steps
+
+
+def power_note(n: int, step: int = 1, m: int = 1, alpha: float = ALPHA) -> tuple[bool, str]:
+    """(can reach significance, why not) for a test on ``n`` non-zero pairs whose most lenient Holm threshold is
+    ``alpha / step`` (:func:`holm_steps`) in a family of ``m`` tests."""
+    p, thr = min_p(n), alpha / step
     if p < thr:
         return True, ""
-    holm_txt = f", Holm over {m} comparisons: threshold {alpha:g}/{m} = {thr:.3g}" if m > 1 else f" (alpha {alpha:g})"
-    return False, f"cannot reach significance at n = {n}: smallest exact p = 2/2^{n} = {p:.3g}{holm_txt}"
+    head = f"cannot reach significance at n = {n}: smallest exact p = 2/2^{n} = {p:.3g}"
+    if step == 1:
+        return False, f"{head}, not below alpha = {alpha:g}"
+    return False, (f"{head}, not below {alpha:g}/{step} = {thr:.3g}, the most lenient Holm step open to it (Holm "
+                   f"over {m} comparisons, at most {m - step} of the others can pass the steps before it)")
 
 
 def numerical_error(median_a: float, median_b: float, err_a: float, err_b: float) -> float:
@@ -181,8 +208,9 @@ def compare_variants(df: pd.DataFrame, value: str, variants, pair_on=("layout", 
                               for r in out.itertuples()]
     out["within_error"] = [bool(abs(d) < e) if math.isfinite(e) else False
                            for d, e in zip(out["median_diff"], out["numerical_error"])]
-    m = int(out["tested"].sum()) if len(out) else 0
-    power = [power_note(r.n_nonzero, m if r.tested else 1, alpha) for r in out.itertuples()]
+    tested = out[out["tested"]] if len(out) else out
+    steps = dict(zip(tested.index, holm_steps([min_p(n) for n in tested["n_nonzero"]], alpha)))
+    power = [power_note(r.n_nonzero, steps.get(r.Index, 1), len(tested), alpha) for r in out.itertuples()]
     out["can_reach"] = [ok for ok, _ in power]
     out["power_note"] = [note for _, note in power]
     out["verdict"] = [_verdict(r, alpha) for r in out.itertuples()]
@@ -217,4 +245,4 @@ def mcnemar_exact(b: int, c: int) -> tuple[float, float]:
     n = int(b) + int(c)
     if n == 0:
         return 1.0, 1.0
-    return float(stats.binomtest(int(b), n, 0.5).pvalue), float(min(1.0, 2.0 * 0.5 ** n))
+    return float(stats.binomtest(int(b), n, 0.5).pvalue), min_p(n)

@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from ...pipeline.evaluate import statistics
-from ..core.stats import holm, mcnemar_exact, paired_test
+from ..core.stats import holm, mcnemar_exact, min_p, paired_test
 from ..core.style import layouts_of, variant_rank
 from .collect import REFERENCE_LABEL, REFERENCES, Evaluated, heldout_key, mode_name, same_scenarios
 
@@ -149,7 +149,7 @@ def comparisons(jobs: list[Evaluated], alpha: float = ALPHA) -> pd.DataFrame:
                          "effect": (b_only - c_only) / (b_only + c_only) if b_only + c_only else 0.0})
             if len(p):
                 t = paired_test(p.J_a.to_numpy(float), p.J_b.to_numpy(float))
-                pmin_w = min(1.0, 2.0 * 0.5 ** t.n_nonzero) if t.n_nonzero else 1.0
+                pmin_w = min_p(t.n_nonzero)
                 rows.append({**common, "test": "Wilcoxon signed-rank (held-out J)", "value_a": t.median_a,
                              "value_b": t.median_b, "only_a": t.a_lower, "only_b": int(np.sum(p.J_a > p.J_b)),
                              "discordant": t.n_nonzero, "statistic": t.statistic, "p": t.p if t.tested else math.nan,

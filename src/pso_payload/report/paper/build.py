@@ -163,8 +163,9 @@ def tables_of(df, res, lays, gains, stats) -> list[tuple]:
              "r = rank-biserial of a - b, negative = a lower; settling time of a flight that never settled = the "
              "horizon. Numerical error (J only) = the larger of the two variants' median relative errors of J "
              "times the larger median: a smaller |median(a - b)| is within numerical error and not ranked. Can "
-             "reach significance: the smallest exact p at n pairs, 2/2^n, is below 0.05/m (Holm over the m "
-             "tested comparisons of the scope).")]
+             "reach significance: the smallest exact p at n non-zero pairs, 2/2^n, is below 0.05/j, the most "
+             "lenient Holm step open to it (j = m, the tested comparisons of the scope, minus the others that can "
+             "pass the steps before it: 0.05/m if none can, 0.05 if all can).")]
 
 
 def layout_section(out: Path, inp: Inputs, lay: str, df, res, lays, stats, best, file) -> dict:

@@ -60,8 +60,9 @@ def narrative_stats(stats: pd.DataFrame) -> list[str]:
              f"lower); {len(stats) - len(tested)} could not be tested (fewer than {rs.MIN_PAIRS} non-identical pairs), "
              f"{len(sig_rows)} of {len(tested)} tested are significant at {rs.ALPHA}, {len(apart)} of them outside J's "
              f"numerical error; {len(within)} comparisons of J are within numerical error (not ranked); "
-             f"{len(weak)} cannot reach significance at their n whatever the data (exact smallest p 2/2^n against "
-             f"{rs.ALPHA}/m with Holm over m)."]
+             f"{len(weak)} cannot reach significance at their n whatever the data (exact smallest p 2/2^n not below "
+             f"the most lenient Holm step open to them, {rs.ALPHA}/j: j = m, the tested comparisons of the family, "
+             "minus the others that can pass the steps before it)."]
     for r in apart.itertuples():
         lines.append(f"  * {r.family}, {r.value}: {r.verdict} (r = {r.effect:+.2f}, {r.a_lower}/{r.n} pairs lower).")
     for r in sig_rows[sig_rows.within_error].itertuples():

@@ -202,9 +202,11 @@ def narrative_power(layout: str, stats: pd.DataFrame, n_seeds: int) -> str:
                 f"exact Wilcoxon test on n pairs cannot give p below 2/2^n, {rs.min_p(rs.MIN_PAIRS - 1):.3g} at "
                 f"n = {rs.MIN_PAIRS - 1}).")
     thr = rs.ALPHA / m
-    return (head + f" ({m} tested, Holm over {m}: p < {rs.ALPHA:g}/{m} = {thr:.3g} needed); the smallest exact p at "
-            f"n = {n_seeds} is 2/2^{n_seeds} = {rs.min_p(n_seeds):.3g}, so {reach} of {len(t)} comparisons can reach "
-            "significance at all" + ("" if reach == len(t) else " (the others are marked in the stats table)") + ".")
+    return (head + f" ({m} tested, Holm over {m}: its first step needs the smallest p below {rs.ALPHA:g}/{m} = "
+            f"{thr:.3g}, its last step a p below {rs.ALPHA:g}); the smallest exact p at n = {n_seeds} is "
+            f"2/2^{n_seeds} = {rs.min_p(n_seeds):.3g}, so {reach} of {len(t)} comparisons can reach significance "
+            "for some data (each one's smallest exact p below the most lenient Holm step open to it)"
+            + ("" if reach == len(t) else " (the others are marked in the stats table)") + ".")
 
 
 def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats: pd.DataFrame, f3: dict, f4: dict,
