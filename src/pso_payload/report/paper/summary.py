@@ -56,8 +56,9 @@ def narrative_stats(stats: pd.DataFrame) -> list[str]:
     within = stats[stats.within_error]
     weak = stats[~stats.can_reach]
     lines = [f"* **Statistics.** {len(stats)} paired comparisons (Wilcoxon signed-rank on the non-zero differences, "
-             f"two-sided, the method per comparison in the stats table, Holm-corrected within each scope and value; effect size = matched-pairs rank-biserial r of a - b, negative = a "
-             f"lower); {len(stats) - len(tested)} could not be tested (fewer than {rs.MIN_PAIRS} non-identical pairs), "
+             f"two-sided, the method per comparison in the stats table, Holm-corrected within each scope and value; "
+             f"effect size = matched-pairs rank-biserial r of a - b, negative = a lower); "
+             f"{len(stats) - len(tested)} could not be tested (fewer than {rs.MIN_PAIRS} non-identical pairs), "
              f"{len(sig_rows)} of {len(tested)} tested are significant at {rs.ALPHA}, {len(apart)} of them outside J's "
              f"numerical error; {len(within)} comparisons of J are within numerical error (not ranked); "
              f"{len(weak)} cannot reach significance at their n whatever the data (exact smallest p 2/2^n not below "

@@ -190,7 +190,7 @@ def narrative_pruning(res: pd.DataFrame, df_lay: pd.DataFrame) -> str:
 
 
 def narrative_power(layout: str, stats: pd.DataFrame, n_seeds: int) -> str:
-    """Whether the paired tests of J on this layout can reach significance at all at this number of seeds."""
+    """Whether the paired tests of J on this layout can reach significance under Holm for some data at this n."""
     t = stats[(stats.family == layout) & (stats.value == "J")]
     m = int(t["tested"].sum())
     reach = int(t["can_reach"].sum())
