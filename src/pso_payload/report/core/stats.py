@@ -136,10 +136,10 @@ def min_p(n: int) -> float:
 
 def holm_steps(min_ps, alpha: float = ALPHA) -> list[int]:
     """For each test of one Holm family, given the smallest p its sample allows (``min_p``): the divisor ``j`` of
-    the most lenient Holm threshold ``alpha / j`` it can face under any data.
+    the most lenient Holm threshold ``alpha / j`` it can face, whatever the data.
 
     Holm's step k compares the k-th smallest p with ``alpha / (m - k + 1)`` and stops at the first failure. A
-    test is tested last among those ahead of it; the most others can be ahead of it is the longest run of them,
+    test's step comes after those of the tests ahead of it; the most others can be ahead of it is the longest run,
     smallest ``min_p`` first, that passes steps 1, 2, ... (c of them), so ``j = m - c``: 1 when every other test
     can pass before it (alpha itself), m when none can (Holm's first step, so a family where no ``min_p`` is
     below ``alpha / m`` can reach no significance at all). ``min_p < alpha / j`` is necessary for significance,
