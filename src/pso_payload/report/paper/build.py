@@ -157,12 +157,15 @@ def tables_of(df, res, lays, gains, stats) -> list[tuple]:
             ("gains", gains, show_gains(gains), "Optimised gains per variant (mean ± std over seeds) and the "
              "paper's §IV values."),
             ("stats", stats, show_stats(stats) if len(stats) else stats,
-             f"Paired comparisons over seeds ({n_per}). Wilcoxon signed-rank, Holm within each scope and value; "
+             f"Paired comparisons over seeds ({n_per}). Wilcoxon signed-rank on the non-zero differences (test: exact, "
+             "or with tied |d| scipy's exact permutation test (n <= 13) or normal approximation; zeros dropped and "
+             "counted), Holm within each scope and value; "
              "r = rank-biserial of a - b, negative = a lower; settling time of a flight that never settled = the "
              "horizon. Numerical error (J only) = the larger of the two variants' median relative errors of J "
              "times the larger median: a smaller |median(a - b)| is within numerical error and not ranked. Can "
-             "reach significance: the smallest exact p at n pairs, 2/2^n, is below 0.05/m (Holm over the m "
-             "tested comparisons of the scope).")]
+             "reach significance: the smallest exact p at n non-zero pairs, 2/2^n, is below 0.05/j, the most "
+             "lenient Holm step open to it (j = m, the tested comparisons of the scope, minus the others that can "
+             "pass the steps before it: 0.05/m if none can, 0.05 if all can).")]
 
 
 def layout_section(out: Path, inp: Inputs, lay: str, df, res, lays, stats, best, file) -> dict:

@@ -55,13 +55,15 @@ def narrative_stats(stats: pd.DataFrame) -> list[str]:
     apart = sig_rows[~sig_rows.within_error]
     within = stats[stats.within_error]
     weak = stats[~stats.can_reach]
-    lines = [f"* **Statistics.** {len(stats)} paired comparisons (Wilcoxon signed-rank, two-sided, Holm-corrected "
-             f"within each scope and value; effect size = matched-pairs rank-biserial r of a - b, negative = a "
-             f"lower); {len(stats) - len(tested)} could not be tested (fewer than {rs.MIN_PAIRS} non-identical pairs), "
+    lines = [f"* **Statistics.** {len(stats)} paired comparisons (Wilcoxon signed-rank on the non-zero differences, "
+             f"two-sided, the method per comparison in the stats table, Holm-corrected within each scope and value; "
+             f"effect size = matched-pairs rank-biserial r of a - b, negative = a lower); "
+             f"{len(stats) - len(tested)} could not be tested (fewer than {rs.MIN_PAIRS} non-identical pairs), "
              f"{len(sig_rows)} of {len(tested)} tested are significant at {rs.ALPHA}, {len(apart)} of them outside J's "
              f"numerical error; {len(within)} comparisons of J are within numerical error (not ranked); "
-             f"{len(weak)} cannot reach significance at their n whatever the data (exact smallest p 2/2^n against "
-             f"{rs.ALPHA}/m with Holm over m)."]
+             f"{len(weak)} cannot reach significance at their n whatever the data (exact smallest p 2/2^n not below "
+             f"the most lenient Holm step open to them, {rs.ALPHA}/j: j = m, the tested comparisons of the family, "
+             "minus the others that can pass the steps before it)."]
     for r in apart.itertuples():
         lines.append(f"  * {r.family}, {r.value}: {r.verdict} (r = {r.effect:+.2f}, {r.a_lower}/{r.n} pairs lower).")
     for r in sig_rows[sig_rows.within_error].itertuples():

@@ -36,10 +36,12 @@ def stat_row(stats: pd.DataFrame, scope: str, value: str, a: str, b: str):
 
 
 def stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> str:
-    """The paired comparison of a and b in words: within numerical error beats any test result."""
+    """The paired comparison of a and b in words: within numerical error beats any test result. The effect size
+    printed is r of a - b (negative = a lower), whichever order the stats table holds the pair in."""
     r = stat_row(stats, scope, value, a, b)
     if r is None:
         return ""
+    effect = r.effect if r.a == a else -r.effect  # rank-biserial r is antisymmetric: r(b - a) = -r(a - b)
     if r.within_error and not (r.tested and r.n_nonzero == 0):
         return (f"within numerical error (|median difference| {abs(r.median_diff):.3g} < {r.numerical_error:.3g} "
                 "m s^2): not ranked")
@@ -49,7 +51,7 @@ def stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> 
         return "identical in every pair"
     weak = "" if r.can_reach else f"; {r.power_note}"
     return (("significant" if r.significant else "not significant")
-            + f" (Wilcoxon, Holm p = {r.p_holm:.3g}, r = {r.effect:+.2f}{weak})")
+            + f" (Wilcoxon {r.method}, Holm p = {r.p_holm:.3g}, r = {effect:+.2f}{weak})")
 
 
 def within(fin: dict, err: dict, a: str, b: str) -> bool:
@@ -188,7 +190,7 @@ def narrative_pruning(res: pd.DataFrame, df_lay: pd.DataFrame) -> str:
 
 
 def narrative_power(layout: str, stats: pd.DataFrame, n_seeds: int) -> str:
-    """Whether the paired tests of J on this layout can reach significance at all at this number of seeds."""
+    """Whether the paired tests of J on this layout can reach significance under Holm for some data at this n."""
     t = stats[(stats.family == layout) & (stats.value == "J")]
     m = int(t["tested"].sum())
     reach = int(t["can_reach"].sum())
@@ -200,9 +202,11 @@ def narrative_power(layout: str, stats: pd.DataFrame, n_seeds: int) -> str:
                 f"exact Wilcoxon test on n pairs cannot give p below 2/2^n, {rs.min_p(rs.MIN_PAIRS - 1):.3g} at "
                 f"n = {rs.MIN_PAIRS - 1}).")
     thr = rs.ALPHA / m
-    return (head + f" ({m} tested, Holm over {m}: p < {rs.ALPHA:g}/{m} = {thr:.3g} needed); the smallest exact p at "
-            f"n = {n_seeds} is 2/2^{n_seeds} = {rs.min_p(n_seeds):.3g}, so {reach} of {len(t)} comparisons can reach "
-            "significance at all" + ("" if reach == len(t) else " (the others are marked in the stats table)") + ".")
+    return (head + f" ({m} tested, Holm over {m}: its first step needs the smallest p below {rs.ALPHA:g}/{m} = "
+            f"{thr:.3g}, its last step a p below {rs.ALPHA:g}); the smallest exact p at n = {n_seeds} is "
+            f"2/2^{n_seeds} = {rs.min_p(n_seeds):.3g}, so {reach} of {len(t)} comparisons can reach significance "
+            "for some data (each one's smallest exact p below the most lenient Holm step open to it)"
+            + ("" if reach == len(t) else " (the others are marked in the stats table)") + ".")
 
 
 def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats: pd.DataFrame, f3: dict, f4: dict,
