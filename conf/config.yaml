@@ -9,6 +9,7 @@ defaults:
   - control: default
   - planner: default
   - budget: default
+  - optim: default
   - sim: default
   - cost: safe
   - scenario: single

@@ -13,6 +13,10 @@ sim:
   ground: false
   stop_radius: 0.05
   stop_speed: 0.05
+optim:  # the gains themselves on the paper's box (bitwise the runs before issue 19)
+  space: linear
+  lower: 0.001
+  upper: 1.0
 planner:
   v_max: 2.0
   a_max: 2.0

@@ -26,6 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ..optim.base import Budget
 from ..optim.registry import config_fields, entry, make_config
+from ..optim.space import SearchSpace
 from ..sim.attitude_control import AttitudeControlParams
 from ..sim.control import ControlParams
 from ..sim.cost import CostConfig
@@ -60,6 +61,7 @@ class JobSpec:
     sim: SimConfig
     cost: CostConfig
     scenario_config: ScenarioConfig
+    space: SearchSpace = SearchSpace()  # the coordinates every optimiser searches, the gain box (optim.*)
 
     def setup(self):
         """The flight settings as one sim.closed_loop.Setup."""
@@ -168,6 +170,7 @@ def build(cfg: DictConfig) -> JobSpec:
     sim = _make("sim", SimConfig, _tuples(c["sim"]))
     cost = _make("cost", CostConfig, dict(c["cost"]))
     scenario_config = _make("scenario", ScenarioConfig, dict(c["scenario"]))
+    space = build_space(c.get("optim"))
     lay = dict(c["layout"])
     name, layout_seed = lay.pop("name"), lay.pop("seed")
     overrides = {k: val for k, val in _tuples(lay).items() if val is not None}
@@ -182,10 +185,25 @@ def build(cfg: DictConfig) -> JobSpec:
         _check_seed("layout.seed", layout_seed)
     spec = JobSpec(variant=optimiser.variant, seed=seed, layout=name, layout_seed=layout_seed,
                    layout_overrides=overrides, optimiser=optimiser, budget=budget, vehicle=vehicle, control=control,
-                   planner=planner, sim=sim, cost=cost, scenario_config=scenario_config)
+                   planner=planner, sim=sim, cost=cost, scenario_config=scenario_config, space=space)
     check_mission(spec)
     check_cost(spec, (c.get("job") or {}).get("max_flight_steps", MAX_FLIGHT_STEPS))
     return spec
+
+
+def build_space(node: dict | None) -> SearchSpace:
+    """optim.* -> SearchSpace over the six gains. A config without the node (a job directory written before
+    issue 19) searched the gains themselves on the paper's box: linear on [0.001, 1]."""
+    from ..sim.gains import GAIN_BOUNDS, GAIN_NAMES
+
+    if node is None:
+        return SearchSpace("linear", *GAIN_BOUNDS, dims=len(GAIN_NAMES))
+    node = dict(node)
+    kind = node.pop("space", SearchSpace.kind)
+    try:
+        return SearchSpace(kind, dims=len(GAIN_NAMES), **node)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"optim.{exc}") from exc
 
 
 # --------------------------------------------------------------------------- checks across groups

@@ -123,7 +123,7 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
 
     from ..sim.closed_loop import simulate
     from ..sim.scenario_draws import held_out
-    from ..sim.gains import GAIN_NAMES
+    from ..sim.gains import GAIN_BOUNDS, GAIN_NAMES
     from ..sim.statuses import STATUS
 
     t0 = time.perf_counter()
@@ -140,7 +140,9 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     scenarios = held_out(spec.layout, cfg, spec.vehicle, m, spec.layout_seed, spec.layout_overrides)
     who = ("tuned", "hand_set", "paper_sapso")
     G = np.array([gains, HAND_SET, PAPER_SAPSO], dtype=np.float64)
-    res = simulate(scenarios, G, setup=spec.setup(), record=[0] if record else ())
+    lo, hi = spec.space.gain_bounds  # the tuned gains lie in the job's box, the references in the paper's
+    box = (np.minimum(lo, GAIN_BOUNDS[0]), np.maximum(hi, GAIN_BOUNDS[1]))
+    res = simulate(scenarios, G, setup=spec.setup(), record=[0] if record else (), gain_bounds=box)
     status = np.array([[STATUS[int(s)] for s in row] for row in np.atleast_2d(res.status)])
     seeds = np.array([s.seed for s in scenarios], dtype=np.int64)
     cols = {"scenario_seed": np.repeat(seeds, len(who)), "gains": np.tile(np.array(who, dtype=object), m)}

@@ -227,14 +227,16 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     from ..sim.assess import assess
     from ..sim.closed_loop import simulate
     from ..sim.fitness import make_fitness
-    from ..sim.gains import GAIN_BOUNDS, GAIN_NAMES
+    from ..sim.gains import GAIN_NAMES
     from ..sim.statuses import STATUS
 
     scenarios = spec.training_scenarios()
     scenario = scenarios[0]  # recorded and described below; the objective is over all of them
     sc_cfg = spec.scenario_config
-    fitness = make_fitness(scenarios, setup=spec.setup(), aggregate=sc_cfg.aggregate, alpha=sc_cfg.alpha)
-    bounds = np.array([GAIN_BOUNDS] * len(GAIN_NAMES), dtype=np.float64)
+    space = spec.space  # the optimiser searches space.box(); the fitness and every output take gains
+    gain_bounds = space.gain_bounds
+    fitness = make_fitness(scenarios, setup=spec.setup(), aggregate=sc_cfg.aggregate, alpha=sc_cfg.alpha,
+                           gain_bounds=gain_bounds)
     K = spec.budget.iterations
     every = max(1, K // 10)
     name = job_name(spec.variant, spec.seed, spec.layout)
@@ -250,15 +252,17 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
                      num(rec.mean_fitness, ".6g"), num(rec.diversity, ".3g"))
 
     try:
-        result = optimise(spec.optimiser, fitness, bounds, spec.budget, np.random.default_rng(spec.seed), callback)
+        result = optimise(spec.optimiser, space.wrap(fitness), space.box(), spec.budget,
+                          np.random.default_rng(spec.seed), callback)
     finally:
         bar.close()
+    result = space.result_in_gains(result)  # once: the tables, the recording and the summary read gains
     t_opt = time.perf_counter()
 
     best = np.asarray(result.best_position, dtype=np.float64)
-    final = simulate(scenario, best[None, :], setup=spec.setup(), record=[0])
+    final = simulate(scenario, best[None, :], setup=spec.setup(), record=[0], gain_bounds=gain_bounds)
     traj = final.trajectories[0]
-    assessment = assess(best, scenarios, spec.setup(), sc_cfg.aggregate, sc_cfg.alpha)
+    assessment = assess(best, scenarios, spec.setup(), sc_cfg.aggregate, sc_cfg.alpha, gain_bounds=gain_bounds)
     t_replay = time.perf_counter()
 
     meta = {"config_hash": chash, "variant": spec.variant, "seed": str(spec.seed), "layout": spec.layout}
@@ -299,6 +303,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         J_time=assessment["J_time"], barrier_s=assessment["barrier_s"], J_floor=assessment["J_floor"],
         floor_share=assessment["floor_share"], train_J=assessment.get("train_J"),
         train_status=assessment.get("train_status"), train_seeds=assessment.get("train_seeds"),
+        search_space=space.kind, gain_lower=list(space.lower), gain_upper=list(space.upper),
     )
     summary.wall_time_s = time.perf_counter() - t_start
     jf.write_json(out_dir / SUMMARY, summary.to_dict())

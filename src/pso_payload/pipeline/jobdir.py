@@ -120,6 +120,10 @@ class JobSummary:
     train_J: list[float] | None = None  # per training scenario (train_scenarios > 1)
     train_status: list[str] | None = None
     train_seeds: list[int] | None = None
+    # the coordinates the optimiser searched (optim.*, docs/model.md §13); gains and tables are in gain units anyway
+    search_space: str | None = None  # log (log10 of the gain) | linear; None: written before issue 19 (linear)
+    gain_lower: list[float] | None = None  # the gain box searched, per gain in GAIN_NAMES order [gain units]
+    gain_upper: list[float] | None = None
     extra: dict[str, Any] = field(default_factory=dict)  # keys this version does not know (kept, written back)
     version: int = SUMMARY_VERSION  # the version it was read from (to_dict always writes SUMMARY_VERSION)
 

@@ -24,6 +24,7 @@ from omegaconf import MISSING
 from ..optim.base import NAN_POLICIES, Budget
 from ..optim.pso import BOUNDARIES, TVIW_SCHEDULES
 from ..optim.registry import REGISTRY, VARIANTS
+from ..optim.space import SPACES, SearchSpace
 from ..sim.attitude_control import SCALINGS, AttitudeControlParams
 from ..sim.cost import COST_KINDS, CostConfig
 from ..sim.layouts import LAYOUTS, LayoutParams
@@ -37,7 +38,8 @@ SCHEMA_NAME = "pso_payload_schema"
 # The shipped configs: src/pso_payload/conf is a symlink to the repository's conf/ (package data
 # in a wheel, where it becomes a real directory); an absolute path works from any cwd.
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-GROUPS = ("variant", "layout", "vehicle", "control", "planner", "budget", "sim", "cost", "scenario", "experiment")
+GROUPS = ("variant", "layout", "vehicle", "control", "planner", "budget", "optim", "sim", "cost", "scenario",
+          "experiment")
 
 
 class ConfigError(ValueError):
@@ -60,6 +62,7 @@ CostKind = _enum("CostKind", COST_KINDS)
 Distribution = _enum("Distribution", DISTRIBUTIONS)
 Aggregate = _enum("Aggregate", AGGREGATES)
 Feedback = _enum("Feedback", FEEDBACK)
+SpaceName = _enum("SpaceName", SPACES)
 
 
 # --------------------------------------------------------------------------- schema
@@ -161,6 +164,19 @@ CostConf = _schema("CostConf", CostConfig)
 ScenarioConf = _schema("ScenarioConf", ScenarioConfig)
 
 
+_SPACE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(SearchSpace)}
+
+
+@dataclass
+class OptimConf:
+    """optim.*: optim.space.SearchSpace, the coordinates every optimiser searches (docs/model.md §13); the box in
+    gain units, one number for all six gains or a list of six."""
+
+    space: SpaceName = SpaceName(_SPACE_DEFAULTS["kind"])  # log: log10(gain) | linear: the gain itself
+    lower: Any = _SPACE_DEFAULTS["lower"]  # [gain units] a number or a list of 6
+    upper: Any = _SPACE_DEFAULTS["upper"]
+
+
 @dataclass
 class ControlConf:
     """control.*: sim.control.ControlParams(position, attitude)."""
@@ -189,6 +205,7 @@ class PipelineConf:
     control: ControlConf = field(default_factory=ControlConf)
     planner: PlannerConf = field(default_factory=PlannerConf)
     budget: BudgetConf = field(default_factory=BudgetConf)
+    optim: OptimConf = field(default_factory=OptimConf)
     sim: SimConf = field(default_factory=SimConf)
     cost: CostConf = field(default_factory=CostConf)
     scenario: ScenarioConf = field(default_factory=ScenarioConf)

@@ -18,6 +18,7 @@ import numpy as np
 
 from .closed_loop import Setup, simulate
 from .fitness import aggregate_costs
+from .gains import GAIN_BOUNDS
 from .limits import speed_floor_J
 
 FINE_DT = 1e-3  # [s]: the fine step at which J_ref is flown
@@ -33,13 +34,15 @@ def objective(res, n_scenarios: int, aggregate: str, alpha: float) -> float:
     return float(J[0, 0] if n_scenarios == 1 else aggregate_costs(J, aggregate, alpha)[0])
 
 
-def assess(gains, scenarios, setup: Setup, aggregate: str = "mean", alpha: float = 0.8) -> dict:
-    """Summary numbers of ``gains`` (6,) on the training ``scenarios`` (see the module docstring)."""
+def assess(gains, scenarios, setup: Setup, aggregate: str = "mean", alpha: float = 0.8,
+           gain_bounds=GAIN_BOUNDS) -> dict:
+    """Summary numbers of ``gains`` (6,) on the training ``scenarios`` (see the module docstring); ``gain_bounds``:
+    the box the gains were searched in (closed_loop.check_gains)."""
     g = np.asarray(gains, dtype=np.float64)[None, :]
     scenarios = list(scenarios)
     k = len(scenarios)
-    prod = simulate(scenarios, g, setup=setup)
-    fine = simulate(scenarios, g, setup=fine_step_setup(setup))
+    prod = simulate(scenarios, g, setup=setup, gain_bounds=gain_bounds)
+    fine = simulate(scenarios, g, setup=fine_step_setup(setup), gain_bounds=gain_bounds)
     J, J_ref = objective(prod, k, aggregate, alpha), objective(fine, k, aggregate, alpha)
     weight = setup.cost.weight if setup.cost.kind == "safe" else 0.0
     J_time = np.atleast_2d(prod.J)[:, 0] - weight * np.atleast_2d(prod.barrier)[:, 0]
