@@ -26,10 +26,10 @@ def test_numerical_error_column_equals_a_direct_reflight(job):
     gains = np.array([[s.gains[g] for g in GAIN_NAMES]])
     setup = spec.setup()
     fine = dataclasses.replace(setup, sim=dataclasses.replace(setup.sim, dt=1e-3, early_stop=False))
-    ref = simulate(spec.scenario(), gains, setup=fine)
+    ref = simulate(spec.scenario(), gains, setup=fine, gain_bounds=spec.space.gain_bounds)
     assert s.J_fine_step == ref.J[0] and s.fine_step_s == 1e-3
     assert s.J_fine_step_rel_error == pytest.approx(abs(s.J - ref.J[0]) / ref.J[0], rel=1e-12)
-    prod = simulate(spec.scenario(), gains, setup=setup)
+    prod = simulate(spec.scenario(), gains, setup=setup, gain_bounds=spec.space.gain_bounds)
     assert s.J == prod.J[0] == s.objective
     assert s.J_time == pytest.approx(prod.J[0] - setup.cost.weight * prod.barrier[0], rel=1e-12)
     assert s.barrier_s == prod.barrier[0]

@@ -66,7 +66,7 @@ def test_evaluation_table_equals_a_direct_reflight(robust_job):
     assert seeds == list(range(HELD_OUT_BASE, HELD_OUT_BASE + 4))
     assert not set(seeds) & set(training_seeds(spec.seed, 2).tolist())  # held-out != training
     gains = np.array([[summary.gains[g] for g in GAIN_NAMES]])
-    direct = simulate(scenarios, gains, setup=spec.setup())
+    direct = simulate(scenarios, gains, setup=spec.setup(), gain_bounds=spec.space.gain_bounds)
     tuned = table[table.gains == "tuned"].sort_values("scenario_seed")
     np.testing.assert_array_equal(tuned["scenario_seed"], seeds)
     np.testing.assert_array_equal(tuned["J"], direct.J[:, 0])

@@ -62,7 +62,8 @@ def test_sweep_writes_every_output(sweep):
         assert summary.variant == name.split("=")[1] and summary.seed == 0 and summary.layout == "paper"
         assert summary.status in ("reached", "timeout", "collision", "diverged", "stuck", "swing")
         assert set(summary.gains) == set(GAIN_NAMES)
-        assert all(0.001 <= g <= 1.0 for g in summary.gains.values())
+        assert summary.search_space == "log" and (summary.gain_lower, summary.gain_upper) == ([1e-4] * 6, [10.0] * 6)
+        assert all(lo <= summary.gains[g] <= hi for g, lo, hi in zip(GAIN_NAMES, summary.gain_lower, summary.gain_upper))
         assert summary.evaluations == summary.particles * summary.iterations == 18
         assert summary.package_version and len(summary.config_hash) == 16
         assert summary.start == [0.0, 0.0, 0.0] and summary.target == [45.0, 60.0, -10.0]

@@ -21,6 +21,7 @@ QUICK = ["experiment=quick", "job.record=false", "job.progress=false"]
 def test_default_config_searches_log10_of_the_gains():
     spec = C.build(C.compose())
     assert spec.space.kind == "log"
+    assert spec.space.lower == (1e-4,) * 6 and spec.space.upper == (10.0,) * 6  # docs/model.md §13
     lo, hi = spec.space.gain_bounds
     np.testing.assert_array_equal(spec.space.box(), np.log10(np.column_stack([lo, hi])))
 

@@ -154,10 +154,10 @@ def test_the_prefix_value_is_the_short_job_bitwise(study):
     assert row.source == "prefix of a 24-evaluation job"
     spec = C.build(C.compose(["experiment=quick", "variant=classic", "budget.iterations=1", "seed=0"]))
     from pso_payload.sim.fitness import make_fitness
-    from pso_payload.sim.gains import GAIN_BOUNDS
 
-    fit = make_fitness(spec.scenario(), setup=spec.setup())
-    short = optimise(make_config("classic"), fit, np.array([GAIN_BOUNDS] * 6), Budget(6, 1), np.random.default_rng(0))
+    fit = make_fitness(spec.scenario(), setup=spec.setup(), gain_bounds=spec.space.gain_bounds)
+    short = optimise(make_config("classic"), spec.space.wrap(fit), spec.space.box(), Budget(6, 1),
+                     np.random.default_rng(0))  # the job's search space (optim.*)
     assert float(row.J) == short.best_fitness  # the CSV keeps full precision
 
 

@@ -47,8 +47,8 @@ class SearchSpace:
     ``upper``."""
 
     kind: str = "log"
-    lower: Bound = 0.001
-    upper: Bound = 1.0
+    lower: Bound = 1e-4  # the default box (docs/model.md §13: where the gains land on layout paper)
+    upper: Bound = 10.0
     dims: int = 6
 
     def __post_init__(self):
