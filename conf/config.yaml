@@ -10,7 +10,7 @@ defaults:
   - planner: default
   - budget: default
   - sim: default
-  - cost: safe
+  - cost: delivery
   - scenario: single
   - _self_
   - experiment: null  # after _self_: an experiment may override anything, hydra.* included

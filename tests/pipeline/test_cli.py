@@ -166,7 +166,7 @@ def test_render_of_a_sweep_with_every_kind_of_job(tmp_path, fake_job):
     assert re.search(r"a\s+classic\s+0\s+paper\s+timeout\s+123\.457\s+16\.2 m\s+-\s+2\.0 s", text)
     assert re.search(r"b\s+de\s+1\s+dense\s+failed\s+-\s+-\s+-\s+0\.0 s", text)
     assert "b: RuntimeError: could not place obstacle 22" in text and "c: no summary.json" in text
-    assert "timeout = no failure, but the horizon" in text
+    assert "timeout = the horizon ended the flight before the payload settled" in text
     assert f"python -m pso_payload.runs {tmp_path}" in text and "--out reports/NAME" in text
     assert "pso_payload.view" not in text  # nothing was recorded
     assert not re.search(r"\bok\b", text)

@@ -130,7 +130,7 @@ def test_readme_shows_every_figure_and_table_and_the_code_version(sweep, report)
     assert sorted(walls["wall_time_s"]) == pytest.approx(sorted(s["wall_time_s"] for s in done), rel=1e-12)
     for status in ("reached", "timeout", "collision", "diverged", "stuck", "swing"):
         assert status in (out / "results.md").read_text()  # each counted, and its meaning given
-    assert "timeout = no failure, but the horizon" in readme
+    assert "timeout = the horizon ended the flight before the payload settled" in readme
     assert not re.search(r"\bok\b|\bnan\b", readme, re.I)
     assert "not reproduced" in readme or "reproduced" in readme  # gain sentence generated
     assert "n/a (n = 2)" in readme  # two seeds: too few for a test, said so

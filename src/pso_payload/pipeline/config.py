@@ -31,6 +31,7 @@ from ..sim.control import ControlParams
 from ..sim.cost import CostConfig
 from ..sim.layouts import LayoutParams
 from ..sim.leader import LeaderParams
+from ..sim.limits import min_flight_time  # noqa: F401  (config.min_flight_time: the name the checks below use)
 from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
 from ..sim.scenario_draws import ScenarioConfig
@@ -200,17 +201,6 @@ def _check_seed(key: str, seed) -> None:
                           f"the tables store it as int64), got {seed!r}")
 
 
-def min_flight_time(distance: float, v_max: float, a_max: float) -> float:
-    """Shortest rest-to-rest time [s] over ``distance`` [m] at speed limit v_max and acceleration limit a_max."""
-    if distance <= 0 or (math.isinf(v_max) and math.isinf(a_max)):
-        return 0.0
-    if math.isinf(a_max):
-        return distance / v_max
-    if math.isinf(v_max) or distance <= v_max * v_max / a_max:  # never reaches v_max
-        return 2.0 * math.sqrt(distance / a_max)
-    return distance / v_max + v_max / a_max
-
-
 def check_mission(spec: JobSpec) -> None:
     """Start and target above the ground and inside the flight volume, apart, reachable within the horizon.
 
@@ -242,7 +232,12 @@ def check_mission(spec: JobSpec) -> None:
                           "at the target: nothing to fly)")
     v, a = spec.planner.v_max, spec.planner.a_max
     t_min = min_flight_time(d, v, a)
-    if sim.horizon < t_min:
+    if sim.horizon_mode == "scenario":  # horizon_factor >= 1: never shorter than t_min; refused only if <= dt
+        try:
+            sim.horizon_for(d, v, a)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+    elif sim.horizon < t_min:
         raise ConfigError(f"sim.horizon = {sim.horizon:g} s is shorter than the {t_min:.4g} s the leader needs for the "
                           f"{d:.4g} m from layout.start to layout.target at planner.v_max = {v:g} m/s and planner.a_max "
                           f"= {a:g} m/s^2; allowed: sim.horizon >= {t_min:.4g} s (or a nearer target)")
@@ -263,14 +258,18 @@ def check_mission(spec: JobSpec) -> None:
 def check_cost(spec: JobSpec, limit) -> None:
     """Refuse a job whose estimated particle-steps exceed ``job.max_flight_steps`` (null: no limit).
 
-    Estimate = (budget.particles x budget.iterations + 1 re-flight) x sim.horizon / sim.dt: an upper bound
+    Estimate = (budget.particles x budget.iterations + 1 re-flight) x horizon / sim.dt (the layout's horizon,
+    sim.horizon_for): an upper bound
     (flights that settle or fail stop early), and the number the kernel's speed is measured in.
     """
     if limit is None:
         return
     if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
         raise ConfigError(f"job.max_flight_steps must be an integer >= 1 or null (no limit), got {limit!r}")
-    steps = spec.sim.steps
+    from ..sim.layouts import PAPER_START, PAPER_TARGET
+
+    start, target = (spec.layout_overrides.get(k, d) for k, d in (("start", PAPER_START), ("target", PAPER_TARGET)))
+    steps = spec.sim.steps_of(spec.sim.horizon_for(math.dist(start, target), spec.planner.v_max, spec.planner.a_max))
     estimate = (spec.budget.evaluations + 1) * steps
     if estimate > limit:
         raise ConfigError(f"estimated {estimate:.3g} flight steps ((budget.particles {spec.budget.particles} x "

@@ -27,7 +27,8 @@ from .jobdir import COMPLETE, INCOMPLETE, RECORDING, SUMMARY, JobRecord, JobSumm
 # What each status of summary.json means (the flight statuses are sim.statuses.STATUS).
 STATUS_MEANING = {
     "reached": "the payload settled at the target (final error <= sim.settle_radius)",
-    "timeout": "no failure, but the horizon (sim.horizon) ended the flight before the payload settled at the target",
+    "timeout": "the horizon ended the flight before the payload settled at the target: a failure with a penalty "
+               "growing with the remaining error under cost=delivery (the default), no failure under cost=time / safe",
     "collision": "the quadrotor, cable or payload came closer than sim.collision_margin to an obstacle",
     "diverged": "non-finite state, tilt beyond sim.tilt_limit or position beyond sim.position_limit",
     "stuck": "the virtual leader stalled away from the target (slower than planner.stuck_speed for "

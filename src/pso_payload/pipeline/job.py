@@ -266,7 +266,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     jf.write_table(out_dir / TRAJECTORY, jf.trajectory_table(traj, meta))
     jf.write_table(out_dir / CONVERGENCE, jf.convergence_table(result, spec.variant, spec.seed, spec.layout))
     jf.write_table(out_dir / PARTICLES, jf.particles_table(result))
-    jf.write_table(out_dir / OBSTACLES, jf.obstacles_table(scenario.obstacles, spec.sim.horizon,
+    jf.write_table(out_dir / OBSTACLES, jf.obstacles_table(scenario.obstacles, float(final.horizon[0]),
                                                            float(final.t_end[0])))
     t_parquet = time.perf_counter() - t0
     t_rrd = 0.0
@@ -290,12 +290,15 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         best_fitness=float(result.best_fitness), layout_seed=scenario.seed, n_obstacles=scenario.obstacles.n,
         max_tilt_rad=float(final.max_tilt[0]), t_end_s=float(final.t_end[0]), nan_count=int(result.nan_count),
         optimise_time_s=t_opt - t_start, replay_time_s=t_replay - t_opt, parquet_time_s=t_parquet,
-        recording_time_s=t_rrd, dt_s=spec.sim.dt, horizon_s=spec.sim.horizon, overrides=list(overrides or []),
+        recording_time_s=t_rrd, dt_s=spec.sim.dt, horizon_s=float(final.horizon[0]), overrides=list(overrides or []),
         pruned_evaluations=int(np.sum(~result.exact)), cost=spec.cost.kind, train_scenarios=len(scenarios),
         flight_steps=int(fitness.steps), pruned_flight_steps=int(fitness.pruned_steps),
         collision_margin_m=spec.sim.collision_margin, optimiser_info=result.info or {},
         objective=assessment["objective"], J_fine_step=assessment["J_ref"],
         J_fine_step_rel_error=assessment["J_rel_error"], fine_step_s=assessment["reference_dt_s"],
+        status_fine_step=assessment["status_fine_step"], swing_cost=assessment["swing_cost"],
+        train_status_fine_step=assessment.get("train_status_fine_step"),
+        train_horizon_s=assessment.get("train_horizon_s"),
         J_time=assessment["J_time"], barrier_s=assessment["barrier_s"], J_floor=assessment["J_floor"],
         floor_share=assessment["floor_share"], train_J=assessment.get("train_J"),
         train_status=assessment.get("train_status"), train_seeds=assessment.get("train_seeds"),

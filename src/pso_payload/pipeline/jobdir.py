@@ -100,7 +100,7 @@ class JobSummary:
     parquet_time_s: float | None = None  # writing the four tables [s]
     recording_time_s: float | None = None  # writing recording.rrd [s]
     dt_s: float | None = None  # sim.dt [s]
-    horizon_s: float | None = None  # sim.horizon [s]
+    horizon_s: float | None = None  # the horizon of the recorded (first) training scenario [s] (sim.horizon_for)
     overrides: list[str] = field(default_factory=list)  # the job's Hydra overrides
     pruned_evaluations: int | None = None  # flights stopped early at the optimiser's bound
     cost: str | None = None  # cost.kind (safe / time)
@@ -113,12 +113,16 @@ class JobSummary:
     J_fine_step: float | None = None  # the same objective at dt = fine_step_s, no early stop (v1: J_ref)
     J_fine_step_rel_error: float | None = None  # |objective - J_fine_step| / J_fine_step [-] (v1: J_rel_error)
     fine_step_s: float | None = None  # the fine step, 1 ms [s] (v1: reference_dt_s)
+    status_fine_step: str | None = None  # the status of the recorded flight flown again at fine_step_s, no early stop
     J_time: float | None = None  # eq (24) part of J [m s^2]
-    barrier_s: float | None = None  # clearance barrier integral [s] (cost=safe: J = J_time + weight x barrier)
+    barrier_s: float | None = None  # barrier integral [s] (safe / delivery: J = J_time + weight x barrier (+ swing_cost))
+    swing_cost: float | None = None  # delivery: swing_weight x b(peak swing) [m s^2]
     J_floor: float | None = None  # J_time of the ideal straight flight at the leader's limits [m s^2]
     floor_share: float | None = None  # J_floor / J_time [-]
     train_J: list[float] | None = None  # per training scenario (train_scenarios > 1)
     train_status: list[str] | None = None
+    train_status_fine_step: list[str] | None = None  # per training scenario at fine_step_s (train_scenarios > 1)
+    train_horizon_s: list[float] | None = None  # per training scenario [s] (train_scenarios > 1)
     train_seeds: list[int] | None = None
     extra: dict[str, Any] = field(default_factory=dict)  # keys this version does not know (kept, written back)
     version: int = SUMMARY_VERSION  # the version it was read from (to_dict always writes SUMMARY_VERSION)

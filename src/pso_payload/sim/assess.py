@@ -4,10 +4,16 @@
   the production J comes from the 10 ms step, first order through the controller's sampling and
   the leader's Euler step, and from the early-stop tail); ``J_rel_error`` = |J - J_ref| / J_ref.
   A difference between two optimisers smaller than this is within numerical error.
-* ``J_time`` and ``barrier_s``: J split into the paper's eq (24) and the clearance barrier
-  integral (cost=safe: J = J_time + weight x barrier).
+* ``status_fine_step`` (and ``train_status_fine_step`` per training scenario when K > 1): how
+  that 1 ms flight ended; a flight whose status differs from the production one sits on a cliff
+  of J (docs/model.md §10), and the 1 ms status is the one the rates count.
+* ``J_time``, ``barrier_s`` and ``swing_cost``: J split into the paper's eq (24) (with any failure
+  penalty), the barrier integral and the peak-swing term (safe: J = J_time + weight x barrier;
+  delivery: J = J_time + weight x barrier + swing_cost).
+* ``horizon_s`` (``train_horizon_s`` per training scenario when K > 1): the horizon flown [s].
 * ``J_floor`` and ``floor_share``: the J of the ideal straight flight at the leader's limits
-  (limits.speed_floor_J) and its share of J_time: the part of J no gain can remove.
+  (limits.speed_floor_J, over the first scenario's horizon) and its share of J_time: the part of J
+  no gain can remove.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import numpy as np
 from .closed_loop import Setup, simulate
 from .fitness import aggregate_costs
 from .limits import speed_floor_J
+from .statuses import STATUS
 
 FINE_DT = 1e-3  # [s]: the fine step at which J_ref is flown
 
@@ -41,20 +48,25 @@ def assess(gains, scenarios, setup: Setup, aggregate: str = "mean", alpha: float
     prod = simulate(scenarios, g, setup=setup)
     fine = simulate(scenarios, g, setup=fine_step_setup(setup))
     J, J_ref = objective(prod, k, aggregate, alpha), objective(fine, k, aggregate, alpha)
-    weight = setup.cost.weight if setup.cost.kind == "safe" else 0.0
-    J_time = np.atleast_2d(prod.J)[:, 0] - weight * np.atleast_2d(prod.barrier)[:, 0]
+    weight = setup.cost.weight if setup.cost.kind in ("safe", "delivery") else 0.0
+    swing_cost = np.atleast_2d(prod.swing_cost)[:, 0]
+    J_time = np.atleast_2d(prod.J)[:, 0] - weight * np.atleast_2d(prod.barrier)[:, 0] - swing_cost
+    horizon = np.atleast_2d(prod.horizon)[:, 0]
     first = scenarios[0]
     floor = speed_floor_J(float(np.linalg.norm(np.asarray(first.target) - np.asarray(first.start))),
-                          setup.planner.v_max, setup.planner.a_max, setup.sim.horizon)
+                          setup.planner.v_max, setup.planner.a_max, float(horizon[0]))
+    fine_status = [STATUS[int(s)] for s in np.atleast_2d(fine.status)[:, 0]]
     out = {
         "objective": J, "J_ref": J_ref, "J_rel_error": abs(J - J_ref) / abs(J_ref) if J_ref else float("nan"),
-        "reference_dt_s": FINE_DT, "J_time": float(J_time[0]), "barrier_s": float(np.atleast_2d(prod.barrier)[0, 0]),
+        "reference_dt_s": FINE_DT, "status_fine_step": fine_status[0], "J_time": float(J_time[0]),
+        "barrier_s": float(np.atleast_2d(prod.barrier)[0, 0]), "swing_cost": float(swing_cost[0]),
         "J_floor": floor, "floor_share": floor / float(J_time[0]) if J_time[0] > 0 else float("nan"),
+        "horizon_s": float(horizon[0]),
     }
     if k > 1:
-        from .statuses import STATUS
-
         out["train_J"] = [float(x) for x in np.atleast_2d(prod.J)[:, 0]]
         out["train_status"] = [STATUS[int(s)] for s in np.atleast_2d(prod.status)[:, 0]]
+        out["train_status_fine_step"] = fine_status
+        out["train_horizon_s"] = [float(x) for x in horizon]
         out["train_seeds"] = [s.seed for s in scenarios]
     return out

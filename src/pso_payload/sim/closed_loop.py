@@ -53,15 +53,24 @@ class Packed:
     start: np.ndarray  # (S, 3) [m]
     target: np.ndarray  # (S, 3) [m]
     init: np.ndarray  # (S, 18 + 6n) initial plant states
-    dist: np.ndarray  # (S, T, 6) [F_dis, tau_dis] per step (T = 1: constant)
+    dist: np.ndarray  # (S, T, 6) [F_dis, tau_dis] per step (T = 1: constant; else the longest horizon's steps)
+    horizon: np.ndarray  # (S,) each scenario's horizon [s] (sim.horizon_for)
 
     @property
     def size(self) -> int:
         return len(self.scenarios)
 
 
+def horizons(scenarios, setup: Setup) -> np.ndarray:
+    """(S,) horizon [s] of each scenario: sim.horizon_for its start-target distance at the planner's limits."""
+    sim, lp = setup.sim, setup.planner
+    return np.array([sim.horizon_for(float(np.linalg.norm(np.asarray(sc.target, np.float64)
+                                                          - np.asarray(sc.start, np.float64))), lp.v_max, lp.a_max)
+                     for sc in scenarios], dtype=np.float64)
+
+
 def pack(scenarios, setup: Setup) -> Packed:
-    """Pack one Scenario or a sequence of them for ``setup`` (its vehicle and disturbance settings)."""
+    """Pack one Scenario or a sequence of them for ``setup`` (its vehicle, horizon and disturbance settings)."""
     scenarios = (scenarios,) if isinstance(scenarios, Scenario) else tuple(scenarios)
     if not scenarios or not all(isinstance(s, Scenario) for s in scenarios):
         raise ValueError("scenarios must be a Scenario or a non-empty sequence of Scenarios")
@@ -71,6 +80,8 @@ def pack(scenarios, setup: Setup) -> Packed:
     obs = np.zeros((S, max(kmax, 1)), dtype=OBSTACLE_DTYPE)
     n_obs = np.zeros(S, dtype=np.int64)
     init = np.zeros((S, _plant.state_size(veh.n)))
+    horizon = horizons(scenarios, setup)
+    steps = max(sim.steps_of(h) for h in horizon)  # every series covers the longest horizon (a shorter one: its prefix)
     series = []
     for j, sc in enumerate(scenarios):
         n_obs[j] = sc.obstacles.n
@@ -82,13 +93,13 @@ def pack(scenarios, setup: Setup) -> Packed:
                              f"({veh.n} links) needs {init.shape[1]}")
         else:
             init[j] = sc.initial_state
-        series.append(disturbance_series(sim, sc.disturbance_seed))
+        series.append(disturbance_series(sim, sc.disturbance_seed, steps))
     T = max(len(d) for d in series)
     dist = np.stack([np.repeat(d, T, axis=0) if len(d) == 1 else d for d in series]) if T > 1 else np.stack(series)
     return Packed(scenarios=scenarios, obstacles=obs, n_obstacles=n_obs,
                   start=np.array([s.start for s in scenarios], dtype=np.float64),
                   target=np.array([s.target for s in scenarios], dtype=np.float64), init=init,
-                  dist=np.ascontiguousarray(dist, dtype=np.float64))
+                  dist=np.ascontiguousarray(dist, dtype=np.float64), horizon=horizon)
 
 
 @dataclass
@@ -156,9 +167,9 @@ class BatchResult:
     """Per-flight outcome of :func:`simulate`; arrays of shape (N,) (one scenario) or (S, N)."""
 
     FIELDS = ("J", "status", "t_end", "min_clearance", "settling_time", "max_swing", "final_error", "max_tilt",
-              "path_length", "barrier")
+              "path_length", "barrier", "swing_cost", "horizon")
 
-    J: np.ndarray  # fitness, eq (24) (+ barrier for cost=safe; penalised for failures; lower bound if pruned)
+    J: np.ndarray  # the cost (sim/cost.py; penalised for failures, and timeouts under delivery; lower bound if pruned)
     status: np.ndarray  # int codes into STATUS
     t_end: np.ndarray  # [s] time the flight ended (early stop / failure / horizon)
     min_clearance: np.ndarray  # [m], capped at sim.clearance_cap
@@ -167,7 +178,9 @@ class BatchResult:
     final_error: np.ndarray  # [m]
     max_tilt: np.ndarray  # [rad]
     path_length: np.ndarray  # payload path length [m]
-    barrier: np.ndarray  # int b(clearance) dt [s] (cost=safe)
+    barrier: np.ndarray  # int b dt [s] (safe: clearance + swing; delivery: clearance)
+    swing_cost: np.ndarray  # swing_weight x b(peak swing) [m s^2] (delivery; in J)
+    horizon: np.ndarray  # the flight's horizon [s] (its scenario's)
     trajectories: dict = field(default_factory=dict)  # particle i (one scenario) or (scenario j, particle i)
 
     @property
@@ -216,16 +229,21 @@ def simulate(scenario, gains, vehicle: VehicleParams | None = None, control: Con
     for j in range(S):
         for r, i in enumerate(record):
             slot[j, i] = j * len(record) + r
-    rows = setup.sim.steps // setup.sim.record_stride + 2
+    steps = max(setup.sim.steps_of(h) for h in packed.horizon)
+    stride = setup.sim.record_stride_of(steps)  # = sim.record_stride for a fixed horizon
+    rows = steps // stride + 2
+    params = setup.params()
+    params[0]["sim"]["record_stride"] = stride
     rec = np.zeros((max(1, S * len(record)), rows if record else 0), dtype=record_dtype(setup.vehicle.n))
     out = np.zeros((S, N), dtype=FLIGHT_DTYPE)
     b = np.broadcast_to(np.inf if bound is None else np.asarray(bound, dtype=np.float64), (S, N)).copy()
     if np.any(np.isnan(b)):
         raise ValueError("bound must not be NaN (inf = no pruning)")
     with compiling(fly_batch):  # a notice when the kernels must be compiled; the cache sealed after
-        fly_batch(g, setup.params(), packed.obstacles, packed.n_obstacles, packed.start, packed.target,
-                  packed.init, packed.dist, b, slot, rec, out)
-    res = BatchResult(**{name: out[name].copy() for name in BatchResult.FIELDS})
+        fly_batch(g, params, packed.obstacles, packed.n_obstacles, packed.start, packed.target,
+                  packed.init, packed.dist, packed.horizon, b, slot, rec, out)
+    flights = {name: out[name].copy() for name in BatchResult.FIELDS if name != "horizon"}
+    res = BatchResult(**flights, horizon=np.repeat(packed.horizon[:, None], N, axis=1))
     for j in range(S):
         for i in record:
             tr = _trajectory(rec[slot[j, i], : int(out["n_rec"][j, i])], setup.vehicle, packed.scenarios[j])

@@ -1,9 +1,9 @@
 """The closed-loop flight (paper §III-§IV): :func:`fly` runs the named steps of steps.py every dt;
 :func:`fly_batch` runs scenarios x particles in one parallel call.
 
-Per step of dt (zero-order hold): fitness, clearance and the safety barrier on the current state
+Per step of dt (zero-order hold): fitness, clearance and the safety terms on the current state
 -> IAPF leader -> sliding-mode + PID control -> RK4 plant step -> termination (diverged, stuck,
-swing, pruned, settled). Every flight is independent. Parameters arrive as one nested named record
+swing, pruned, settled). Every flight is independent and flies its own horizon T (sim_config.horizon_for). Parameters arrive as one nested named record
 (records.kernel_params: ``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``,
 ``p.cost``); per-flight results go into a record of :data:`FLIGHT_DTYPE`, recorded steps into
 records of :func:`record_dtype`.
@@ -18,6 +18,7 @@ from numba import njit, prange
 
 from .control import control_step
 from .plant import plant_work, rk4_step
+from .cost import DELIVERY, SAFE
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
 from .steps import (
     advance_leader, barrier, below_ground, clearance, diverged, payload_position, payload_speed, record_step,
@@ -26,7 +27,8 @@ from .steps import (
 
 # one row per flight
 FLIGHT_DTYPE = np.dtype([
-    ("J", np.float64),  # fitness, eq (24) (+ the clearance barrier), penalised for failures [m s^2]; a lower bound if pruned
+    ("J", np.float64),  # the cost (sim/cost.py: eq 24, + barriers for safe / delivery), penalised for failures (and for
+    #                     a timeout under delivery) [m s^2]; a lower bound if pruned
     ("status", np.int64),  # code into statuses.STATUS
     ("t_end", np.float64),  # time the flight ended [s]
     ("min_clearance", np.float64),  # [m], capped at sim.clearance_cap
@@ -36,7 +38,8 @@ FLIGHT_DTYPE = np.dtype([
     ("max_tilt", np.float64),  # [rad]
     ("n_rec", np.int64),  # recorded rows
     ("path_length", np.float64),  # payload path length [m]
-    ("barrier", np.float64),  # int b(clearance) dt [s] (the safety cost's integral, before its weight)
+    ("barrier", np.float64),  # int b dt [s] (safe: clearance + swing, delivery: clearance; before the weight W)
+    ("swing_cost", np.float64),  # delivery: swing_weight x b(peak swing) [m s^2] (in J); else 0
 ])
 
 
@@ -51,16 +54,16 @@ def record_dtype(n: int) -> np.dtype:
 
 
 @njit(cache=True)
-def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
+def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     """One closed-loop flight of ``gains`` [k_mx, k_my, k_mz, k_tx, k_ty, k_tz] with parameters ``p``
-    (records.kernel_params) from the plant state ``init`` with the payload nominally at ``start``;
-    stops as soon as the running J exceeds ``bound`` (status pruned; inf = never). Fills the record
-    ``out`` (FLIGHT_DTYPE) and the first rows of ``rec`` (record_dtype; may be empty)."""
+    (records.kernel_params) from the plant state ``init`` with the payload nominally at ``start``, for
+    ``T`` seconds (its horizon); stops as soon as the running J exceeds ``bound`` (status pruned; inf =
+    never). Fills the record ``out`` (FLIGHT_DTYPE) and the first rows of ``rec`` (record_dtype; may be
+    empty). The running J (eq 24 + the barrier integral + the peak-swing term) never decreases."""
     veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost
     n = veh.n
     iR = 6 + 6 * n
     dt = sim.dt
-    T = sim.horizon
     steps = int(round(T / dt))
     s = init.copy()
     lead = np.zeros(6)
@@ -73,7 +76,9 @@ def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
     e0 = math.sqrt((target[0] - start[0]) ** 2 + (target[1] - start[1]) ** 2 + (target[2] - start[2]) ** 2)
     margin = sim.collision_margin
     cos_tilt = math.cos(sim.tilt_limit)
-    safe = cost.kind == 1
+    safe = cost.kind >= SAFE  # the clearance barrier: safe and delivery
+    swing_int = cost.kind == SAFE and sim.swing_limit < np.inf  # safe: the swing barrier integrated over time
+    peak = cost.kind == DELIVERY and sim.swing_limit < np.inf  # delivery: the barrier on the peak swing
     reach = margin + cost.band if safe else -np.inf  # the barrier needs clearances below this [m]
     broad = veh.cable_length + veh.body_radius + margin + 0.5  # farther obstacles cannot touch the cable ...
     if safe:
@@ -81,6 +86,7 @@ def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
     J = 0.0
     B = 0.0
     prev_b = 0.0
+    swing_cost = 0.0  # delivery: swing_weight x b(peak swing so far), non-decreasing
     status = REACHED  # until a failure, or the horizon without settling (TIMEOUT, set at the end)
     clear = sim.clearance_cap
     last_out = 0.0
@@ -116,17 +122,19 @@ def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
         clear = min(clear, d)
         if safe:
             b = barrier(d, margin, cost.band)
-            if sim.swing_limit < np.inf:  # the swing limit is a cliff too: keep optima off it
+            if swing_int:  # the swing limit is a cliff too: keep optima off it
                 b += barrier(sim.swing_limit - sw, 0.0, cost.swing_band)
             if k > 0:
                 B += 0.5 * dt * (prev_b + b)
                 J += 0.5 * dt * cost.weight * (prev_b + b)
             prev_b = b
+        if peak and swing <= sim.swing_limit:  # beyond the limit the flight fails now; the last value stays
+            swing_cost = cost.swing_weight * barrier(sim.swing_limit - swing, 0.0, cost.swing_band)
         if clear < margin or (sim.ground and below_ground(s, veh, sim.ground_tolerance)):
             status = COLLISION
         elif sw > sim.swing_limit:
             status = SWING
-        elif J > bound:
+        elif J + swing_cost > bound:
             status = PRUNED
         if status != REACHED or k == steps:
             break
@@ -166,13 +174,16 @@ def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
                 break
         else:
             hold = 0.0
+    J += swing_cost  # 0 unless delivery
     if status == PRUNED:
         pass  # J is the running value, a lower bound above ``bound``
     elif status != REACHED:
         # failure: the error is frozen for the rest of the horizon, plus the do-nothing cost
         J += prev_e * (T * T - t * t) / 2.0 + sim.penalty_scale * e0 * T * T / 2.0
     elif prev_e > sim.settle_radius:
-        status = TIMEOUT  # no failure, no penalty, but not at the target when the flight ended
+        status = TIMEOUT  # not at the target when the horizon ended: time / safe no penalty; delivery a failure
+        if cost.kind == DELIVERY:  # the do-nothing cost + the remaining error held over the horizon (cost.py)
+            J += sim.penalty_scale * (e0 + prev_e) * T * T / 2.0
     out.J = J
     out.status = status
     out.t_end = t
@@ -184,15 +195,16 @@ def fly(gains, p, obs, start, target, init, dist, bound, rec, out):
     out.n_rec = nrec
     out.path_length = path
     out.barrier = B
+    out.swing_cost = swing_cost
 
 
 @njit(cache=True, parallel=True)
-def fly_batch(gains, params, obs, n_obs, start, target, init, dist, bound, slot, rec, out):
+def fly_batch(gains, params, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out):
     """Scenarios x particles in one parallel loop: flight (j, i) flies ``gains[i]`` on scenario j.
 
     gains (N, 6); params (1,) records.kernel_params; per scenario j: obs[j, :n_obs[j]] obstacles,
     start[j], target[j] (3,), init[j] the initial plant state, dist[j] (T, 6) [F_dis, tau_dis] per
-    step (T = 1: constant); bound (S, N) pruning bounds (inf = none); flight (j, i) records into
+    step (T = 1: constant), horizon[j] its horizon [s]; bound (S, N) pruning bounds (inf = none); flight (j, i) records into
     rec[slot[j, i]] if slot[j, i] >= 0; out (S, N) FLIGHT_DTYPE.
     """
     S = start.shape[0]
@@ -201,8 +213,8 @@ def fly_batch(gains, params, obs, n_obs, start, target, init, dist, bound, slot,
         j = f // N
         i = f - j * N
         if slot[j, i] >= 0:
-            fly(gains[i], params[0], obs[j, :n_obs[j]], start[j], target[j], init[j], dist[j], bound[j, i],
-                rec[slot[j, i]], out[j, i])
+            fly(gains[i], params[0], obs[j, :n_obs[j]], start[j], target[j], init[j], dist[j], horizon[j],
+                bound[j, i], rec[slot[j, i]], out[j, i])
         else:
-            fly(gains[i], params[0], obs[j, :n_obs[j]], start[j], target[j], init[j], dist[j], bound[j, i],
-                rec[0, :0], out[j, i])
+            fly(gains[i], params[0], obs[j, :n_obs[j]], start[j], target[j], init[j], dist[j], horizon[j],
+                bound[j, i], rec[0, :0], out[j, i])

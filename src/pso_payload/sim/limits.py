@@ -5,6 +5,8 @@
   and the largest climb acceleration (f_max / M_T - g) [m/s^2].
 * :func:`leader_acceleration_limit`: the leader's default a_max, a stated fraction of the
   smaller of the two, so the position controller keeps authority to track and to damp the swing.
+* :func:`min_flight_time`: the time of that profile, which the scenario horizon is built on
+  (sim_config.SimConfig.horizon_for).
 * :func:`speed_floor_J`: J = int t |e| dt of an ideal payload that flies the straight line at the
   leader's limits (accelerate at a_max to v_max, cruise, brake at a_max to stop at the target):
   the time-optimal profile under those limits, so a lower bound on J for the straight route; the
@@ -31,6 +33,18 @@ def vehicle_acceleration_limit(vehicle, position) -> tuple[float, float]:
 def leader_acceleration_limit(vehicle, position, fraction: float = AUTHORITY_FRACTION) -> float:
     """The leader's acceleration limit a_max [m/s^2]: ``fraction`` of the vehicle's smaller limit."""
     return fraction * min(vehicle_acceleration_limit(vehicle, position))
+
+
+def min_flight_time(distance: float, v_max: float, a_max: float) -> float:
+    """Shortest rest-to-rest time [s] over ``distance`` [m] at speed limit v_max and acceleration limit a_max
+    (straight_line_profile's total; either limit may be inf)."""
+    if distance <= 0 or (math.isinf(v_max) and math.isinf(a_max)):
+        return 0.0
+    if math.isinf(a_max):
+        return distance / v_max
+    if math.isinf(v_max) or distance <= v_max * v_max / a_max:  # never reaches v_max
+        return 2.0 * math.sqrt(distance / a_max)
+    return distance / v_max + v_max / a_max
 
 
 def straight_line_profile(distance: float, v_max: float, a_max: float) -> tuple[float, float, float]:

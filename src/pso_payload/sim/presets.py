@@ -2,7 +2,7 @@
 
 ``paper_literal()`` is the setting of ``experiment=paper_literal`` (conf/experiment/paper_literal.yaml):
 no collision margin, no swing limit, no ground, the paper's J alone (cost=time), the leader at
-2 m/s and 2 m/s^2 with the field evaluated at the leader, early stop at 5 cm / 5 cm/s, an 80 s horizon. It
+2 m/s and 2 m/s^2 with the field evaluated at the leader, early stop at 5 cm / 5 cm/s, a fixed 80 s horizon. It
 reproduces the previous reports/paper bitwise (tests/sim/test_regression.py) and its numbers within
 their numerical error. The defaults (the dataclasses' own) are the safety-aware benchmark;
 docs/model.md says what changed and why.
@@ -18,7 +18,7 @@ from .plant import VehicleParams
 from .sim_config import SimConfig
 
 LITERAL_SIM = dict(collision_margin=0.0, swing_limit=float("inf"), ground=False, stop_radius=0.05, stop_speed=0.05,
-                   horizon=80.0)
+                   horizon_mode="fixed", horizon=80.0)
 LITERAL_PLANNER = dict(v_max=2.0, a_max=2.0, feedback="leader")
 LITERAL_COST = dict(kind="time")
 

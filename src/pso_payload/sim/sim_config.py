@@ -1,5 +1,11 @@
 """Closed-loop simulation settings (§IV, the ``sim`` config group): step, horizon, termination,
-penalties, safety limits, recording and disturbances."""
+penalties, safety limits, recording and disturbances.
+
+Horizon (docs/model.md §5): ``horizon_mode`` fixed flies every scenario for ``horizon`` seconds;
+scenario (the default) gives each scenario T = horizon_factor x t_line + horizon_settle, t_line the
+time-optimal straight flight from its start to its target at the leader's limits
+(limits.min_flight_time), rounded up to a whole HORIZON_GRID (:meth:`SimConfig.horizon_for`).
+"""
 
 from __future__ import annotations
 
@@ -8,9 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .limits import min_flight_time
 from .records import B1, I8, KernelRecord, kernel_field
 
 DISTURBANCES = ("none", "constant", "gusts")
+HORIZON_MODES = ("fixed", "scenario")
+HORIZON_GRID = 0.1  # a scenario horizon is rounded up to a whole multiple of this [s] (a whole number of 10 / 1 ms steps)
 # RK4 is stable for |lambda dt| < 2.78; the stiffest closed-loop pole of the default presets is
 # ~60 rad/s, the cable's highest mode ~27 rad/s: dt above this bound is refused.
 DT_MAX = 0.02
@@ -23,7 +32,10 @@ class SimConfig(KernelRecord):
     KERNEL_DERIVED = (("record_stride", I8),)
 
     dt: float = kernel_field(0.01)  # step [s]: J within 0.3 % of dt = 1 ms on the paper layout (docs/model.md)
-    horizon: float = kernel_field(60.0)  # [s] (2.2x the 26.7 s straight flight at the leader's limits; paper_literal: 80)
+    horizon: float = 60.0  # [s] the horizon of horizon_mode fixed (paper_literal: 80); unused by scenario
+    horizon_mode: str = "scenario"  # fixed: sim.horizon for every scenario; scenario: horizon_for (paper_literal: fixed)
+    horizon_factor: float = 2.0  # scenario horizon = this x the straight-line time at the leader's limits ... [-]
+    horizon_settle: float = 10.0  # ... + this [s]
     early_stop: bool = kernel_field(True, B1)  # stop a particle once settled (J completed analytically)
     stop_radius: float = kernel_field(0.01)  # settled for early stop: |e| below this [m] ... (paper_literal: 0.05)
     stop_speed: float = kernel_field(0.01)  # ... payload speed below this [m/s] ... (paper_literal: 0.05)
@@ -51,6 +63,15 @@ class SimConfig(KernelRecord):
             raise ValueError(f"sim.dt must be in (0, {DT_MAX}] s (RK4 stability and accuracy), got {self.dt!r}")
         if not (self.horizon > self.dt) or not math.isfinite(self.horizon):
             raise ValueError(f"sim.horizon must be finite and > sim.dt, got {self.horizon!r}")
+        if self.horizon_mode not in HORIZON_MODES:
+            raise ValueError(f"sim.horizon_mode must be one of {HORIZON_MODES}, got {self.horizon_mode!r}")
+        f = self.horizon_factor
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not (math.isfinite(f) and 1.0 <= f <= 100.0):
+            raise ValueError(f"sim.horizon_factor must be a number in [1, 100] (a horizon shorter than the leader's "
+                             f"straight flight cannot be flown), got {f!r}")
+        ts = self.horizon_settle
+        if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not (math.isfinite(ts) and 0.0 <= ts <= 1e4):
+            raise ValueError(f"sim.horizon_settle must be a number in [0, 1e4] s, got {ts!r}")
         if self.disturbance not in DISTURBANCES:
             raise ValueError(f"sim.disturbance must be one of {DISTURBANCES}, got {self.disturbance!r}")
         for name in ("stop_radius", "stop_speed", "stop_hold", "settle_radius", "tilt_limit", "position_limit",
@@ -82,12 +103,35 @@ class SimConfig(KernelRecord):
 
     @property
     def steps(self) -> int:
-        return int(round(self.horizon / self.dt))
+        """Steps of the fixed horizon (horizon_mode fixed; scenario: steps_of(horizon_for(...)))."""
+        return self.steps_of(self.horizon)
+
+    def steps_of(self, horizon: float) -> int:
+        """Steps of dt in a flight of ``horizon`` seconds (the kernel's own rounding)."""
+        return int(round(horizon / self.dt))
+
+    def horizon_for(self, distance: float, v_max: float, a_max: float) -> float:
+        """The horizon T [s] of a scenario whose start is ``distance`` [m] from its target, the leader limited
+        to v_max [m/s] and a_max [m/s^2]: sim.horizon (fixed), or horizon_factor x the straight-line time
+        + horizon_settle, rounded up to a whole HORIZON_GRID (scenario). ValueError if T <= dt."""
+        if self.horizon_mode == "fixed":
+            return self.horizon
+        t = self.horizon_factor * min_flight_time(distance, v_max, a_max) + self.horizon_settle
+        T = math.ceil(t / HORIZON_GRID - 1e-9) / round(1.0 / HORIZON_GRID)
+        if not (math.isfinite(T) and T > self.dt):
+            raise ValueError(f"the scenario horizon sim.horizon_factor x {min_flight_time(distance, v_max, a_max):g} s "
+                             f"+ sim.horizon_settle = {T:g} s must be finite and > sim.dt = {self.dt:g} s; raise "
+                             "sim.horizon_settle (a leader without limits needs no time for the straight line)")
+        return T
 
     @property
     def record_stride(self) -> int:
-        """Steps between recorded rows: record_every, raised so a flight has at most max_record_rows rows."""
-        return max(self.record_every, -(-(self.steps + 1) // self.max_record_rows))
+        """Steps between recorded rows of the fixed horizon: record_stride_of(steps)."""
+        return self.record_stride_of(self.steps)
+
+    def record_stride_of(self, steps: int) -> int:
+        """Steps between recorded rows: record_every, raised so a flight of ``steps`` has at most max_record_rows rows."""
+        return max(self.record_every, -(-(steps + 1) // self.max_record_rows))
 
 
 def check_safety_fields(sim: SimConfig) -> None:
@@ -104,9 +148,9 @@ def check_safety_fields(sim: SimConfig) -> None:
         raise ValueError(f"sim.max_record_rows must be an integer >= 2, got {sim.max_record_rows!r}")
 
 
-def disturbance_series(sim: SimConfig, seed: int | None = None) -> np.ndarray:
-    """(S, 6) rows [F_dis, tau_dis] per step; S = 1 for none/constant. OU gusts seeded by ``seed``
-    (None: sim.disturbance_seed)."""
+def disturbance_series(sim: SimConfig, seed: int | None = None, steps: int | None = None) -> np.ndarray:
+    """(S, 6) rows [F_dis, tau_dis] per step; S = 1 for none/constant, else ``steps`` (None: sim.steps). OU gusts
+    seeded by ``seed`` (None: sim.disturbance_seed); a longer series has the shorter one as its prefix."""
     base = np.array([*sim.force_dis, *sim.torque_dis], dtype=np.float64)
     if sim.disturbance == "none":
         return np.zeros((1, 6))
@@ -114,11 +158,12 @@ def disturbance_series(sim: SimConfig, seed: int | None = None) -> np.ndarray:
         return base[None, :]
     from scipy.signal import lfilter  # imported here: scipy.signal is slow to import
 
+    steps = sim.steps if steps is None else int(steps)
     rng = np.random.default_rng(sim.disturbance_seed if seed is None else seed)
     a = math.exp(-sim.dt / sim.gust_tau)
-    noise = rng.standard_normal((sim.steps, 3)) * sim.gust_std * math.sqrt(1 - a * a)
+    noise = rng.standard_normal((steps, 3)) * sim.gust_std * math.sqrt(1 - a * a)
     noise[0] = 0.0  # calm at t = 0
     g = lfilter([1.0], [1.0, -a], noise, axis=0)  # g[k] = a g[k-1] + noise[k]
-    out = np.tile(base, (sim.steps, 1))
+    out = np.tile(base, (steps, 1))
     out[:, :3] += g
     return out
