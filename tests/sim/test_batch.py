@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from pso_payload.optim.base import Budget
 from pso_payload.optim.registry import optimise
 from pso_payload.sim.closed_loop import Setup, pack, simulate
+from pso_payload.sim.cost import CostConfig
 from pso_payload.sim.fitness import Fitness, aggregate_costs, tail_count
 from pso_payload.sim.gains import GAIN_BOUNDS
 from pso_payload.sim.layouts import make_layout
@@ -24,7 +25,8 @@ GAINS[0] = [0.006, 0.046, 0.936, 0.229, 0.995, 0.652]
 NEAR = np.tile(GAINS[0], (6, 1))
 NEAR[:, 5] = [0.652, 0.05, 0.1, 0.2, 0.4, 1.0]
 NEAR[:, 2] = [0.936, 0.1, 0.5, 0.9, 0.3, 0.7]
-SHORT = Setup(sim=dataclasses.replace(SimConfig(), horizon=45.0))
+# cost=safe: a timeout is no failure there, so only the failures below carry the do-nothing penalty
+SHORT = Setup(sim=dataclasses.replace(SimConfig(), horizon_mode="fixed", horizon=45.0), cost=CostConfig(kind="safe"))
 
 
 @pytest.fixture(scope="module")

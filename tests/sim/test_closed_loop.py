@@ -64,7 +64,7 @@ def test_collision_ends_only_that_particle(paper):
 
 def test_penalty_exceeds_the_do_nothing_cost(paper):
     res = simulate(paper, WEAK[None])
-    T = SimConfig().horizon
+    T = res.horizon[0]  # the scenario's own horizon (sim.horizon_mode = scenario)
     e0 = np.linalg.norm(np.asarray(paper.target) - paper.start)
     assert res.J[0] > e0 * T**2 / 2
 
@@ -97,7 +97,7 @@ def test_leader_in_a_local_minimum_is_reported_stuck():
 
 
 def test_kernel_clearance_matches_numpy_geometry(paper):
-    sim = SimConfig(record_every=1, early_stop=False, horizon=40.0)
+    sim = SimConfig(record_every=1, early_stop=False, horizon_mode="fixed", horizon=40.0)
     res = simulate(paper, GOOD[None], sim=sim, record=[0])
     tr = res.trajectories[0]
     best = np.inf
@@ -112,11 +112,11 @@ def test_kernel_clearance_matches_numpy_geometry(paper):
 def test_results_are_deterministic_and_thread_independent(paper):
     rng = np.random.default_rng(0)
     G = rng.uniform(0.001, 1.0, (8, 6))
-    a = simulate(paper, G, sim=SimConfig(horizon=20.0))
+    a = simulate(paper, G, sim=SimConfig(horizon_mode="fixed", horizon=20.0))
     prev = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        b = simulate(paper, G, sim=SimConfig(horizon=20.0))
+        b = simulate(paper, G, sim=SimConfig(horizon_mode="fixed", horizon=20.0))
     finally:
         numba.set_num_threads(prev)
     np.testing.assert_array_equal(a.J, b.J)
@@ -124,15 +124,15 @@ def test_results_are_deterministic_and_thread_independent(paper):
 
 
 def test_gusts_are_seeded(paper):
-    sim = SimConfig(disturbance="gusts", gust_std=1.0, horizon=30.0)
+    sim = SimConfig(disturbance="gusts", gust_std=1.0, horizon_mode="fixed", horizon=30.0)
     a = simulate(paper, GOOD[None], sim=sim)
     b = simulate(paper, GOOD[None], sim=sim)
-    c = simulate(paper, GOOD[None], sim=SimConfig(horizon=30.0))
+    c = simulate(paper, GOOD[None], sim=SimConfig(horizon_mode="fixed", horizon=30.0))
     assert a.J[0] == b.J[0] != c.J[0]
 
 
 def test_make_fitness_returns_one_value_per_particle(paper):
-    fit = make_fitness(paper, sim=SimConfig(horizon=10.0))
+    fit = make_fitness(paper, sim=SimConfig(horizon_mode="fixed", horizon=10.0))
     out = fit(np.tile(GOOD, (5, 1)))
     assert out.shape == (5,) and np.all(out == out[0])
     assert fit.last.status.shape == (5,)
@@ -182,7 +182,8 @@ def test_collision_margin_makes_near_misses_collisions(paper):
 def test_gusts_are_an_ornstein_uhlenbeck_process_with_the_stated_std_and_correlation():
     from pso_payload.sim.sim_config import disturbance_series
 
-    sim = SimConfig(disturbance="gusts", gust_std=0.8, gust_tau=2.0, horizon=4000.0, force_dis=(1.0, 0.0, 0.0))
+    sim = SimConfig(disturbance="gusts", gust_std=0.8, gust_tau=2.0, horizon_mode="fixed", horizon=4000.0,
+                    force_dis=(1.0, 0.0, 0.0))
     g = disturbance_series(sim)[:, :3]
     np.testing.assert_allclose(g.mean(axis=0), [1.0, 0.0, 0.0], atol=0.1)  # mean = force_dis
     np.testing.assert_allclose(g.std(axis=0), 0.8, rtol=0.1)

@@ -33,11 +33,13 @@ def paper():
 def test_defaults_are_the_safety_aware_benchmark():
     s = Setup()
     assert s.sim.collision_margin == 0.5 and s.sim.swing_limit == 0.7 and s.sim.ground
-    assert s.cost == CostConfig(kind="safe", band=1.0, swing_band=0.2, weight=300.0)
+    assert s.cost == CostConfig(kind="delivery", band=1.0, swing_band=0.2, weight=300.0, swing_weight=1000.0)
+    assert (s.sim.horizon_mode, s.sim.horizon_factor, s.sim.horizon_settle) == ("scenario", 2.0, 10.0)
     assert s.planner.feedback == "vehicle" and s.planner.v_max == 3.0
     lit = paper_literal()
     assert (lit.sim.collision_margin, lit.sim.swing_limit, lit.sim.ground, lit.cost.kind) == (0.0, math.inf, False,
                                                                                                "time")
+    assert (lit.sim.horizon_mode, lit.sim.horizon) == ("fixed", 80.0)
     assert (lit.planner.v_max, lit.planner.a_max, lit.planner.feedback) == (2.0, 2.0, "leader")
 
 
@@ -108,7 +110,7 @@ def test_safe_cost_is_J_plus_the_weighted_barrier_integral(paper):
 
 def test_swing_barrier_grows_towards_the_swing_limit(paper):
     """The swing limit is a cliff (a failure beyond it); the safe cost's swing barrier keeps optima off it."""
-    base = Setup()
+    base = Setup(cost=CostConfig(kind="safe"))
     wide = simulate(paper, GOOD[None], setup=dataclasses.replace(base, cost=dataclasses.replace(base.cost, band=1e-3)))
     swing = wide.max_swing[0]
     Bs = []
@@ -144,8 +146,9 @@ def test_ground_is_a_surface_the_vehicle_must_not_cross():
 
 
 def test_timeout_is_not_a_failure(paper):
-    base = Setup()
-    short = dataclasses.replace(base, sim=dataclasses.replace(base.sim, horizon=20.0))
+    """Under cost=safe (and time); under delivery it is: tests/sim/test_delivery.py."""
+    base = Setup(cost=CostConfig(kind="safe"))
+    short = dataclasses.replace(base, sim=dataclasses.replace(base.sim, horizon_mode="fixed", horizon=20.0))
     r = simulate(paper, GOOD[None], setup=short)
     assert r.status[0] == TIMEOUT and r.final_error[0] > base.sim.settle_radius and np.isnan(r.settling_time[0])
     literal = simulate(paper, GOOD[None], setup=dataclasses.replace(short, cost=CostConfig(kind="time")))
@@ -181,7 +184,7 @@ def test_vehicle_feedback_planner_sees_a_displaced_vehicle():
 
 def test_recording_is_bounded():
     sc = Scenario("flat", np.zeros(3), np.array([20.0, 0.0, -5.0]), Obstacles.empty())
-    sim = dataclasses.replace(SimConfig(), early_stop=False, horizon=200.0, max_record_rows=500)
+    sim = dataclasses.replace(SimConfig(), early_stop=False, horizon_mode="fixed", horizon=200.0, max_record_rows=500)
     r = simulate(sc, np.array([[0.1, 0.1, 0.1, 0.3, 0.3, 0.3]]), setup=Setup(sim=sim), record=[0])
     tr = r.trajectories[0]
     assert len(tr.t) <= 500 and tr.t[-1] > 190.0

@@ -71,7 +71,7 @@ def test_initial_state_noise_has_the_stated_distribution():
 def test_noisy_scenarios_fly(tmp_path):
     scs = training("paper", 1, dataclasses.replace(NOISY, distribution="fixed"), V)
     g = np.array([[0.006, 0.046, 0.936, 0.229, 0.995, 0.652]])
-    setup = Setup(sim=dataclasses.replace(Setup().sim, horizon=20.0))
+    setup = Setup(sim=dataclasses.replace(Setup().sim, horizon_mode="fixed", horizon=20.0))
     r = simulate(scs, g, setup=setup)
     assert r.J.shape == (4, 1) and np.all(np.isfinite(r.J))
     assert np.all(r.t_end[:, 0] > 5.0)  # a noisy start is no immediate failure (the ground, the swing limit)

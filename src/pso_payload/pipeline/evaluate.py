@@ -6,10 +6,13 @@ its configuration (``.hydra/config.yaml``),
 draw the M held-out scenarios of its layout family (sim/scenario_draws.py: seeds HELD_OUT_BASE + m,
 never used for training; distribution ``family`` with the job's noise settings, or as given) and fly
 its best gains on all of them in one parallel kernel call, next to the references: the hand-set
-gains (:data:`HAND_SET`, docs/model.md) and the paper's printed SAPSO gains. Writes into the job
-directory, atomically: ``evaluation.parquet`` (one row per scenario and gain vector: scenario
-seed, who, J, status, min clearance, settling time, max swing, final error) and ``evaluation.json``
-(the statistics of :func:`statistics` per gain vector, the settings, the table's SHA-256). With
+gains (:data:`HAND_SET`, docs/model.md) and the paper's printed SAPSO gains; then every one of
+these flights again at dt = 1 ms without early stop (sim.assess.fine_step_setup). Writes into the
+job directory, atomically: ``evaluation.parquet`` (one row per scenario and gain vector: scenario
+seed, who, J, status, min clearance, settling time, max swing, final error, end time, the
+scenario's horizon, and ``J_fine_step`` / ``status_fine_step`` of the 1 ms flight) and
+``evaluation.json`` (the statistics of :func:`statistics` per gain vector, on the **1 ms status**,
+the settings, the table's SHA-256). With
 ``--record``, ``heldout.rrd``: the job's held-out flights, one entity path per scenario.
 
 Resume: a job whose ``evaluation.json`` matches it (same config hash and tuned gains as its
@@ -55,9 +58,10 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     return (0.0 if k == 0 else min(lo, p)), (1.0 if k == n else max(hi, p))
 
 
-def statistics(J, status, clearance=None) -> dict:
+def statistics(J, status, clearance=None, status_production=None) -> dict:
     """Held-out statistics of one gain vector: median and IQR of J, collision probability and success rate
-    (reached: at the target, no failure) with 95 % Wilson intervals."""
+    (reached: at the target, no failure; = the delivery rate) with 95 % Wilson intervals, on ``status``
+    (the evaluation passes the 1 ms status); with ``status_production`` also its counts and how many differ."""
     J = np.asarray(J, dtype=np.float64)
     status = np.asarray(status).astype(str)
     n = int(J.size)
@@ -68,8 +72,13 @@ def statistics(J, status, clearance=None) -> dict:
            "collision_probability": coll / n if n else math.nan, "collision_ci95": list(wilson(coll, n)),
            "success_rate": ok / n if n else math.nan, "success_ci95": list(wilson(ok, n)),
            "statuses": {s: int(c) for s, c in zip(*np.unique(status, return_counts=True))}}
+    out["delivery_rate"] = out["success_rate"]
     if clearance is not None and n:
         out["min_clearance_m_median"] = float(np.median(clearance))
+    if status_production is not None:
+        prod = np.asarray(status_production).astype(str)
+        out["statuses_production_dt"] = {s: int(c) for s, c in zip(*np.unique(prod, return_counts=True))}
+        out["status_changed_at_fine_step"] = int(np.sum(prod != status))
     return out
 
 
@@ -121,6 +130,7 @@ def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", 
 def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, force: bool) -> dict:
     import dataclasses
 
+    from ..sim.assess import FINE_DT, fine_step_setup
     from ..sim.closed_loop import simulate
     from ..sim.scenario_draws import held_out
     from ..sim.gains import GAIN_NAMES
@@ -141,13 +151,17 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     who = ("tuned", "hand_set", "paper_sapso")
     G = np.array([gains, HAND_SET, PAPER_SAPSO], dtype=np.float64)
     res = simulate(scenarios, G, setup=spec.setup(), record=[0] if record else ())
+    fine = simulate(scenarios, G, setup=fine_step_setup(spec.setup()))  # the 1 ms status is the one counted
     status = np.array([[STATUS[int(s)] for s in row] for row in np.atleast_2d(res.status)])
+    status_fine = np.array([[STATUS[int(s)] for s in row] for row in np.atleast_2d(fine.status)])
     seeds = np.array([s.seed for s in scenarios], dtype=np.int64)
     cols = {"scenario_seed": np.repeat(seeds, len(who)), "gains": np.tile(np.array(who, dtype=object), m)}
     for name, unit in (("J", ""), ("min_clearance", "_m"), ("settling_time", "_s"), ("max_swing", "_rad"),
-                       ("final_error", "_m"), ("t_end", "_s")):
+                       ("final_error", "_m"), ("t_end", "_s"), ("horizon", "_s")):
         cols[name + unit] = np.asarray(getattr(res, name), dtype=np.float64).reshape(-1)
     cols["status"] = status.reshape(-1).astype(object)
+    cols["J_fine_step"] = np.asarray(fine.J, dtype=np.float64).reshape(-1)
+    cols["status_fine_step"] = status_fine.reshape(-1).astype(object)
     table = jf.table(cols, {"job": str(job.name), "distribution": distribution}, units=True)
     jf.write_table(job / EVALUATION, table)
     digest = hashlib.sha256((job / EVALUATION).read_bytes()).hexdigest()
@@ -156,10 +170,11 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
            "scenario": dataclasses.asdict(spec.scenario_config), "distribution": distribution, "held_out": m,
            "held_out_seeds": [int(seeds[0]), int(seeds[-1])],
            "train_J": summary.objective if summary.objective is not None else summary.J,
-           "config_hash": summary.config_hash, "tuned_gains": summary.gains,
+           "config_hash": summary.config_hash, "tuned_gains": summary.gains, "fine_step_s": FINE_DT,
+           "horizon_s": [float(h) for h in np.atleast_2d(res.horizon)[:, 0]],
            "evaluation_sha256": digest}
     for i, w in enumerate(who):
-        out[w] = statistics(res.J[:, i], status[:, i], res.min_clearance[:, i])
+        out[w] = statistics(res.J[:, i], status_fine[:, i], res.min_clearance[:, i], status[:, i])
     if record:
         from .heldout_recording import write_heldout_recording
 
