@@ -28,17 +28,19 @@ def test_numerical_error_column_equals_a_direct_reflight(job):
     fine = dataclasses.replace(setup, sim=dataclasses.replace(setup.sim, dt=1e-3, early_stop=False))
     ref = simulate(spec.scenario(), gains, setup=fine)
     assert s.J_fine_step == ref.J[0] and s.fine_step_s == 1e-3
+    assert s.status_fine_step == ref.status_names[0] and s.horizon_s == ref.horizon[0]
     assert s.J_fine_step_rel_error == pytest.approx(abs(s.J - ref.J[0]) / ref.J[0], rel=1e-12)
     prod = simulate(spec.scenario(), gains, setup=setup)
     assert s.J == prod.J[0] == s.objective
-    assert s.J_time == pytest.approx(prod.J[0] - setup.cost.weight * prod.barrier[0], rel=1e-12)
+    assert s.J_time == pytest.approx(prod.J[0] - setup.cost.weight * prod.barrier[0] - prod.swing_cost[0], rel=1e-12)
+    assert s.swing_cost == prod.swing_cost[0] and setup.cost.kind == "delivery"
     assert s.barrier_s == prod.barrier[0]
 
 
 def test_speed_floor_share(job):
     s, spec = job
     D = float(np.linalg.norm(np.asarray(s.target) - np.asarray(s.start)))
-    floor = speed_floor_J(D, spec.planner.v_max, spec.planner.a_max, spec.sim.horizon)
+    floor = speed_floor_J(D, spec.planner.v_max, spec.planner.a_max, s.horizon_s)
     assert s.J_floor == pytest.approx(floor) and s.floor_share == pytest.approx(floor / s.J_time)
     assert 0 < s.floor_share <= 1  # no flight beats the ideal straight flight at the leader's limits
 

@@ -34,7 +34,7 @@ QUICK = ["experiment=quick", "job.progress=false"]
     ("job.max_flight_steps=0", ["job.max_flight_steps", ">= 1 or null"]),
 ])
 def test_meaningless_input_is_refused_naming_key_value_and_range(override, expected):
-    limits = ["planner.v_max=2.0", "planner.a_max=2.0", "sim.horizon=60"]  # the numbers below are for these
+    limits = ["planner.v_max=2.0", "planner.a_max=2.0", "sim.horizon_mode=fixed", "sim.horizon=60"]  # the numbers below
     with pytest.raises(C.ConfigError) as e:
         C.build(C.compose([*QUICK, *limits, override]))
     for text in expected:
@@ -47,6 +47,29 @@ def test_the_flight_step_limit_is_an_explicit_override():
     C.build(C.compose([*QUICK, "budget.particles=50", "budget.iterations=100"]))  # a paper-sized job is far below it
     C.build(C.compose(["experiment=paper"]))
     C.build(C.compose(["planner=printed", "sim.horizon=1"]))  # no speed or acceleration limit: any horizon
+
+
+@pytest.mark.parametrize("override, expected", [
+    ("sim.horizon_mode=auto", ["sim.horizon_mode", "('fixed', 'scenario')", "'auto'"]),
+    ("sim.horizon_factor=0.5", ["sim.horizon_factor", "[1, 100]", "0.5"]),
+    ("sim.horizon_settle=-2", ["sim.horizon_settle", "[0, 1e4]", "-2"]),
+])
+def test_horizon_settings_are_refused_naming_the_key(override, expected):
+    with pytest.raises(C.ConfigError) as e:
+        C.build(C.compose([*QUICK, override]))
+    for text in expected:
+        assert text in str(e.value), str(e.value)
+
+
+def test_the_horizon_check_follows_the_mode():
+    far = ["planner.v_max=2.0", "planner.a_max=2.0", "layout.target=[5000,5000,-5]", "job.max_flight_steps=null"]
+    with pytest.raises(C.ConfigError, match="sim.horizon = 60 s is shorter"):
+        C.build(C.compose([*QUICK, *far, "sim.horizon_mode=fixed"]))
+    spec = C.build(C.compose([*QUICK, *far]))  # scenario: the horizon grows with the distance
+    T = spec.sim.horizon_for(5000 * 2**0.5, 2.0, 2.0)
+    assert T == pytest.approx(2.0 * C.min_flight_time(5000 * 2**0.5, 2.0, 2.0) + 10.0, abs=0.1)
+    with pytest.raises(C.ConfigError, match="sim.horizon_settle"):  # no limits and no settle time: no horizon
+        C.build(C.compose([*QUICK, "planner=printed", "sim.horizon_settle=0"]))
 
 
 def test_min_flight_time():

@@ -41,6 +41,10 @@ def test_statistics_on_synthetic_data():
     assert s["collision_ci95"] == list(ev.wilson(3, 10)) and s["success_ci95"] == list(ev.wilson(6, 10))
     assert s["statuses"] == {"collision": 3, "reached": 6, "timeout": 1}
     assert s["min_clearance_m_median"] == pytest.approx(0.95)
+    prod = ["reached"] * 5 + ["timeout"] + ["collision"] * 3 + ["timeout"]  # one flight reached only at 1 ms
+    s = ev.statistics(J, status, status_production=prod)
+    assert s["success_rate"] == 0.6 and s["status_changed_at_fine_step"] == 1
+    assert s["statuses_production_dt"] == {"collision": 3, "reached": 5, "timeout": 2}
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +77,26 @@ def test_evaluation_table_equals_a_direct_reflight(robust_job):
     np.testing.assert_array_equal(tuned["min_clearance_m"], direct.min_clearance[:, 0])
     assert list(tuned["status"]) == [s for s in np.array(direct.status_names).reshape(4, 1)[:, 0]]
     assert set(table.gains) == {"tuned", "hand_set", "paper_sapso"} and len(table) == 12
+    np.testing.assert_array_equal(tuned["horizon_s"], direct.horizon[:, 0])
+    # every held-out flight again at dt = 1 ms: its J and status per row, and the rates count the 1 ms status
+    from pso_payload.sim.assess import fine_step_setup
+
+    fine = simulate(scenarios, gains, setup=fine_step_setup(spec.setup()))
+    np.testing.assert_array_equal(tuned["J_fine_step"], fine.J[:, 0])
+    assert list(tuned["status_fine_step"]) == list(np.array(fine.status_names).reshape(4, 1)[:, 0])
     saved = json.loads((robust_job / ev.EVALUATION_SUMMARY).read_text())
     assert saved["tuned"]["J_median"] == pytest.approx(float(np.median(direct.J[:, 0])))
+    fine_names = list(tuned["status_fine_step"])
+    assert saved["tuned"]["statuses"] == {k: fine_names.count(k) for k in set(fine_names)}
+    assert saved["tuned"]["success_rate"] == fine_names.count("reached") / 4 == saved["tuned"]["delivery_rate"]
+    assert saved["tuned"]["status_changed_at_fine_step"] == int(np.sum(tuned["status"] != tuned["status_fine_step"]))
+    assert saved["horizon_s"] == list(direct.horizon[:, 0]) and saved["fine_step_s"] == 1e-3
+    # the job's own summary: the 1 ms status and the horizon of every training scenario (K = 2)
+    train = spec.training_scenarios()
+    tr_fine = simulate(train, gains, setup=fine_step_setup(spec.setup()))
+    assert summary.train_status_fine_step == list(np.array(tr_fine.status_names))
+    assert summary.status_fine_step == summary.train_status_fine_step[0]
+    assert summary.train_horizon_s == list(tr_fine.horizon[:, 0]) and summary.horizon_s == summary.train_horizon_s[0]
     import hashlib
 
     assert saved["evaluation_sha256"] == hashlib.sha256((robust_job / ev.EVALUATION).read_bytes()).hexdigest()

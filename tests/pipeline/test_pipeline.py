@@ -86,7 +86,7 @@ def test_parquet_read_back(sweep):
     np.testing.assert_allclose(best, [s.gains[k] for k in GAIN_NAMES], rtol=0, atol=0)
     obs = pd.read_parquet(job / OBSTACLES)
     assert obs["moving"].any() and (~obs["moving"]).any() and set(obs["kind"]) <= {"box", "cylinder"}
-    assert (obs["horizon_s"] == 60.0).all()
+    assert (obs["horizon_s"] == s.horizon_s).all() and 60.0 < s.horizon_s < 65.0  # paper's scenario horizon
     traj = pd.read_parquet(job / TRAJECTORY)
     units = jf.read_units(job / TRAJECTORY)
     for col in ("t_s", "payload_x_m", "quad_vx_m_s", "thrust_N", "torque_x_Nm", "swing_rad", "clearance_m"):
