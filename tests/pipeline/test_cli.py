@@ -51,7 +51,7 @@ def test_help_says_what_it_does_with_keys_units_and_examples(tmp_path):
     out = p.stdout
     assert "Tunes the six virtual-leader gains" in out and "J = int t |e| dt" in out
     variants = ", ".join(sorted(p.stem for p in (C.CONF_DIR / "variant").glob("*.yaml")))
-    for group in (f"variant: {variants}", "layout: dense, paper, sparse, static", "cost: safe, time",
+    for group in (f"variant: {variants}", "layout: dense, paper, sparse, static", "cost: delivery, safe, time",
                   "scenario: robust, single", "hydra/launcher"):
         assert group in out
     for unit in ("sim.dt                      integration step [s]", "vehicle.m_q                 quadrotor mass [kg]",

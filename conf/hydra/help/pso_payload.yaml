@@ -9,7 +9,8 @@ header: |
   potential field (IAPF) with PSO (classic, TVIW, SAPSO) or a baseline (DE, CMA-ES, random, LHS,
   NGOpt): a quadrotor carries a payload on an n-link cable through static and moving obstacles, and
   every evaluation is a closed-loop flight scored by J = int t |e| dt (payload error e) plus, by
-  default (cost=safe), a barrier on clearance inside 1 m of the 0.5 m margin. One job = one
+  default (cost=delivery), a barrier on clearance inside 1 m of the 0.5 m margin, one on the peak
+  swing, and a penalty for a payload not delivered at the horizon. One job = one
   optimisation + a recorded re-flight of the best gains, written to its own directory
   (summary.json, Parquet tables, recording.rrd). Every job of a sweep is validated before any runs.
   experiment=paper_literal is the paper's setting taken literally (no margin, J alone, 2 m/s).
@@ -42,11 +43,11 @@ template: |
   budget.particles, budget.iterations budget of every optimiser: particles x iterations closed-loop flights (paper: 50 x 100)
   variant.v_max_fraction, variant.boundary   PSO velocity clamp [fraction of each gain range], clip | reflect | random
   sim.dt                      integration step [s], in (0, 0.02]
-  sim.horizon                 flight horizon [s]
+  sim.horizon_mode            scenario (default: sim.horizon_factor x straight-line time + sim.horizon_settle [s]) | fixed (sim.horizon [s])
   sim.settle_radius           payload settled within this distance of the target [m]
   sim.collision_margin        a clearance below this counts as a collision [m] (default 0.5)
   sim.swing_limit             a swing beyond this fails the flight [rad] (default 0.7)
-  cost.kind                   safe (J + cost.weight [m s] x int barrier dt, cost.band [m]) | time (J alone)
+  cost.kind                   delivery (default) | safe (J + cost.weight [m s] x int barrier dt, cost.band [m]) | time (J alone)
   scenario.train              K training scenarios per evaluation (scenario=robust: 8 family draws, CVaR)
   sim.disturbance             none | constant | gusts; sim.force_dis [N], sim.torque_dis [N m], sim.gust_std [N]
   layout.seed                 obstacle draw (null = the named layout's); layout.n_static, layout.n_moving [count]
