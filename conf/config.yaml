@@ -11,7 +11,7 @@ defaults:
   - budget: default
   - optim: default
   - sim: default
-  - cost: safe
+  - cost: delivery
   - scenario: single
   - _self_
   - experiment: null  # after _self_: an experiment may override anything, hydra.* included

@@ -51,7 +51,7 @@ def test_help_says_what_it_does_with_keys_units_and_examples(tmp_path):
     out = p.stdout
     assert "Tunes the six virtual-leader gains" in out and "J = int t |e| dt" in out
     variants = ", ".join(sorted(p.stem for p in (C.CONF_DIR / "variant").glob("*.yaml")))
-    for group in (f"variant: {variants}", "layout: dense, paper, sparse, static", "cost: safe, time",
+    for group in (f"variant: {variants}", "layout: dense, paper, sparse, static", "cost: delivery, safe, time",
                   "scenario: robust, single", "hydra/launcher"):
         assert group in out
     for unit in ("sim.dt                      integration step [s]", "vehicle.m_q                 quadrotor mass [kg]",
@@ -166,7 +166,7 @@ def test_render_of_a_sweep_with_every_kind_of_job(tmp_path, fake_job):
     assert re.search(r"a\s+classic\s+0\s+paper\s+timeout\s+123\.457\s+16\.2 m\s+-\s+2\.0 s", text)
     assert re.search(r"b\s+de\s+1\s+dense\s+failed\s+-\s+-\s+-\s+0\.0 s", text)
     assert "b: RuntimeError: could not place obstacle 22" in text and "c: no summary.json" in text
-    assert "timeout = no failure, but the horizon" in text
+    assert "timeout = the horizon ended the flight before the payload settled" in text
     assert f"python -m pso_payload.runs {tmp_path}" in text and "--out reports/NAME" in text
     assert "pso_payload.view" not in text  # nothing was recorded
     assert not re.search(r"\bok\b", text)
