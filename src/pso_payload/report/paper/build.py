@@ -53,6 +53,9 @@ from ... import __version__
 from ...pipeline.provenance import source_commit
 from ..core import best_known as ref
 from ..core import cli
+from ..core import delivery as dl
+from ..core.bounds import NEAR, bounds_sentence, bounds_table
+from ..core.lines import MAX_LINE, wrap_markdown
 from ..core.jobs import rel_path
 from ..core.output import atomic_dir
 from ..core.settings import settings, settings_across_cells
@@ -63,14 +66,15 @@ from .collect import Inputs, Job, discover, jobs_frame, load, not_used_frame, re
 from .fig3 import fig3
 from .fig4 import fig4
 from .fig_errors import fig_errors
+from .findings import findings, findings_table
 from .numbers import STATUS_LEGEND, gains_table, layouts_table, results_table, stats_table, wall_times
-from .show import show_gains, show_layouts, show_results, show_stats, show_wall_times
+from .show import show_bounds, show_gains, show_layouts, show_results, show_stats, show_wall_times
 from .summary import SUMMARY_FILE, narrative_gains, narrative_stats, summary_against_paper, summary_md
 from .text import narrative_layout
 
 PROVENANCE = "PROVENANCE.md"
 LITERAL_TESTS = "tests/sim/test_regression.py, tests/pipeline/test_paper_literal.py"
-JOB_COLUMNS = ["layout", "variant", "seed", "status", "J", "J_rel_error", "floor_share", "settling_time_s",
+JOB_COLUMNS = ["layout", "variant", "seed", "status", "status_fine_step", "J", "J_rel_error", "floor_share", "settling_time_s",
                "min_clearance_m", "collision_margin_m", "max_swing_rad", "final_error_m", "pruned_evaluations", *GAINS,
                "path"]
 
@@ -142,7 +146,7 @@ def header(inp: Inputs, df: pd.DataFrame) -> dict:
             + ([", ".join(base) + " (baselines, **not in the paper**; dashed lines in the figures)"] if base else [])}
 
 
-def tables_of(df, res, lays, gains, stats) -> list[tuple]:
+def tables_of(df, res, lays, gains, stats, bounds) -> list[tuple]:
     """(stem, numbers, shown, caption) of the result tables."""
     n_per = "; ".join(f"{r.layout}: {seeds(r)} seeds per variant" for r in lays.itertuples())
     tol = f"{100 * ref.TOLERANCE:g}"
@@ -156,6 +160,10 @@ def tables_of(df, res, lays, gains, stats) -> list[tuple]:
              "limits) as a share of the eq (24) part of J."),
             ("gains", gains, show_gains(gains), "Optimised gains per variant (mean ± std over seeds) and the "
              "paper's §IV values."),
+            ("bounds", bounds, show_bounds(bounds), "Final gains on a bound of the searched box, per layout and gain: "
+             f"the share within {100 * NEAR:g} % of the box width from the lower / from the upper bound, measured "
+             "in the search coordinates (log10 of the gain for the log space; jobs without the fields searched "
+             "linear on [0.001, 1])."),
             ("stats", stats, show_stats(stats) if len(stats) else stats,
              f"Paired comparisons over seeds ({n_per}). Wilcoxon signed-rank on the non-zero differences (test: exact, "
              "or with tied |d| scipy's exact permutation test (n <= 13) or normal approximation; zeros dropped and "
@@ -181,6 +189,7 @@ def layout_section(out: Path, inp: Inputs, lay: str, df, res, lays, stats, best,
     return {"layout": lay, "names": names, "f3": f3, "f4": f4,
             "narrative": narrative_layout(lay, sub, res[res.layout == lay], stats, f3, f4, s5, s6, best[lay],
                                           lays.set_index("layout").loc[lay], file),
+            "alts": [f"Fig. {k}, layout {lay}" for k in (3, 4, 5, 6)],
             "reps": ", ".join(f"{LABEL.get(v, v)} seed {j.summary['seed']} (J = {j.summary['J']:.1f}, median of "
                               f"{len(groups[v])})" for v, j in reps.items()),
             "same": same_obstacles([j for js in groups.values() for j in js])}
@@ -190,20 +199,25 @@ def write(inp: Inputs, out: Path, reference: dict | None = None, file: str | Non
     df = jobs_frame(inp) if inp.jobs else pd.DataFrame(columns=["layout", "variant", "seed", "J", "objective"])
     command = (f"python -m pso_payload.report {' '.join(rel_path(r) for r in inp.roots)}"
                + (f" --best-known {file}" if file else ""))
-    tables, sections, summary = [], [], []
+    tables, sections, summary, found, found_table, honest, bounds_line = [], [], [], [], "", {}, ""
     if len(df):
         ours = {lay: settings(j.dir, j.summary) for lay in layouts_of(df)
                 for j in [next(j for j in inp.jobs if j.key[0] == lay)]}
         best = ref.best_known(df, reference, file, ours)
         res = results_table(df, inp.not_used, {lay: b.J_star for lay, b in best.items()})
         lays, gains, stats = layouts_table(df, best), gains_table(df), stats_table(df)
-        tables = tables_of(df, res, lays, gains, stats)
         layouts = layouts_of(df)
+        bounds = bounds_table(df, layouts)
+        tables = tables_of(df, res, lays, gains, stats, bounds)
         sections = [layout_section(out, inp, lay, df, res, lays, stats, best, file) for lay in layouts]
         f3s = {s["layout"]: s["f3"] for s in sections}
+        honest = dl.honesty(df)
+        found, found_table = findings(res, layouts, stats, f3s, honest, bounds), markdown(findings_table(res))
+        bounds_line = bounds_sentence(bounds)
         summary = [*summary_against_paper(layouts, res, lays, stats, f3s), *narrative_gains(gains),
                    *narrative_stats(stats)]
-        (out / SUMMARY_FILE).write_text(summary_md(layouts, res, lays, stats, f3s, command))
+        (out / SUMMARY_FILE).write_text(wrap_markdown(summary_md(layouts, res, lays, stats, f3s, command, df, found,
+                                                                 found_table)))
     jobs_num = df[[c for c in JOB_COLUMNS if c in df]] if len(df) else df
     jobs_shown = jobs_num.copy()
     for c in jobs_shown.columns:
@@ -216,13 +230,16 @@ def write(inp: Inputs, out: Path, reference: dict | None = None, file: str | Non
     written = []
     for stem, num, shown, cap in tables:
         body = write_table(out, stem, num, shown, cap)
-        written.append({"stem": stem, "caption": cap, "body": body if len(shown) else "(none)\n"})
+        wide = max((len(x) for x in body.splitlines()), default=0) > MAX_LINE
+        written.append({"stem": stem, "caption": cap, "wide": wide and len(shown) > 0,
+                        "body": body if len(shown) else "(none)\n"})
     kinds = pd.Series([r["kind"] for r in inp.not_used]).value_counts().to_dict()
-    (out / "README.md").write_text(render(
+    (out / "README.md").write_text(wrap_markdown(render(
         __file__, "README.md.j2", command=command, provenance=PROVENANCE, file=file, n_jobs=len(df),
         h=header(inp, df) if len(df) else None, reference_file=ref.REFERENCE_FILE, tolerance=f"{100 * ref.TOLERANCE:g}",
         kinds=", ".join(f"{n} {k}" for k, n in kinds.items()), sections=sections, summary=summary,
-        summary_file=SUMMARY_FILE, tables=written))
+        summary_file=SUMMARY_FILE, tables=written, findings=found, findings_table=found_table, honest=honest,
+        bounds_line=bounds_line, bounds_body=next((t["body"] for t in written if t["stem"] == "bounds"), ""))))
     write_provenance(out, df)
     return {"jobs": len(df), "not_used": len(inp.not_used), "figures": [n for s in sections for n in s["names"]],
             "tables": [t["stem"] for t in written]}

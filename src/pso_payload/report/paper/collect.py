@@ -26,7 +26,8 @@ SUMMARY_COLUMNS = ("layout", "variant", "seed", "status", "J", "objective", "J_r
                    "barrier_s", "J_floor", "floor_share", "settling_time_s", "min_clearance_m", "collision_margin_m",
                    "max_swing_rad", "final_error_m", "path_length_m", "wall_time_s", "evaluations",
                    "pruned_evaluations", "flight_steps", "pruned_flight_steps", "particles", "iterations", "horizon_s",
-                   "dt_s", "package_version", "git_commit", "config_hash")
+                   "dt_s", "package_version", "git_commit", "config_hash", "cost", "status_fine_step", "search_space",
+                   "gain_lower", "gain_upper")
 # column -> summary key, where they differ
 FROM_SUMMARY = {"J_ref": "J_fine_step", "J_rel_error": "J_fine_step_rel_error"}
 
@@ -106,7 +107,9 @@ def jobs_frame(inp: Inputs) -> pd.DataFrame:
 
     ``objective`` is the J the optimiser minimised (core.jobs.summary_dict); ``J_ref``, ``J_rel_error``: J at the
     fine step and its relative error (summary ``J_fine_step``, ``J_fine_step_rel_error``);
-    the numerical-error, floor and pruning columns are NaN for jobs that did not record them.
+    the numerical-error, floor and pruning columns are NaN for jobs that did not record them; ``status_fine_step``
+    (the status at 1 ms), ``search_space``, ``gain_lower`` and ``gain_upper`` (the searched box) are None for jobs
+    written before those fields (core/delivery.py and core/bounds.py read them with their fallbacks).
     """
     rows = []
     for j in inp.jobs:

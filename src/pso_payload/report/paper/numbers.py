@@ -9,6 +9,7 @@ import pandas as pd
 from ...pipeline.evaluate import wilson
 from ...pipeline.console import STATUS_MEANING
 from ..core import best_known as ref
+from ..core import delivery as dl
 from ..core import stats as rs
 from ..core.style import GAINS, layouts_of, variants_of
 
@@ -35,7 +36,9 @@ def _share(num, den) -> float:
 def results_table(df: pd.DataFrame, not_used: list[dict], j_star: dict[str, float] | None = None,
                   tolerance: float = ref.TOLERANCE) -> pd.DataFrame:
     """Per layout x variant: J, optimality gap and success rate against ``j_star`` (default: the best run of the
-    layout), J's numerical error, the speed floor's share, pruning, clearance against the margin, statuses."""
+    layout), the delivery rate, J's numerical error, the speed floor's share, pruning, clearance against the margin,
+    statuses. Success, gap and delivery count each final flight with its 1 ms status (core/delivery.py); the status
+    columns are the statuses at the job's own step, ``changed_at_fine_step`` how many differ at 1 ms."""
     failed = pd.DataFrame([r for r in not_used if r["kind"] in ("failed", "missing", "incomplete outputs", "corrupt")],
                           columns=["layout", "variant", "kind"])
     j_star = j_star or {lay: float(g["objective"].min()) for lay, g in df.groupby("layout")}
@@ -46,10 +49,13 @@ def results_table(df: pd.DataFrame, not_used: list[dict], j_star: dict[str, floa
         for var in variants_of(on):
             g = df[(df.layout == lay) & (df.variant == var)]
             st = g["status"].value_counts()
+            counted = dl.counted_status(g).value_counts()  # the 1 ms status where recorded
             J = g["J"].to_numpy()
-            gap = ref.gap(g["objective"], j_star[lay])
-            ok = int(ref.success(g["objective"], j_star[lay], tolerance).sum())
+            gap = ref.gap(dl.counted_objective(g), j_star[lay])
+            ok = int(dl.succeeded(g, j_star[lay], tolerance).sum())
             lo, hi = wilson(ok, len(g))
+            k_del = int(dl.delivered(g).sum())
+            dlo, dhi = wilson(k_del, len(g))
             margin = g["collision_margin_m"]
             below = (g["min_clearance_m"] < margin) if margin.notna().any() else pd.Series(False, index=g.index)
             rows.append({
@@ -57,7 +63,9 @@ def results_table(df: pd.DataFrame, not_used: list[dict], j_star: dict[str, floa
                 "J_median": np.median(J), "J_q25": np.percentile(J, 25), "J_q75": np.percentile(J, 75),
                 "J_star": j_star[lay], "gap_median": float(np.median(gap)), "gap_q25": float(np.percentile(gap, 25)),
                 "gap_q75": float(np.percentile(gap, 75)), "successes": ok, "success_rate": ok / len(g),
-                "success_low": lo, "success_high": hi,
+                "success_low": lo, "success_high": hi, "delivered": k_del, "delivered_rate": k_del / len(g),
+                "delivered_low": dlo, "delivered_high": dhi,
+                "changed_at_fine_step": int(dl.changed_at_fine_step(g).sum()),
                 "J_rel_error_median": _nanmedian(g["J_rel_error"]), "J_rel_error_max": _nanmax(g["J_rel_error"]),
                 "floor_share_median": _nanmedian(g["floor_share"]),
                 "floor_share_layout_best": float(optimum["floor_share"]),
@@ -76,6 +84,7 @@ def results_table(df: pd.DataFrame, not_used: list[dict], j_star: dict[str, floa
                 "flight_steps": int(np.nansum(g["flight_steps"])),
                 "pruned_steps_share": _share(g["pruned_flight_steps"], g["flight_steps"]),
                 **{name: int(st.get(name, 0)) for name in FLIGHT_STATUSES},
+                **{f"counted_{name}": int(counted.get(name, 0)) for name in FLIGHT_STATUSES},
                 "failed_or_missing_jobs": int(((failed.layout == lay) & (failed.variant == var)).sum()),
             })
     return pd.DataFrame(rows)

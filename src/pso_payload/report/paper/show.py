@@ -18,6 +18,9 @@ def show_results(t: pd.DataFrame) -> pd.DataFrame:
                                                                                        t.gap_q75)],
         "success (within 0.1 % of J*) [95 % CI]": [rate(k, n, lo, hi) for k, n, lo, hi in
                                                    zip(t.successes, t.n, t.success_low, t.success_high)],
+        "delivered [95 % CI]": [rate(k, n, lo, hi) for k, n, lo, hi in
+                                zip(t.delivered, t.n, t.delivered_low, t.delivered_high)],
+        "status changed at 1 ms": t.changed_at_fine_step,
         "J rel. error (median / max)": [f"{pct(a)} / {pct(b)}" for a, b in zip(t.J_rel_error_median,
                                                                               t.J_rel_error_max)],
         "speed floor share (median; the layout's best run)": [f"{pct(a)}; {pct(b)}" for a, b in
@@ -51,6 +54,19 @@ def show_layouts(t: pd.DataFrame) -> pd.DataFrame:
         "floor share of the best run's J_time": [pct(x) for x in t.best_run_floor_share],
         "floor share (median of all runs)": [pct(x) for x in t.floor_share_median],
     })
+
+
+def show_bounds(t: pd.DataFrame) -> pd.DataFrame:
+    """One row per layout: the searched box, then per gain the share of final gains on its lower / upper bound."""
+    if t.empty:
+        return t
+    box = lambda a, b: f"[{fmt(a, '.4g') if isinstance(a, float) else a}, {fmt(b, '.4g') if isinstance(b, float) else b}]"  # noqa: E731
+    rows = []
+    for lay, g in t.groupby("layout", sort=False):
+        boxes = sorted({f"{s} {box(a, b)}" for s, a, b in zip(g.space, g.lower, g.upper)})
+        rows.append({"layout": lay, "n": int(g.n.max()), "searched box": "; ".join(boxes),
+                     **{r.gain: f"{pct(r.share_at_lower)} / {pct(r.share_at_upper)}" for r in g.itertuples()}})
+    return pd.DataFrame(rows)
 
 
 def show_wall_times(t: pd.DataFrame) -> pd.DataFrame:

@@ -11,7 +11,7 @@ from ..core import stats as rs
 from ..core.style import GAINS, LABEL, ORDER
 from ..core.tables import pct, rate, sig
 from .numbers import PAPER_GAINS
-from .text import PSO, fig3_claims, names, plural
+from .text import PSO, fig3_claims, names, paired_rule, plural, top_success
 
 SUMMARY_FILE = "SUMMARY.md"
 
@@ -78,35 +78,43 @@ def narrative_stats(stats: pd.DataFrame) -> list[str]:
 def _layout_facts(lay: str, res: pd.DataFrame, lays: pd.DataFrame, stats: pd.DataFrame, f3: dict) -> dict:
     r = res[res.layout == lay].set_index("variant")
     row = lays.set_index("layout").loc[lay]
-    best = max(r.index, key=lambda v: (r.loc[v, "success_rate"], -r.loc[v, "gap_median"]))
     fin = f3["final_median"]
     pso = [v for v in PSO if v in fin]
-    err = {v: r.loc[v, "J_rel_error_median"] for v in r.index}
     apart = separated(stats, lay)
-    return {"r": r, "row": row, "best": best, "apart": apart,
-            "claims": fig3_claims(fin, pso, err) if "classic" in pso and len(pso) > 1 else ""}
+    return {"r": r, "row": row, "top": top_success(r), "apart": apart,
+            "claims": fig3_claims(fin, pso, paired_rule(stats, lay)) if "classic" in pso and len(pso) > 1 else ""}
 
 
-def _headline(lay: str, f: dict) -> str:
-    r, row, best = f["r"], f["row"], f["best"]
+def _top(f: dict) -> str:
+    """The highest success rate against J*: one variant, the variants that tie for it, or none."""
+    r, top = f["r"], f["top"]
+    if not top:
+        return "none (no run within 0.1 % of J*)"
+    k = rate(*r.loc[top[0], ["successes", "n", "success_low", "success_high"]])
+    return f"{names(top)} {k}" if len(top) == 1 else f"tied at {k}: {names(top)}"
+
+
+def _headline(lay: str, f: dict, df_lay: pd.DataFrame) -> str:
+    """One layout in SUMMARY.md; its clearance and numerical error are pooled medians over all its final flights."""
+    r, row = f["r"], f["row"]
     seeds = f"{row['seeds_min']}" if row["seeds_min"] == row["seeds_max"] else f"{row['seeds_min']}-{row['seeds_max']}"
     src = ("reference" if row["J_star_source"] == "reference" else
            "best run, beat the reference" if row["run_beat_reference"] else "best run, no reference")
-    top = (f"{LABEL.get(best, best)} " + rate(*r.loc[best, ["successes", "n", "success_low", "success_high"]])
-           if r.loc[best, "successes"] else "none (no run within 0.1 % of J*)")
     apart = "; ".join(_order(x) for x in f["apart"].itertuples()) or "none"
     m = r["collision_margin_m"].median()
     below = int(r["below_margin"].sum())
-    reached, n_final = int(r["reached"].sum()), int(r["n"].sum())
-    arrive = (f"final flights that settle at the target: {reached} of {n_final}"
-              + (" (**none**: every J here is that of a flight still under way at the horizon)" if not reached else ""))
+    reached, n_final = int(r["delivered"].sum()), int(r["n"].sum())
+    arrive = (f"delivered (1 ms status reached): {reached} of {n_final}"
+              + (" (**none**: every J here is that of a flight not delivered at the horizon)" if not reached else ""))
+    err = df_lay["J_rel_error"].median() if "J_rel_error" in df_lay else math.nan
+    clear = df_lay["min_clearance_m"]
     return (f"* **`{lay}`** ({seeds} seed{'' if seeds == '1' else 's'} x {plural(len(r), 'variant')}): {arrive}; "
-            f"J* = {row['J_star']:.1f} m s^2 ({src}); highest "
-            f"success rate (within 0.1 % of J*): {top}; median gap: "
-            + ", ".join(f"{LABEL.get(v, v)} {pct(r.loc[v, 'gap_median'], 2)}" for v in r.index)
-            + f"; significant and outside J's numerical error (median {pct(r['J_rel_error_median'].median(), 2)}): "
-            f"{apart}; speed floor {pct(row['best_run_floor_share'], 2)} of the best run's eq (24) J; final-flight "
-            f"clearance median {sig(r['min_clearance_m_median'].median())} m, min {sig(r['min_clearance_m_min'].min())} m"
+            f"J* = {row['J_star']:.1f} m s^2 ({src}); highest success rate (within 0.1 % of J*): {_top(f)}; "
+            "median gap: " + ", ".join(f"{LABEL.get(v, v)} {pct(r.loc[v, 'gap_median'], 2)}" for v in r.index)
+            + f"; significant and outside J's numerical error (pooled median over the {len(df_lay)} flights "
+            f"{pct(err, 2)}): {apart}; speed floor {pct(row['best_run_floor_share'], 2)} of the best run's eq (24) J; "
+            f"final-flight clearance (pooled over the {len(clear)} flights) median {sig(clear.median())} m, "
+            f"min {sig(clear.min())} m"
             + (f" (margin {sig(m)} m, " + ("kept by every final flight)" if below == 0 else f"{below} below it)")
                if math.isfinite(m) else "") + ".")
 
@@ -122,17 +130,18 @@ def summary_against_paper(layouts: list[str], res: pd.DataFrame, lays: pd.DataFr
                 "no two variants are told apart (every difference is not significant, within numerical error or "
                 "untestable at this n)")
         lines.append(f"* **`{lay}`.** " + (f"Fig. 3 claims: {f['claims']}. " if f["claims"] else "")
-                     + f"Paired tests on J: {told}. Best success rate: "
-                     + (f"{LABEL.get(f['best'], f['best'])} ({pct(f['r'].loc[f['best'], 'success_rate'], 2)})."
-                        if f["r"].loc[f["best"], "successes"] else "none of the runs reached J* within 0.1 %."))
+                     + f"Paired tests on J: {told}. Highest success rate: {_top(f)}.")
     return lines
 
 
 def summary_md(layouts: list[str], res: pd.DataFrame, lays: pd.DataFrame, stats: pd.DataFrame, f3s: dict,
-               command: str) -> str:
-    """SUMMARY.md: the headline numbers per layout (at most ~15 lines), generated from the same numbers."""
-    lines = [f"<!-- generated by `{command}` from the jobs' files; do not edit by hand -->", ""]
-    lines += [_headline(lay, _layout_facts(lay, res, lays, stats, f3s[lay])) for lay in layouts]
+               command: str, df: pd.DataFrame, found: list[str], found_table: str) -> str:
+    """SUMMARY.md: the Findings and their table (findings.py), then the headline numbers per layout, generated from
+    the same numbers (medians pooled over a layout's final flights)."""
+    lines = [f"<!-- generated by `{command}` from the jobs' files; do not edit by hand -->", "", "**Findings**", ""]
+    lines += [f"* {x}" for x in found] + ["", found_table.rstrip("\n"), "", "**Per layout**", ""]
+    lines += [_headline(lay, _layout_facts(lay, res, lays, stats, f3s[lay]), df[df.layout == lay])
+              for lay in layouts]
     pooled = separated(stats, "all layouts")
     if len(layouts) > 1:
         lines.append("* **All layouts pooled** (paired on layout and seed): significant and outside numerical error: "

@@ -5,6 +5,8 @@ import math
 
 import pandas as pd
 
+from ..core import best_known as ref
+from ..core import delivery as dl
 from ..core import stats as rs
 from ..core.style import IN_PAPER, LABEL
 from ..core.tables import pct, rate, sig
@@ -54,33 +56,52 @@ def stat_phrase(stats: pd.DataFrame, scope: str, value: str, a: str, b: str) -> 
             + f" (Wilcoxon {r.method}, Holm p = {r.p_holm:.3g}, r = {effect:+.2f}{weak})")
 
 
-def within(fin: dict, err: dict, a: str, b: str) -> bool:
-    """|fin[a] - fin[b]| below J's numerical error: the larger relative error times the larger value."""
-    e = rs.numerical_error(fin[a], fin[b], (err or {}).get(a, math.nan), (err or {}).get(b, math.nan))
-    return bool(math.isfinite(e) and abs(fin[a] - fin[b]) < e)
+def paired_rule(stats: pd.DataFrame, scope: str, value: str = "J"):
+    """The one rule for "within numerical error" (core/stats.compare_variants: |median of the paired differences|
+    below the comparison's numerical error), as ``tie(a, b) -> bool`` for the pairs of ``scope``."""
+    def tie(a: str, b: str) -> bool:
+        r = stat_row(stats, scope, value, a, b)
+        return bool(r is not None and r.within_error)
+    return tie
 
 
-def fig3_ranking(fin: dict, err: dict | None = None) -> str:
-    """Median final J per variant, lowest first, each marked against the lowest (and its numerical error)."""
+def _apart(fin: dict, tie, a: str, b: str) -> bool:
+    """a and b can be ranked on their medians: the medians differ and the paired rule does not call them tied."""
+    return fin[a] != fin[b] and not (tie is not None and tie(a, b))
+
+
+def fig3_ranking(fin: dict, tie=None) -> str:
+    """Median final J per variant, lowest first, each marked against the lowest where the paired rule (``tie``,
+    :func:`paired_rule`) puts the two within numerical error, or where their medians are equal."""
     order = sorted(fin, key=fin.get)
     low = order[0]
     parts = [f"{LABEL.get(low, low)} {fin[low]:.1f}"]
     for v in order[1:]:
         rel = f"+{pct((fin[v] - fin[low]) / abs(fin[low]))}" if fin[low] else ""
-        tie = f", within numerical error of {LABEL.get(low, low)}" if within(fin, err, v, low) else ""
-        parts.append(f"{LABEL.get(v, v)} {fin[v]:.1f} ({rel}{tie})")
+        same = "" if _apart(fin, tie, v, low) else f", within numerical error of {LABEL.get(low, low)}"
+        parts.append(f"{LABEL.get(v, v)} {fin[v]:.1f} ({rel}{same})")
     return ", ".join(parts)
 
 
-def fig3_claims(fin: dict, pso: list[str], err: dict | None = None) -> str:
-    """Each of the paper's two Fig. 3 claims (classic ends highest, SAPSO lowest) checked on its own; a claim
-    whose deciding difference is below J's numerical error (``err``: variant -> relative error) is neither."""
+def fig3_claims(fin: dict, pso: list[str], tie=None) -> str:
+    """Each of the paper's two Fig. 3 claims (classic ends highest, SAPSO lowest) checked on its own, on the median
+    final J; a claim whose deciding pair is within numerical error by the paired rule (``tie``: :func:`paired_rule`,
+    the rule of the stats table) or has equal medians is neither held nor refuted."""
+    claims = judge_claims(fin, pso, tie)
+    out = "; ".join(f"{c} ({'as the paper says' if h else 'unlike the paper'})" if h is not None else
+                    f"{c} (within numerical error of {r}: cannot be told apart)" for c, h, r in claims)
+    verdict = claims_verdict([h for _, h, _ in claims])
+    return f"{out}: {verdict}" if verdict else out
+
+
+def judge_claims(fin: dict, pso: list[str], tie=None) -> list[tuple[str, bool | None, str | None]]:
+    """(the claim as found, held: True / False / None = not judged, the rival it cannot be told from) per claim."""
     top, low = max(pso, key=fin.get), min(pso, key=fin.get)
     by_value = sorted(pso, key=fin.get)
 
     def judge(who: str, extreme: str, runner_up: str | None):
         rival = runner_up if who == extreme else extreme
-        if rival is not None and within(fin, err, who, rival):
+        if rival is not None and not _apart(fin, tie, who, rival):
             return None, LABEL.get(rival, rival)
         return who == extreme, None
 
@@ -93,21 +114,22 @@ def fig3_claims(fin: dict, pso: list[str], err: dict | None = None) -> str:
         held, rival = judge("sapso", low, by_value[1] if len(by_value) > 1 else None)
         text = "SAPSO ends lowest" if low == "sapso" else f"SAPSO does not end lowest ({LABEL.get(low, low)} does)"
         claims.append((text, held, rival))
-    out = "; ".join(f"{c} ({'as the paper says' if h else 'unlike the paper'})" if h is not None else
-                    f"{c} (within numerical error of {r}: cannot be told apart)" for c, h, r in claims)
-    if len(claims) < 2:
-        return out
-    n_held = sum(h is True for _, h, _ in claims)
-    n_tied = sum(h is None for _, h, _ in claims)
+    return claims
+
+
+def claims_verdict(held: list) -> str:
+    """The two Fig. 3 claims in one phrase (``held``: True, False or None = within numerical error, per claim)."""
+    if len(held) < 2:
+        return ""
+    n_held = sum(h is True for h in held)
+    n_tied = sum(h is None for h in held)
     if not n_tied:
-        verdict = {2: "both claims hold", 1: "one of the two claims holds", 0: "neither claim holds"}[n_held] + \
+        return {2: "both claims hold", 1: "one of the two claims holds", 0: "neither claim holds"}[n_held] + \
             " on the medians (whether the seeds separate them: the paired tests)"
-    elif n_tied == 2:
-        verdict = "both claims are within numerical error: neither can be judged"
-    else:
-        verdict = ("one claim holds on the medians" if n_held else "neither claim holds on the medians") + \
-            ", one is within numerical error"
-    return f"{out}: {verdict}"
+    if n_tied == 2:
+        return "both claims are within numerical error: neither can be judged"
+    return ("one claim holds on the medians" if n_held else "neither claim holds on the medians") + \
+        ", one is within numerical error"
 
 
 def _seconds(x: float) -> str:
@@ -146,18 +168,35 @@ def narrative_statuses(df_lay: pd.DataFrame, res: pd.DataFrame) -> str:
 def narrative_reference(bk, file: str | None, res: pd.DataFrame, df_lay: pd.DataFrame) -> list[str]:
     """Where J* comes from, the success rates and the optimality gaps of one layout."""
     r = res.set_index("variant")
-    best = max(r.index, key=lambda v: (r.loc[v, "success_rate"], -r.loc[v, "gap_median"]))
-    gaps = (df_lay["objective"] - bk.J_star) / abs(bk.J_star)
+    gaps = ref.gap(dl.counted_objective(df_lay), bk.J_star)
     lines = [f"* **Best known J.** {bk.sentence(file)}.",
              "* **Success rate** (final J within 0.1 % of J*, 95 % Wilson interval): "
              + "; ".join(f"{LABEL.get(v, v)} " + rate(*r.loc[v, ["successes", "n", "success_low", "success_high"]])
                          for v in r.index)
-             + (f". Highest: {LABEL.get(best, best)}" if r.loc[best, "successes"] else ". No run of any variant reached J*"
-                " within 0.1 %") + ". Median optimality gap (J - J*) / J*: "
+             + (f". {highest(r)}" if r["successes"].max() else ". No run of any variant reached J* within 0.1 %")
+             + ". Median optimality gap (J - J*) / J*: "
              + ", ".join(f"{LABEL.get(v, v)} {pct(r.loc[v, 'gap_median'])}" for v in r.index)
              + f"; {int((gaps > 0.01).sum())} of {len(gaps)} runs end more than 1 % above J* (another basin, or not "
              "converged: the thin lines of Fig. 3a)."]
     return lines
+
+
+def top_success(r: pd.DataFrame) -> list[str]:
+    """The variants with the highest success rate (several when they tie); empty when none succeeded."""
+    if not len(r) or not r["successes"].max():
+        return []
+    best = r["success_rate"].max()
+    return [v for v in r.index if r.loc[v, "success_rate"] == best]
+
+
+def highest(r: pd.DataFrame) -> str:
+    """'Highest: X' for one top variant, 'Tied highest at k/n: X, Y and Z' when several share the top rate."""
+    top = top_success(r)
+    if len(top) == 1:
+        return f"Highest: {LABEL.get(top[0], top[0])}"
+    counts = {(int(r.loc[v, "successes"]), int(r.loc[v, "n"])) for v in top}
+    at = "{}/{}".format(*counts.pop()) if len(counts) == 1 else pct(r.loc[top[0], "success_rate"])
+    return f"Tied highest at {at}: {names(top)} (no one variant is highest)"
 
 
 def narrative_floor(bk_row: pd.Series) -> str:
@@ -217,7 +256,8 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
     fin = f3["final_median"]
     order = sorted(fin, key=fin.get)
     spread = (fin[order[-1]] - fin[order[0]]) / abs(fin[order[0]]) if fin[order[0]] else math.nan
-    lines.append("* **Fig. 3.** Median final global-best J [m s^2], lowest first: " + fig3_ranking(fin, err)
+    tie = paired_rule(stats, layout)
+    lines.append("* **Fig. 3.** Median final global-best J [m s^2], lowest first: " + fig3_ranking(fin, tie)
                  + (f" (highest minus lowest: {pct(spread, 2)} of J)" if len(order) > 1 else "") + ". J's numerical "
                  "error (median relative error against dt = 1 ms without early stop): "
                  + ", ".join(f"{LABEL.get(v, v)} {pct(err[v])}" for v in r.index) + "." + _large_errors(df_lay)
@@ -227,7 +267,7 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
         tail = "; ".join(f"classic vs {LABEL[v]}: {stat_phrase(stats, layout, 'J', 'classic', v)}"
                          for v in pso if v != "classic")
         lines.append("  The paper says classic PSO ends with the highest fitness and SAPSO does best. Here "
-                     + fig3_claims(fin, pso, err) + f". Paired over seeds (final J of the best gains): {tail}.")
+                     + fig3_claims(fin, pso, tie) + f". Paired over seeds (final J of the best gains): {tail}.")
     baselines = [v for v in fin if v not in IN_PAPER]
     if baselines and pso:
         best_pso = min(pso, key=fin.get)
@@ -244,11 +284,17 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
     if "classic" in st and any(v in st for v in ("tviw", "sapso")):
         both = [v for v in ("tviw", "sapso") if v in st]
         less = [v for v in both if st[v] < st["classic"]]
-        lines.append(f"* **Settling time** (median over the seeds that settled, payload within {SETTLE_BAND_M} m): "
-                     + ", ".join(f"{LABEL.get(v, v)} " + (f"{st[v]:.2f} s" if math.isfinite(st[v]) else "never settled")
-                                 for v in st)
-                     + ". The paper says SAPSO and PSO-TVIW settle sooner than classic PSO: here "
-                     + _does(less, [v for v in both if v not in less]) + ". "
+        settled = {v: int(r.loc[v, "n"] - r.loc[v, "not_settled"]) for v in st}
+        few = [v for v in ["classic", *both] if settled[v] < rs.MIN_PAIRS]
+        lines.append(f"* **Settling time** (median over the seeds that settled, payload within {SETTLE_BAND_M} m; "
+                     "k/n = seeds that settled): "
+                     + ", ".join(f"{LABEL.get(v, v)} " + (f"{st[v]:.2f} s ({settled[v]}/{int(r.loc[v, 'n'])})"
+                                                          if math.isfinite(st[v]) else
+                                                          f"never settled (0/{int(r.loc[v, 'n'])})") for v in st) + ".")
+        lines.append("  The paper says SAPSO and PSO-TVIW settle sooner than classic PSO: here, on those medians, "
+                     + _does(less, [v for v in both if v not in less])
+                     + (f"; the medians of {names(few)} rest on fewer than {rs.MIN_PAIRS} settled seeds each"
+                        if few else "") + ". Paired over seeds (a flight that never settled counts at the horizon): "
                      + "; ".join(f"{LABEL[v]} vs classic: {stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
                                  for v in both) + " (settling time has no measured numerical error).")
     return lines
