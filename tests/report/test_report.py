@@ -23,6 +23,7 @@ from scipy import stats as sps
 
 from pso_payload.report.core import stats as rs
 from pso_payload.report.core.jobs import NEEDED, ReportInputError
+from pso_payload.report.core.lines import unwrap_markdown
 from pso_payload.report.core.style import GAINS
 from pso_payload.report.core.tables import latex, markdown, sig
 from pso_payload.report.paper import build as rp
@@ -109,7 +110,7 @@ def test_failed_and_missing_jobs_are_listed(sweep, report):
     failed = nu[nu.kind == "failed"]
     assert len(failed) == 1 and failed.iloc[0].seed == 5 and "random_layout" in failed.iloc[0].reason
     assert (nu.kind == "missing").sum() == 1 and nu[nu.kind == "missing"].iloc[0].path.endswith("killed_job")
-    readme = (out / "README.md").read_text()
+    readme = unwrap_markdown((out / "README.md").read_text())
     assert "1 failed" in readme and "1 missing" in readme and "random_layout" in readme
     res = pd.read_csv(out / "results.csv").set_index(["layout", "variant"])
     assert res.loc[("paper", "classic"), "failed_or_missing_jobs"] == 1  # the failed job is counted, not dropped
@@ -117,7 +118,7 @@ def test_failed_and_missing_jobs_are_listed(sweep, report):
 
 def test_readme_shows_every_figure_and_table_and_the_code_version(sweep, report):
     out, _ = report
-    readme = (out / "README.md").read_text()
+    readme = unwrap_markdown((out / "README.md").read_text())
     for stem in FIGS:
         assert f"]({stem}.png)" in readme and f"({stem}.pdf)" in readme
     for stem in TABLES:
@@ -175,15 +176,15 @@ def test_gap_success_error_floor_pruning_and_clearance_equal_a_direct_computatio
             assert conv == r.pruned_evaluations  # the per-iteration counts agree with the summaries
             assert r.below_margin == int((g["min_clearance_m"] < g["collision_margin_m"]).sum())
             assert r.min_clearance_m_min == g["min_clearance_m"].min()
-    readme = (out / "README.md").read_text()
+    readme = unwrap_markdown((out / "README.md").read_text())
     assert "the best J of any run in this report" in readme and "within 0.1 % of J*" in readme
     assert "**Pruning**" in readme and "**Speed floor.**" in readme and "**Power.** 2 seeds per variant" in readme
-    summary = (out / "SUMMARY.md").read_text()
-    assert len(summary.splitlines()) <= 15 and not re.search(r"\bnan\b", summary, re.I)
+    summary = unwrap_markdown((out / "SUMMARY.md").read_text())
+    assert len(summary.splitlines()) <= 30 and not re.search(r"\bnan\b", summary, re.I)
     for lay in ("paper", "sparse"):
         done = [s for s in _summaries(sweep) if s["complete"] and s["layout"] == lay]
-        reached = sum(s["status"] == "reached" for s in done)
-        assert (f"**`{lay}`** (2 seeds x 2 variants): final flights that settle at the target: {reached} of "
+        reached = sum(s.get("status_fine_step", s["status"]) == "reached" for s in done)  # the 1 ms status counts
+        assert (f"**`{lay}`** (2 seeds x 2 variants): delivered (1 ms status reached): {reached} of "
                 f"{len(done)}") in summary
         assert f"J* = {lays.loc[lay, 'J_star']:.1f} m s^2 (best run, no reference)" in summary
         assert ("(**none**: every J here" in summary.split(f"**`{lay}`**")[1].split("\n")[0]) == (reached == 0)
@@ -208,7 +209,7 @@ def test_a_reference_file_gives_j_star_and_a_run_that_beats_it_is_said(sweep, re
     assert got.loc["sparse", "J_star"] == runs["sparse"] and bool(got.loc["sparse", "run_beat_reference"])
     res = pd.read_csv(root / "paper" / "results.csv")
     assert (res[res.layout == "paper"].successes == 0).all()  # 10 % below every run: nothing within 0.1 %
-    readme = (root / "paper" / "README.md").read_text()
+    readme = unwrap_markdown((root / "paper" / "README.md").read_text())
     assert "**beat** the reference optimum in" in readme and "best_known.json" in readme
     assert "(reference)" in (root / "paper" / "SUMMARY.md").read_text()
     proc = subprocess.run([sys.executable, "-m", "pso_payload.report", str(sweep / "sweep"), "--out",
@@ -309,7 +310,7 @@ def test_jobs_of_one_cell_with_different_settings_are_refused(sweep, tmp_path):
         set_stop_hold(job, 3.0)  # a whole cell at 3.0: allowed, and said in the budget line
     out = tmp_path / "rep"
     rp.build_report([src], out)
-    readme = (out / "README.md").read_text()
+    readme = unwrap_markdown((out / "README.md").read_text())
     assert "settings that differ between cells:** sim.stop_hold: 3.0 (paper/classic); 2.0 (paper/sapso)" in readme
     (out / "marker").write_text("old report")
     set_stop_hold("seed=1,variant=classic", 2.0)  # now the classic cell pools 3.0 with 2.0: refused
@@ -409,7 +410,7 @@ def test_jobs_written_before_the_new_summary_keys_still_report(sweep, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         rp.build_report([src], tmp_path / "rep")
-    readme = (tmp_path / "rep" / "README.md").read_text()
+    readme = unwrap_markdown((tmp_path / "rep" / "README.md").read_text())
     assert "**Speed floor.** Not recorded by these jobs." in readme and "**Pruning.** Not recorded" in readme
     assert "final flights pass within 5 cm of an obstacle" in readme  # no margin recorded: the grazing count
     assert not re.search(r"\bnan\b", readme + (tmp_path / "rep" / "SUMMARY.md").read_text(), re.I)

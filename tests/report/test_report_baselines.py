@@ -10,6 +10,7 @@ import sys
 import pandas as pd
 import pytest
 
+from pso_payload.report.core.lines import unwrap_markdown
 from pso_payload.report.core.style import LABEL, LINESTYLE
 from pso_payload.report.paper import build as rp
 
@@ -35,7 +36,7 @@ def test_every_variant_is_in_every_table(report):
     assert set(st.a) | set(st.b) == set(ALL)
     md = (report / "results.md").read_text()
     assert all(LABEL[v] in md for v in ALL)
-    readme = (report / "README.md").read_text()
+    readme = unwrap_markdown((report / "README.md").read_text())
     success = next(line for line in readme.splitlines() if line.startswith("* **Success rate**"))
     pruning = next(line for line in readme.splitlines() if line.startswith("* **Pruning**"))
     for v in ALL:  # every variant in the success-rate sentence, the pruning sentence and the closest approaches
@@ -45,7 +46,7 @@ def test_every_variant_is_in_every_table(report):
 
 
 def test_baselines_are_marked_not_in_the_paper(report):
-    readme = (report / "README.md").read_text()
+    readme = unwrap_markdown((report / "README.md").read_text())
     assert ("**Variants:** classic PSO, PSO-TVIW, SAPSO (the paper's); DE (baseline), CMA-ES (baseline), random search "
             "(baseline), Latin hypercube (baseline) (baselines, **not in the paper**; dashed lines in the figures).") in readme
     assert "Baselines (not in the paper) against the best PSO variant" in readme

@@ -45,16 +45,16 @@ def test_a_difference_below_the_numerical_error_is_not_ranked_and_one_above_is()
 
 def test_fig3_sentences_say_within_numerical_error_instead_of_matches():
     fin = {"classic": 100.06, "tviw": 100.0, "sapso": 90.0}
-    err = {"classic": 1e-3, "tviw": 1e-3, "sapso": 1e-3}  # 0.1 % of 100 = 0.1 > 0.06
-    text = rt.fig3_claims(fin, ["classic", "tviw", "sapso"], err)
+    tie = lambda a, b: {a, b} == {"classic", "tviw"}  # noqa: E731  (the paired rule of the stats table: paired_rule)
+    text = rt.fig3_claims(fin, ["classic", "tviw", "sapso"], tie)
     assert "classic PSO ends highest among the PSO variants (within numerical error of PSO-TVIW" in text
     assert "SAPSO ends lowest (as the paper says)" in text
     assert text.endswith("one claim holds on the medians, one is within numerical error")
-    clear = rt.fig3_claims(fin, ["classic", "tviw", "sapso"], {v: 1e-5 for v in fin})
-    assert clear.endswith("both claims hold on the medians (whether the seeds separate them: the paired tests)")  # 0.001 % of 100 < 0.06: now ranked
-    ranking = rt.fig3_ranking(fin, err)
+    clear = rt.fig3_claims(fin, ["classic", "tviw", "sapso"], lambda a, b: False)
+    assert clear.endswith("both claims hold on the medians (whether the seeds separate them: the paired tests)")
+    ranking = rt.fig3_ranking(fin, tie)
     assert ranking.startswith("SAPSO 90.0, PSO-TVIW 100.0 (+11.1 %), classic PSO 100.1 (+11.2 %)")
-    assert rt.fig3_ranking({"a": 100.0, "b": 100.05}, {"a": 1e-3, "b": 1e-3}).endswith("within numerical error of a)")
+    assert rt.fig3_ranking({"a": 100.0, "b": 100.05}, lambda a, b: True).endswith("within numerical error of a)")
 
 
 # --------------------------------------------------------------------------- power

@@ -12,6 +12,7 @@ from omegaconf import OmegaConf
 
 from pso_payload.pipeline import jobdir as jd
 from pso_payload.pipeline import jobfiles as jf
+from pso_payload.report.core.lines import unwrap_markdown
 from pso_payload.report.leader_limits.build import main as leader_limits
 from pso_payload.report.reference.build import main as reference
 from pso_payload.report.reference.collect import default_settings
@@ -41,17 +42,18 @@ def test_reference_picks_the_best_job_with_the_default_settings(tmp_path):
     (tmp_path / "ref" / "killed" / jd.HYDRA_DIR).mkdir(parents=True)  # not used: counted too
     out = tmp_path / "reports" / "reference"
     assert reference([str(tmp_path / "ref"), "--also", str(tmp_path / "also"), "--layouts", "paper", "--factor", "2",
-                      "--out", str(out), "--command", "python pipelines/reference.py"]) == 0
+                      "--out", str(out), "--command", "python pipelines/reference.py", "--no-sensitivity"]) == 0
     best = json.loads((out / "best_known.json").read_text())
     assert best["command"] == "python pipelines/reference.py"
     assert best["layouts"]["paper"]["J"] == 90.0 and best["layouts"]["paper"]["variant"] == "cmaes"
-    readme = (out / "README.md").read_text()
+    readme = unwrap_markdown((out / "README.md").read_text())
     assert "at 2 x the paper's 5,000 evaluations" in readme and f"under {tmp_path / 'also'} (`--also`)" in readme
     assert "| paper | 90.0 | cmaes seed 0 | 100 | reached | 0.8 |" in readme
     assert "(report rebuilt with --skip-sweep)" in readme
     assert "1 job(s) under" in readme and "not used: settings other than the defaults" in readme
     assert "not used: missing" in readme
     assert reference([str(tmp_path / "ref"), "--layouts", "paper,dense", "--out", str(out)]) == 1  # no dense job
+    assert reference([str(tmp_path / "ref"), "--layouts", "paper", "--out", str(out)]) == 2  # no buildable config
     assert reference([str(tmp_path / "gone"), "--out", str(out)]) == 2
     assert json.loads((out / "best_known.json").read_text()) == best  # a refused build leaves the report
 

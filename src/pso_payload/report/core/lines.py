@@ -46,6 +46,20 @@ def wrap_markdown(text: str, width: int = MAX_LINE) -> str:
     return "\n".join(out)
 
 
+def unwrap_markdown(text: str) -> str:
+    """The inverse of :func:`wrap_markdown` for reading: every continuation line joined to the line it continues
+    (a non-blank line after a non-blank prose line that does not open a block)."""
+    out: list[str] = []
+    for line in text.split("\n"):
+        prev = out[-1] if out else ""
+        opens = _UNSAFE.match(line.lstrip()) or line.lstrip().startswith("!")
+        if line.strip() and prev.strip() and not opens and not prev.lstrip().startswith(("|", "#", "```", "![")):
+            out[-1] = prev.rstrip() + " " + line.strip()
+        else:
+            out.append(line)
+    return "\n".join(out)
+
+
 def long_lines(text: str, width: int = MAX_LINE) -> list[tuple[int, int]]:
     """(line number, length) of every line longer than ``width``."""
     return [(i + 1, len(x)) for i, x in enumerate(text.split("\n")) if len(x) > width]

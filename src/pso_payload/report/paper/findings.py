@@ -123,7 +123,7 @@ def honesty_sentence(h: dict) -> str:
     if not h["recorded"]:
         return (f"No job recorded its status at dt = 1 ms (written before status_fine_step): the rates count the "
                 f"status at the job's own step; {err}.")
-    how = ", ".join(f"{k} {v}" for k, v in h["how"].items())
+    how = ", ".join(f"{k}: {v}" for k, v in h["how"].items())
     return fit(f"Flown again at dt = 1 ms, {h['changed']} of {h['recorded']} final flights change status"
                + (f" ({how})" if how else "") + ", counted with their 1 ms status in every rate; ", [err])
 

@@ -97,21 +97,21 @@ def fig3_claims(fin: dict, pso: list[str], tie=None) -> str:
 def judge_claims(fin: dict, pso: list[str], tie=None) -> list[tuple[str, bool | None, str | None]]:
     """(the claim as found, held: True / False / None = not judged, the rival it cannot be told from) per claim."""
     top, low = max(pso, key=fin.get), min(pso, key=fin.get)
-    by_value = sorted(pso, key=fin.get)
 
-    def judge(who: str, extreme: str, runner_up: str | None):
-        rival = runner_up if who == extreme else extreme
+    def judge(who: str, extreme: str, pick):
+        others = [v for v in pso if v != who]
+        rival = (pick(others, key=fin.get) if others else None) if who == extreme else extreme
         if rival is not None and not _apart(fin, tie, who, rival):
             return None, LABEL.get(rival, rival)
         return who == extreme, None
 
     claims = []
-    held, rival = judge("classic", top, by_value[-2] if len(by_value) > 1 else None)
+    held, rival = judge("classic", top, max)
     text = ("classic PSO ends highest among the PSO variants" if top == "classic" else
             f"classic PSO does not end highest ({LABEL.get(top, top)} does)")
     claims.append((text, held, rival))
     if "sapso" in pso:
-        held, rival = judge("sapso", low, by_value[1] if len(by_value) > 1 else None)
+        held, rival = judge("sapso", low, min)
         text = "SAPSO ends lowest" if low == "sapso" else f"SAPSO does not end lowest ({LABEL.get(low, low)} does)"
         claims.append((text, held, rival))
     return claims

@@ -6,7 +6,8 @@ directories (other sweeps whose jobs used the default settings: only the optimis
 differ; collect.py), the best J per layout becomes ``best_known.json`` ({"command", "layouts": {layout: {"J",
 "variant", "seed", "gains", "evaluations", "status", "min_clearance_m", "job", "git_commit"}}}), which the paper
 and budget reports read for the optimality gap and the success rate, and ``README.md`` says where each comes
-from (``--out`` is replaced whole, core/output.py). Exit status 2 if a directory does not exist, 1 if a layout has no complete job with the default settings.
+from; ``sensitivity.csv`` and a README table give J and status with each best gain x 0.9 and x 1.1, flown with
+the job's settings (sensitivity.py; ``--no-sensitivity`` skips it) (``--out`` is replaced whole, core/output.py). Exit status 2 if a directory does not exist, 1 if a layout has no complete job with the default settings.
 """
 
 from __future__ import annotations
@@ -16,24 +17,44 @@ import json
 import sys
 from pathlib import Path
 
-from ..core.jobs import ReportInputError
+import pandas as pd
+
+from ..core.jobs import ReportInputError, job_summary
+from ..core.lines import wrap_markdown
 from ..core.output import atomic_dir
+from ..core.tables import markdown
 from ..core.templates import render
+from . import sensitivity as sens
 from .collect import best_runs
 
 BEST_KNOWN = "best_known.json"
+SENSITIVITY = "sensitivity.csv"
+
+
+def sensitivities(best: dict) -> pd.DataFrame:
+    """The sensitivity table (sensitivity.py) of every layout's best known gains, flown with its job's settings."""
+    return pd.concat([sens.sensitivity(job_summary(Path(b["job"])), b["job"]) for _, b in sorted(best.items())],
+                     ignore_index=True)
 
 
 def write_report(out: Path, best: dict, command: str, minutes: float | None, factor: int, also: list[str],
-                 notes: list[str]) -> None:
-    """``out`` replaced by ``best_known.json`` and ``README.md`` (``minutes``: the sweep's time, None if not run
-    now)."""
+                 notes: list[str], table: pd.DataFrame | None = None) -> None:
+    """``out`` replaced by ``best_known.json``, ``README.md`` and, with ``table`` (:func:`sensitivities`),
+    ``sensitivity.csv`` (``minutes``: the sweep's time, None if not run now)."""
+    shown = sentences = None
+    if table is not None:
+        shown = markdown(sens.show(table))
+        sentences = [sens.sentence(lay, t) for lay, t in table.groupby("layout", sort=False)]
     with atomic_dir(out) as tmp:
         (tmp / BEST_KNOWN).write_text(json.dumps({"command": command, "layouts": best}, indent=2, sort_keys=True)
                                       + "\n")
-        (tmp / "README.md").write_text(render(__file__, "README.md.j2", command=command, factor=factor, also=also,
-                                              best=sorted(best.items()), minutes=minutes, notes=notes,
-                                              commits=sorted({str(b.get("git_commit")) for b in best.values()})))
+        if table is not None:
+            table.to_csv(tmp / SENSITIVITY, index=False)
+        (tmp / "README.md").write_text(wrap_markdown(render(
+            __file__, "README.md.j2", command=command, factor=factor, also=also, best=sorted(best.items()),
+            minutes=minutes, notes=notes, commits=sorted({str(b.get("git_commit")) for b in best.values()}),
+            sensitivity=shown, sentences=sentences, csv=SENSITIVITY, factors=" and ".join(f"{f:g}" for f in sens.FACTORS),
+            matters=f"{100 * sens.MATTERS:g}")))
 
 
 def main(argv=None) -> int:
@@ -48,6 +69,8 @@ def main(argv=None) -> int:
     ap.add_argument("--minutes", type=float, help="the searches' wall time [min] for the README (omit: the report is "
                     "rebuilt from existing jobs)")
     ap.add_argument("--command", help="the command line the README and best_known.json name (default: this one)")
+    ap.add_argument("--no-sensitivity", action="store_true", help="do not fly the best gains with each gain x 0.9 "
+                    "and x 1.1 (the sensitivity table; it needs each best job's resolved config)")
     a = ap.parse_args(argv)
     layouts = [x for x in a.layouts.split(",") if x]
     dirs = [Path(d) for d in [*a.dirs, *a.also]]
@@ -57,16 +80,17 @@ def main(argv=None) -> int:
         return 2
     try:
         best, notes = best_runs(dirs, layouts)
+        missing = [x for x in layouts if x not in best]
+        if missing:
+            print(f"pso_payload.report.reference: no complete job for layout(s) {missing}", file=sys.stderr)
+            return 1
+        table = None if a.no_sensitivity else sensitivities(best)
     except ReportInputError as exc:
         print(f"pso_payload.report.reference: error: {exc}", file=sys.stderr)
         return 2
-    missing = [x for x in layouts if x not in best]
-    if missing:
-        print(f"pso_payload.report.reference: no complete job for layout(s) {missing}", file=sys.stderr)
-        return 1
     command = a.command or " ".join(["python -m pso_payload.report.reference",
                                      *(sys.argv[1:] if argv is None else argv)])
-    write_report(Path(a.out), best, command, a.minutes, a.factor, a.also, notes)
+    write_report(Path(a.out), best, command, a.minutes, a.factor, a.also, notes, table)
     found = ", ".join(f"{k} J* = {v['J']:.1f}" for k, v in best.items())
     print(f"reference report: {found} -> {a.out}")
     return 0
