@@ -161,7 +161,7 @@ def test_settling_claims_say_how_many_seeds_settled(study):
     readme = (study / "README.md").read_text()
     paper = readme.split("## Layout `paper`")[1].split("## Layout `sparse`")[0]
     assert "classic PSO never settled (0/8)" in paper and "PSO-TVIW 30.00 s (3/8)" in paper
-    assert "the medians of classic PSO and PSO-TVIW rest on fewer than 6 settled seeds each" in paper
+    assert "the median of PSO-TVIW rests on fewer than 6 settled seeds" in paper  # classic has none: "never settled"
     assert "Tied highest" not in paper and "Highest: DE (baseline)" in paper
     assert "Tied highest at 8/8: SAPSO and DE (baseline) (no one variant is highest)" in readme.split(
         "## Layout `sparse`")[1]

@@ -230,9 +230,12 @@ def write(inp: Inputs, out: Path, reference: dict | None = None, file: str | Non
     written = []
     for stem, num, shown, cap in tables:
         body = write_table(out, stem, num, shown, cap)
-        wide = max((len(x) for x in body.splitlines()), default=0) > MAX_LINE
-        written.append({"stem": stem, "caption": cap, "wide": wide and len(shown) > 0,
-                        "body": body if len(shown) else "(none)\n"})
+        cut = False
+        if _widest(body) > MAX_LINE:  # the README shows its cells cut, if that fits; the table file has them whole
+            short = markdown(shown.map(lambda v: v if len(str(v)) <= CELL else str(v)[:CELL - 1] + "…"))
+            body, cut = (short, True) if _widest(short) <= MAX_LINE else (body, False)
+        written.append({"stem": stem, "caption": cap, "wide": _widest(body) > MAX_LINE and len(shown) > 0,
+                        "cut": cut, "body": body if len(shown) else "(none)\n"})
     kinds = pd.Series([r["kind"] for r in inp.not_used]).value_counts().to_dict()
     (out / "README.md").write_text(wrap_markdown(render(
         __file__, "README.md.j2", command=command, provenance=PROVENANCE, file=file, n_jobs=len(df),
@@ -243,6 +246,13 @@ def write(inp: Inputs, out: Path, reference: dict | None = None, file: str | Non
     write_provenance(out, df)
     return {"jobs": len(df), "not_used": len(inp.not_used), "figures": [n for s in sections for n in s["names"]],
             "tables": [t["stem"] for t in written]}
+
+
+CELL = 80  # a cell of a table too wide for the README is cut to this many characters there
+
+
+def _widest(md: str) -> int:
+    return max((len(x) for x in md.splitlines()), default=0)
 
 
 def seeds(r) -> str:

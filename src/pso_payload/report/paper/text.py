@@ -285,7 +285,7 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
         both = [v for v in ("tviw", "sapso") if v in st]
         less = [v for v in both if st[v] < st["classic"]]
         settled = {v: int(r.loc[v, "n"] - r.loc[v, "not_settled"]) for v in st}
-        few = [v for v in ["classic", *both] if settled[v] < rs.MIN_PAIRS]
+        few = [v for v in ["classic", *both] if 0 < settled[v] < rs.MIN_PAIRS]
         lines.append(f"* **Settling time** (median over the seeds that settled, payload within {SETTLE_BAND_M} m; "
                      "k/n = seeds that settled): "
                      + ", ".join(f"{LABEL.get(v, v)} " + (f"{st[v]:.2f} s ({settled[v]}/{int(r.loc[v, 'n'])})"
@@ -293,8 +293,8 @@ def narrative_layout(layout: str, df_lay: pd.DataFrame, res: pd.DataFrame, stats
                                                           f"never settled (0/{int(r.loc[v, 'n'])})") for v in st) + ".")
         lines.append("  The paper says SAPSO and PSO-TVIW settle sooner than classic PSO: here, on those medians, "
                      + _does(less, [v for v in both if v not in less])
-                     + (f"; the medians of {names(few)} rest on fewer than {rs.MIN_PAIRS} settled seeds each"
-                        if few else "") + ". Paired over seeds (a flight that never settled counts at the horizon): "
+                     + (f"; the median{'s' if len(few) > 1 else ''} of {names(few)} rest{'' if len(few) > 1 else 's'}"
+                        f" on fewer than {rs.MIN_PAIRS} settled seeds" if few else "") + ". Paired over seeds (a flight that never settled counts at the horizon): "
                      + "; ".join(f"{LABEL[v]} vs classic: {stat_phrase(stats, layout, 'settling_time_s', v, 'classic')}"
                                  for v in both) + " (settling time has no measured numerical error).")
     return lines
