@@ -1,6 +1,7 @@
-"""Generalisation report (issue 9 items 4 and 6): its numbers against the job files, the paired tests on synthetic
-data with known answers, the generated README's direction, the not-used list (the study end to end:
-tests/pipeline/test_studies.py)."""
+"""Generalisation report (issue 9 items 4 and 6, issue 25 item 5, issue 23 item 3): its numbers against the job
+files, the per-seed tests (the seed is the unit; pooled flights are description) on synthetic data with known
+answers, the 1 ms status counted where present, Findings first, the 300-character rule, the not-used list (the
+study end to end: tests/pipeline/test_studies.py)."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from pso_payload.pipeline import evaluate as ev
 from pso_payload.pipeline import jobdir as jd
 from pso_payload.pipeline import jobfiles as tk
 from pso_payload.report.core.jobs import ReportInputError
-from pso_payload.report.core.stats import holm, mcnemar_exact
+from pso_payload.report.core.stats import holm, mcnemar_exact, wilson
 from pso_payload.report.generalise import build as G
 from pso_payload.report.generalise import numbers as GS
 from pso_payload.report.generalise.collect import find_jobs
@@ -29,8 +30,11 @@ NOISE = {"distribution": "family", "train": 8, "aggregate": "cvar", "alpha": 0.7
 
 
 def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_coll, tuned_J, ref_coll=None,
-              ref_J=None, evaluated: bool = True, commit: str = "abc1234") -> Path:
-    """A synthetic complete job with its held-out evaluation (M = len(tuned_coll)), files as the pipeline writes them."""
+              ref_J=None, evaluated: bool = True, commit: str = "abc1234", tuned_status=None, fine_status=None,
+              ref_status=None) -> Path:
+    """A synthetic complete job with its held-out evaluation (M = len(tuned_coll)), files as the pipeline writes them.
+    ``tuned_status`` / ``ref_status``: statuses instead of collision-or-reached; ``fine_status``: a
+    ``status_fine_step`` column (tuned flights; the references keep their status)."""
     m = len(tuned_coll)
     ref_coll = np.zeros(m, bool) if ref_coll is None else np.asarray(ref_coll, bool)
     ref_J = np.full(m, 5e4) if ref_J is None else np.asarray(ref_J, float)
@@ -54,8 +58,10 @@ def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_co
         return d
     seeds = HELD_OUT_BASE + np.arange(m)
     st = lambda c: np.where(np.asarray(c, bool), "collision", "reached")  # noqa: E731
-    who = {"tuned": (np.asarray(tuned_J, float), st(tuned_coll)), "hand_set": (ref_J, st(ref_coll)),
-           "paper_sapso": (ref_J * 2, st(ref_coll))}
+    tuned_st = st(tuned_coll) if tuned_status is None else np.asarray(tuned_status, object)
+    ref_st = st(ref_coll) if ref_status is None else np.asarray(ref_status, object)
+    who = {"tuned": (np.asarray(tuned_J, float), tuned_st), "hand_set": (ref_J, ref_st),
+           "paper_sapso": (ref_J * 2, ref_st)}
     cols = {"scenario_seed": np.repeat(seeds, 3), "gains": np.tile(np.array(list(who), dtype=object), m)}
     cols["J"] = np.column_stack([who[w][0] for w in who]).reshape(-1)
     cols["min_clearance_m"] = np.where(np.column_stack([who[w][1] for w in who]).reshape(-1) == "collision", 0.4,
@@ -63,6 +69,8 @@ def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_co
     for c in ("settling_time_s", "max_swing_rad", "final_error_m", "t_end_s"):
         cols[c] = np.ones(3 * m)
     cols["status"] = np.column_stack([who[w][1] for w in who]).reshape(-1).astype(object)
+    if fine_status is not None:
+        cols["status_fine_step"] = np.column_stack([np.asarray(fine_status, object), ref_st, ref_st]).reshape(-1)
     tk.write_table(d / ev.EVALUATION, tk.table(cols, {"job": d.name}, units=True))
     out = {"job": str(d), "variant": variant, "seed": seed, "layout": layout, "train_scenarios": K,
            "scenario": {**NOISE, "train": K}, "distribution": "family", "held_out": m,
@@ -81,50 +89,181 @@ def coll(m: int, idx) -> np.ndarray:
     return c
 
 
+def statuses(m: int, collide=(), short=()) -> np.ndarray:
+    """M statuses: ``collision`` at ``collide``, ``timeout`` (left short: not delivered) at ``short``, else reached."""
+    s = np.full(m, "reached", dtype=object)
+    s[list(short)] = "timeout"
+    s[list(collide)] = "collision"
+    return s
+
+
+SEEDS = 10
+
+
 @pytest.fixture()
-def robust_better(tmp_path):
-    """Robust K = 8 collides in 2 of 100 scenarios per seed, per-scenario K = 1 in 30, with higher J; 3 seeds."""
-    rng = np.random.default_rng(0)
+def ten_seeds(tmp_path):
+    """10 seeds per mode on `paper`, M = 50. Robust (K = 8): seed s collides in 1 + s % 2 scenarios, times out in 2;
+    per-scenario (K = 1): collides in 10 + s, times out in 5; hand-set gains: collide in 2, time out in 40."""
+    rng = np.random.default_rng(3)
     root = tmp_path / "sweep"
-    for seed in range(3):
-        base = rng.uniform(3e4, 6e4, 100)
-        write_job(root, "paper", "classic", 8, seed, coll(100, [seed, 50 + seed]), base)
-        write_job(root, "paper", "classic", 1, seed, coll(100, range(seed, seed + 30)), base * 1.3 + 1e3)
+    m = 50
+    hand = statuses(m, collide=[0, 1], short=range(10, 50))
+    for seed in range(SEEDS):
+        base = rng.uniform(3e4, 6e4, m)
+        write_job(root, "paper", "classic", 8, seed, coll(m, []), base, ref_status=hand,
+                  tuned_status=statuses(m, collide=range(1 + seed % 2), short=[40, 41]))
+        write_job(root, "paper", "classic", 1, seed, coll(m, []), base * 1.3 + 1e3, ref_status=hand,
+                  tuned_status=statuses(m, collide=range(5, 15 + seed), short=range(30, 35)))
     return root
 
 
-def test_table_numbers_equal_the_job_files(robust_better, tmp_path, monkeypatch):
-    G.build_generalise_report([robust_better], tmp_path / "rep")
+def per_seed(root: Path, K: int, what: str) -> np.ndarray:
+    """Per-seed rate of ``what`` (a status) of the tuned flights of the K jobs, read from the files, by seed."""
+    out = {}
+    for p in root.rglob(ev.EVALUATION):
+        if f"scenario.train={K}," in p.parent.name:
+            t = pd.read_parquet(p)
+            t = t[t.gains == "tuned"]
+            st = t.status_fine_step if "status_fine_step" in t else t.status
+            out[int(p.parent.name.split("seed=")[1].split(",")[0])] = float(np.mean(st == what))
+    return np.array([out[s] for s in sorted(out)])
+
+
+def test_table_numbers_equal_the_job_files(ten_seeds, tmp_path):
+    G.build_generalise_report([ten_seeds], tmp_path / "rep")
     table = pd.read_csv(tmp_path / "rep" / "generalisation.csv")
     flights = pd.concat([pd.read_parquet(p).assign(K=int(p.parent.name.split("scenario.train=")[1].split(",")[0]))
-                         for p in sorted(robust_better.rglob(ev.EVALUATION))])
+                         for p in sorted(ten_seeds.rglob(ev.EVALUATION))])
     for K in (1, 8):
         row = table[(table.K == K) & (table.variant == "classic")].iloc[0]
         t = flights[(flights.K == K) & (flights.gains == "tuned")]
-        k, n = int((t.status == "collision").sum()), len(t)
-        assert (row.flights, row.collisions) == (n, k) == (300, 6 if K == 8 else 90)
-        assert row.collision_probability == k / n
-        assert (row.collision_low, row.collision_high) == pytest.approx(ev.wilson(k, n), abs=0, rel=0)
+        k, d, n = int((t.status == "collision").sum()), int((t.status == "reached").sum()), len(t)
+        assert (row.flights, row.collisions) == (n, k) and n == 500
+        assert row.collision_rate == k / n and row.delivered == d and row.delivery_rate == d / n
+        assert (row.collision_low, row.collision_high) == wilson(k, n)  # core.stats.wilson: the one implementation
+        assert (row.delivery_low, row.delivery_high) == wilson(d, n)
         assert row.J_median == float(np.median(t.J)) and row.J_q75 == float(np.percentile(t.J, 75))
-        assert row.successes == n - k and (row.success_low, row.success_high) == ev.wilson(n - k, n)
-        assert row.seed_collision_min == row.seed_collision_max == (0.02 if K == 8 else 0.30)
+        rates = per_seed(ten_seeds, K, "collision")
+        assert (row.seed_collision_median, row.seed_collision_min, row.seed_collision_max) == \
+            (float(np.median(rates)), rates.min(), rates.max())
     ref = table[table.variant == "hand-set gains"]
-    assert len(ref) == 1 and ref.iloc[0].flights == 100 and ref.iloc[0].collisions == 0  # once per family
-    # the intervals come from pipeline.evaluate.wilson (statistics() calls it)
-    monkeypatch.setattr(ev, "wilson", lambda k, n, z=ev.Z95: (0.123, 0.456))
-    jobs, _ = find_jobs([robust_better])
-    patched = GS.summary_table(jobs)
-    assert set(patched.collision_low) == {0.123} and set(patched.success_high) == {0.456}
+    assert len(ref) == 1 and ref.iloc[0].flights == 50 and ref.iloc[0].delivered == 8  # once per family
+    seeds = pd.read_csv(tmp_path / "rep" / "seeds.csv")
+    assert len(seeds) == 2 * SEEDS and set(seeds.hand_set_delivery_rate) == {8 / 50}
+    np.testing.assert_array_equal(seeds[seeds.K == 8].sort_values("seed").delivery_rate,
+                                  per_seed(ten_seeds, 8, "reached"))
 
 
-def test_mcnemar_exact_known_values():
-    p, pmin = mcnemar_exact(2, 10)
-    assert p == pytest.approx(2 * (1 + 12 + 66) / 2 ** 12, rel=1e-12) and pmin == pytest.approx(2 / 2 ** 12)
-    assert mcnemar_exact(0, 5) == (pytest.approx(0.0625), pytest.approx(0.0625))  # d = 5 can never reach 0.05
-    assert mcnemar_exact(3, 3)[0] == pytest.approx(1.0) and mcnemar_exact(0, 0) == (1.0, 1.0)
+def test_the_seed_is_the_unit_of_the_headline_test(ten_seeds, tmp_path):
+    """The headline p is the exact Wilcoxon test on the 10 per-seed rates (p >= 2/2^10), Holm over the family; the
+    pooled scenario-level McNemar p (1000 pairs treated as independent: about 1e-60) appears nowhere."""
+    text = readme(ten_seeds, tmp_path / "rep")
+    c = pd.read_csv(tmp_path / "rep" / "comparisons.csv")
+    # robust collides in 2 of 50 on half the seeds, as the hand-set gains do: 5 of 10 seeds differ, no test
+    assert len(c) == 6 and set(c.seeds) == {SEEDS} and set(c.family_tests) == {5} and c.tested.sum() == 5
+    for measure, status in (("delivery", "reached"), ("collision", "collision")):
+        a, b = per_seed(ten_seeds, 8, status), per_seed(ten_seeds, 1, status)
+        row = c[(c.measure == measure) & (c.K_a == 8) & (c.K_b == 1)].iloc[0]
+        assert (np.sign(a - b) == (1 if measure == "delivery" else -1)).all()  # every seed the same way:
+        assert row.p == pytest.approx(2 / 2 ** SEEDS)  # the smallest p 10 seeds allow, whatever the 500 flights say
+        assert row.method == "exact permutation (tied |d|) on 10 non-zero of 10"  # rates of 50 flights tie
+    np.testing.assert_allclose(c.p_holm, holm(c.p))
+    assert c.p_holm.min() >= 2 / 2 ** SEEDS
+    # the same data pooled over 10 seeds x 50 scenarios, as the former report tested them
+    pool = pd.read_csv(tmp_path / "rep" / "pooled.csv").iloc[0]
+    p_pooled = mcnemar_exact(int(pool.collision_only_a), int(pool.collision_only_b))[0]
+    assert p_pooled < 1e-20 and f"{p_pooled:.3g}" not in text and "p_holm" not in pool.index
+    findings = text.split("## Findings\n\n", 1)[1].split("\n\n", 1)[0].splitlines()
+    assert findings[0].startswith("The tuning seed is the unit: 10 seeds per tuning mode")
+    dl = next(x for x in findings if x.startswith("Delivery on `paper`"))
+    hp = c[(c.measure == "delivery") & (c.K_a == 8) & (c.K_b == 1)].p_holm.iloc[0]
+    assert f"robust (K = 8) delivers more than per-scenario (K = 1), Holm p = {hp:.3g}" in dl
+    col = next(x for x in findings if x.startswith("Collision on `paper`"))
+    assert "robust (K = 8) collides less than per-scenario (K = 1)" in col
+    assert "robust (K = 8) vs hand-set gains not tested (5 of 10 seeds differ)" in col
+    assert "robust (K = 8) delivers more than hand-set gains" in dl  # 0.93 per seed against 0.16
+    rates = next(x for x in findings if "held-out rate per seed" in x)
+    # robust: 46 or 47 of 50 delivered; per-scenario: 35 - seed; hand-set gains: 8 of 50
+    assert "delivery robust (K = 8) 93 % [92–94], per-scenario (K = 1) 61 % [52–70], hand-set gains 16 %" in rates
+    assert "collision robust (K = 8) 3 % [2–4], per-scenario (K = 1) 29 % [20–38], hand-set gains 4 %." in rates
+    # the Answer states delivery and collision per mode, next to the hand-set gains
+    answer = text.split("## Answer\n", 1)[1].split("## Pooled", 1)[0]
+    assert "* `paper`, classic PSO, robust (K = 8): delivered per seed 93 % [92–94] (10 seeds), pooled 93 % " in answer
+    assert "* `paper`, hand-set gains: delivered 16 % [8, 29] (8/50), collision 4 % [1, 13] (2/50)" in answer
+    assert "## Pooled over seeds and scenarios (description, no test)" in text
 
 
-def test_paired_comparison_on_known_discordant_pairs(tmp_path):
+def test_findings_come_first_and_no_generated_line_is_longer_than_300(ten_seeds, tmp_path):
+    text = readme(ten_seeds, tmp_path / "rep")
+    assert text.split("\n\n")[1] == "## Findings"
+    findings = text.split("## Findings\n\n", 1)[1].split("\n\n", 1)[0].splitlines()
+    assert 1 <= len(findings) <= 10
+    long = [x for x in text.splitlines() if len(x) > 300 and not x.startswith("|")]
+    assert not long, long
+    # many families and variants: still at most ten, the last one pointing on
+    rng = np.random.default_rng(0)
+    root = tmp_path / "many"
+    for lay in ("paper", "static", "dense"):
+        for var in ("classic", "cmaes"):
+            for seed in range(6):
+                for K in (1, 8):
+                    write_job(root, lay, var, K, seed, rng.random(30) < 0.2, rng.uniform(1e4, 2e4, 30))
+    text = readme(root, tmp_path / "many-rep")
+    findings = text.split("## Findings\n\n", 1)[1].split("\n\n", 1)[0].splitlines()
+    assert len(findings) == 10 and findings[-1].startswith("Further families and variants")
+    assert not [x for x in text.splitlines() if len(x) > 300 and not x.startswith("|")]
+
+
+def test_the_1ms_status_is_counted_where_present(tmp_path):
+    """A flight reached at 10 ms that collides at 1 ms counts as a collision; without the column, status counts."""
+    m = 20
+    root = tmp_path / "fine"
+    for seed in range(6):
+        write_job(root, "paper", "classic", 8, seed, coll(m, []), np.ones(m), fine_status=statuses(m, collide=[0, 1]))
+    old = tmp_path / "old"
+    for seed in range(6):
+        write_job(old, "paper", "classic", 8, seed, coll(m, []), np.ones(m))
+    new_t = GS.summary_table(find_jobs([root])[0]).iloc[0]
+    old_t = GS.summary_table(find_jobs([old])[0]).iloc[0]
+    assert (new_t.collisions, new_t.delivered) == (12, 108) and (old_t.collisions, old_t.delivered) == (0, 120)
+    text = readme(root, tmp_path / "rep")
+    assert "counted with the 1 ms status (`status_fine_step`) in 6 of 6 jobs." in text
+    assert "in 0 of 6 jobs, with the 10 ms `status` in the others" in readme(old, tmp_path / "rep-old")
+
+
+def test_power_notes_follow_holm_on_six_seeds(tmp_path):
+    """6 seeds, robust always better: each raw p = 2/2^6 = 0.03125 < 0.05, but Holm over the family's 6 tests can
+    never go below 6 x 0.03125: the verdict says not separated and the note names Holm's threshold, 0.05/6."""
+    m = 30
+    root = tmp_path / "six"
+    for seed in range(6):
+        write_job(root, "paper", "classic", 8, seed, coll(m, []), np.ones(m), ref_status=statuses(m, short=range(m)),
+                  tuned_status=statuses(m, collide=[seed % 3], short=[29]))
+        write_job(root, "paper", "classic", 1, seed, coll(m, []), np.ones(m), ref_status=statuses(m, short=range(m)),
+                  tuned_status=statuses(m, collide=range(5 + seed), short=[29]))
+    c = GS.seed_tests(find_jobs([root])[0])
+    row = c[(c.measure == "collision") & (c.K_b == 1)].iloc[0]
+    assert row.p == pytest.approx(0.03125) and row.p_holm >= 0.05 and not row.significant and not row.can_reach
+    assert "not below 0.05/6 = 0.00833" in row.power_note and "Holm over 6 comparisons" in row.power_note
+    assert row.verdict.startswith("not separated: robust (K = 8) collides less in these data, Holm p = ")
+
+
+def test_too_few_seeds_say_so(tmp_path):
+    root = tmp_path / "sweep"
+    J = np.linspace(1e4, 2e4, 20)
+    for seed in range(3):
+        write_job(root, "paper", "classic", 8, seed, coll(20, []), J)
+        write_job(root, "paper", "classic", 1, seed, coll(20, [1, 2, 3]), J + 1.0)
+    c = GS.seed_tests(find_jobs([root])[0])
+    row = c[(c.measure == "collision") & (c.K_b == 1)].iloc[0]
+    assert row.seeds == 3 and not row.tested and not row.can_reach
+    assert row.verdict == "not tested: only 3 of 3 seeds differ (6 needed); robust (K = 8) collides less in these data"
+    assert "cannot reach significance at n = 3" in row.power_note
+    same = c[(c.measure == "collision") & (c.K_a == 8) & (c.K_b == 0)].iloc[0]
+    assert same.verdict == "no difference: the same rate on every one of 3 seeds"
+
+
+def test_pooled_counts_and_unpaired_seeds(tmp_path):
     root = tmp_path / "sweep"
     rng = np.random.default_rng(1)
     # seed 0: both collide in 0-4 (concordant), only robust in 5-6, only per-scenario in 10-15; seed 1: only per-scenario
@@ -136,34 +275,24 @@ def test_paired_comparison_on_known_discordant_pairs(tmp_path):
     write_job(root, "static", "cmaes", 1, 1, coll(40, range(20, 24)), J1 + rng.normal(500, 300, 40))
     jobs, not_used = find_jobs([root])
     assert len(jobs) == 4 and not not_used
-    c = GS.comparisons(jobs).set_index("test")
-    mc = c.loc["McNemar exact (collision)"]
-    assert (mc.pairs, mc.seeds, mc.only_a, mc.only_b, mc.discordant) == (80, 2, 2, 10, 12)
-    assert mc.p == pytest.approx(sst.binomtest(2, 12, 0.5).pvalue) and mc.p == pytest.approx(158 / 4096)
-    wx = c.loc["Wilcoxon signed-rank (held-out J)"]
-    jobs_by = {(j.K, j.seed): j for j in jobs}
-    a = np.concatenate([jobs_by[(8, s)].rows("tuned").J for s in (0, 1)])
-    b = np.concatenate([jobs_by[(1, s)].rows("tuned").J for s in (0, 1)])
-    assert wx.p == pytest.approx(sst.wilcoxon(a, b).pvalue) and wx.only_a == int(np.sum(a < b))
-    np.testing.assert_allclose(c.p_holm.to_numpy(), holm(c.p.to_numpy()))  # Holm over the family's two tests
-    assert mc.verdict.startswith("robust (K = 8) collides less (significant") == (mc.p_holm < 0.05)
+    pool = GS.pooled(jobs).iloc[0]
+    assert (pool.pairs, pool.seeds, pool.collision_only_a, pool.collision_only_b) == (80, 2, 2, 10)
+    assert (pool.delivery_only_a, pool.delivery_only_b) == (10, 2)
     # a per-scenario job on other held-out scenarios (different references) is not paired
     d = write_job(tmp_path / "other", "static", "cmaes", 1, 2, coll(40, []), J0, ref_J=np.full(40, 7e4))
     write_job(tmp_path / "other", "static", "cmaes", 8, 2, coll(40, []), J0)
     jobs2, _ = find_jobs([root, d.parent])
-    c2 = GS.comparisons(jobs2)
-    assert c2.pairs.max() == 80 and "seed 2: the two jobs' held-out scenarios differ" in c2.notes.iloc[0]
+    c2 = GS.seed_tests(jobs2)
+    row = c2[c2.K_b == 1].iloc[0]
+    assert row.seeds == 2 and "seed 2: the two jobs' held-out scenarios differ" in row.notes
+    assert set(c2[c2.K_b == 0].seeds) == {3}  # against the hand-set gains every seed counts (its own scenarios)
 
 
-def test_too_few_discordant_pairs_say_so(tmp_path):
-    root = tmp_path / "sweep"
-    J = np.linspace(1e4, 2e4, 20)
-    write_job(root, "paper", "classic", 8, 0, coll(20, []), J)
-    write_job(root, "paper", "classic", 1, 0, coll(20, [1, 2, 3]), J + 1.0)
-    mc = GS.comparisons(find_jobs([root])[0]).iloc[0]
-    assert mc.discordant == 3 and not mc.can_reach
-    assert "no outcome could reach p < 0.05 (smallest possible p = 0.25)" in mc.verdict
-    assert "robust (K = 8) collides less in these data" in mc.verdict
+def test_mcnemar_exact_known_values():
+    p, pmin = mcnemar_exact(2, 10)
+    assert p == pytest.approx(2 * (1 + 12 + 66) / 2 ** 12, rel=1e-12) and pmin == pytest.approx(2 / 2 ** 12)
+    assert mcnemar_exact(0, 5) == (pytest.approx(0.0625), pytest.approx(0.0625))  # d = 5 can never reach 0.05
+    assert mcnemar_exact(3, 3)[0] == pytest.approx(1.0) and mcnemar_exact(0, 0) == (1.0, 1.0)
 
 
 def readme(root, out) -> str:
@@ -171,37 +300,30 @@ def readme(root, out) -> str:
     return (out / "README.md").read_text()
 
 
-def test_readme_states_the_direction_the_numbers_show(robust_better, tmp_path):
-    text = readme(robust_better, tmp_path / "better")
-    assert "collision probability: **yes**, significantly lower in all 1 comparison(s)" in text
-    assert "held-out J: **yes**, significantly lower" in text
-    assert "**robust (K = 8) collides less (significant, Holm p = " in text
-    assert "2 % [1, 4] (6/300)" in text and "30 % [25, 35] (90/300)" in text  # intervals of the pooled flights
-    assert "The tuning modes differ only in K" in text
-    # robust no better: same collisions in random scenarios, J differing by noise only
+def test_readme_states_the_direction_the_numbers_show(tmp_path):
     rng = np.random.default_rng(5)
-    root = tmp_path / "same"
-    for seed in range(3):
+    root = tmp_path / "same"  # robust no better: the same collision chance, J differing by noise only
+    for seed in range(SEEDS):
         base = rng.uniform(3e4, 6e4, 100)
         write_job(root, "paper", "classic", 8, seed, rng.random(100) < 0.1, base + rng.normal(0, 50, 100))
         write_job(root, "paper", "classic", 1, seed, rng.random(100) < 0.1, base + rng.normal(0, 50, 100))
     text = readme(root, tmp_path / "same-rep")
     c = pd.read_csv(tmp_path / "same-rep" / "comparisons.csv")
-    assert not c.significant.any()
-    assert "collision probability: **not detectably**" in text and "held-out J: **not detectably**" in text
-    assert text.count("within noise") >= 2
-    # robust worse
+    modes = c[c.K_b == 1]
+    assert not modes.significant.any() and set(modes.direction) == {"not separated"}
+    assert "robust (K = 8) vs per-scenario (K = 1) not separated, Holm p = " in text
     root = tmp_path / "worse"
-    for seed in range(3):
+    for seed in range(SEEDS):
         base = rng.uniform(3e4, 6e4, 100)
         write_job(root, "paper", "classic", 1, seed, coll(100, [seed]), base)
-        write_job(root, "paper", "classic", 8, seed, coll(100, range(40)), base * 1.5)
+        write_job(root, "paper", "classic", 8, seed, coll(100, range(40 + seed)), base * 1.5)
     text = readme(root, tmp_path / "worse-rep")
-    assert "collision probability: **no, higher**" in text and "per-scenario (K = 1) collides less (significant" in text
+    assert "robust (K = 8) collides more than per-scenario (K = 1), Holm p = " in text
+    assert "robust (K = 8) delivers less than per-scenario (K = 1), Holm p = " in text
 
 
-def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path):
-    root = robust_better
+def test_jobs_without_evaluation_are_listed_as_not_used(ten_seeds, tmp_path):
+    root = ten_seeds
     write_job(root, "paper", "de", 8, 0, coll(100, []), np.ones(100), evaluated=False)
     stale = write_job(root, "paper", "sapso", 8, 0, coll(100, []), np.ones(100))
     (stale / ev.EVALUATION).write_bytes((stale / ev.EVALUATION).read_bytes() + b"x")  # not the table described
@@ -225,8 +347,8 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     why = dict(zip(nu.variant, nu.reason))
     assert "no held-out evaluation" in why["de"] and "SHA-256" in why["sapso"] and "config hash" in why["tviw"]
     assert "boom" in why["classic"] and "summary.json" in why["cmaes"]  # the damaged file named
-    assert "6 jobs used, 6 not used" in text and "no held-out evaluation (evaluation.json and evaluation.parquet" in text
-    assert len(pd.read_csv(tmp_path / "rep" / "jobs.csv")) == 6
+    assert "20 jobs used, 6 not used" in text and "no held-out evaluation (evaluation.json and evaluation.parquet" in text
+    assert len(pd.read_csv(tmp_path / "rep" / "jobs.csv")) == 20
     assert (tmp_path / "rep" / "generalise.png").stat().st_size > 0 and (tmp_path / "rep" / "generalise.pdf").is_file()
     only = tmp_path / "only"
     write_job(only, "paper", "classic", 1, 0, coll(4, []), np.ones(4), evaluated=False)
@@ -235,10 +357,10 @@ def test_jobs_without_evaluation_are_listed_as_not_used(robust_better, tmp_path)
     assert not (tmp_path / "none").exists()
 
 
-def test_provenance_block_is_last_and_names_the_commits(robust_better, tmp_path):
-    write_job(robust_better, "paper", "cmaes", 8, 0, coll(100, []), np.ones(100), commit="def5678-dirty")
-    text = readme(robust_better, tmp_path / "rep")
+def test_provenance_block_is_last_and_names_the_commits(ten_seeds, tmp_path):
+    write_job(ten_seeds, "paper", "cmaes", 8, 0, coll(50, []), np.ones(50), commit="def5678-dirty")
+    text = readme(ten_seeds, tmp_path / "rep")
     head, prov = text.split("\n---\n\n## Provenance\n", 1)
-    assert "`abc1234` (6)" in prov and "`def5678-dirty` (1)" in prov and "**(mixed code versions)**" in prov
-    assert "50 x 100 (7 jobs)" in prov and "`experiment=paper scenario=robust` (7)" in prov
+    assert "`abc1234` (20)" in prov and "`def5678-dirty` (1)" in prov and "**(mixed code versions)**" in prov
+    assert "50 x 100 (21 jobs)" in prov and "`experiment=paper scenario=robust` (21)" in prov
     assert "abc1234" not in head

@@ -1,5 +1,6 @@
 """Statistics of the reports: paired comparisons of the variants over seeds (and layouts), Holm's correction,
-Wilson intervals (scipy's, for the budget study) and McNemar's exact test (the generalisation study).
+Wilson intervals (the one implementation of every report: :func:`wilson`), McNemar's exact test, Fisher's exact
+test of two success counts (the budget study) and ties named instead of ranked (:func:`top_tied`).
 
 The paper shows one run per variant. Here every variant is run on the same seeds (the seed drives
 the optimiser only; the obstacle field is fixed per layout), so two variants are compared on
@@ -238,6 +239,26 @@ def wilson(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float
         return math.nan, math.nan
     ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
     return float(ci.low), float(ci.high)
+
+
+def fisher_exact(k_a: int, n_a: int, k_b: int, n_b: int) -> float:
+    """Two-sided p of Fisher's exact test of k_a / n_a against k_b / n_b (independent runs; 1 if either n is 0)."""
+    if min(n_a, n_b) <= 0:
+        return 1.0
+    if not (0 <= k_a <= n_a and 0 <= k_b <= n_b):
+        raise ValueError(f"fisher_exact needs 0 <= k <= n, got {k_a}/{n_a} and {k_b}/{n_b}")
+    table = [[int(k_a), int(n_a - k_a)], [int(k_b), int(n_b - k_b)]]
+    return float(stats.fisher_exact(table, alternative="two-sided").pvalue)
+
+
+def top_tied(items, key, best=max) -> list:
+    """The items sharing the best ``key`` value (all of them when tied): a ranking names the tie instead of
+    picking one of equal values (``best``: max or min); [] for no items."""
+    items = list(items)
+    if not items:
+        return []
+    top = best(key(x) for x in items)
+    return [x for x in items if key(x) == top]
 
 
 def mcnemar_exact(b: int, c: int) -> tuple[float, float]:

@@ -7,13 +7,16 @@ directory and renamed into place):
 
 * ``generalise.png/.pdf``: per layout family, box plots of the held-out J per variant and tuning
   mode (per-scenario K = 1, robust K > 1; all seeds' flights pooled) and of the two references,
-  with the collision probability and its 95 % Wilson interval above each box (log y when J spans
-  more than 10x); last panel: training J (median over the job's K training scenarios) against the
-  job's held-out median J, one colour per mode, one marker per family;
-* tables ``generalisation`` (family x variant x mode, and the references: generalise/numbers.py),
-  ``comparisons`` (McNemar and Wilcoxon, paired on (seed, scenario), Holm per family), ``jobs``
-  (one row per job), ``not_used``; Markdown, CSV, LaTeX;
-* ``README.md``: text generated from the numbers (generalise/text.py, templates/README.md.j2), provenance last.
+  with the pooled collision rate and its 95 % Wilson interval above each box (log y when J spans
+  more than 10x); next panel: the per-seed delivery and collision rates (one dot per seed) per
+  family, variant and mode, the hand-set gains' rates as lines; last panel: training J (median over
+  the job's K training scenarios) against the job's held-out median J, one colour per mode;
+* tables ``headline`` (per family, variant and mode: per-seed and pooled delivery and collision),
+  ``comparisons`` (the per-seed tests, Holm per family: generalise/numbers.py), ``seeds`` (one row per
+  seed), ``generalisation`` (pooled description and the references), ``pooled`` (scenario-level
+  counts, no test), ``jobs`` (one row per job), ``not_used``; Markdown, CSV, LaTeX;
+* ``README.md``: Findings, the headline table, then the detail (generalise/text.py, templates/README.md.j2),
+  provenance last.
 """
 
 from __future__ import annotations
@@ -31,9 +34,10 @@ from ..core.output import atomic_dir
 from ..core.style import LABEL
 from ..core.tables import fmt, write_table
 from ..core.templates import render
-from .collect import REFERENCE_LABEL, find_jobs, jobs_frame, mode_name
-from .numbers import ALPHA, comparisons, reference_rows, summary_table
-from .text import answer, collision, comparison_lines, design_line, gap_lines, provenance, reference_lines, success
+from .collect import REFERENCE_LABEL, find_jobs, flights_frame, jobs_frame, mode_name
+from .numbers import ALPHA, HAND_LABEL, pooled, reference_rows, seed_table, seed_tests, summary_table
+from .text import (answer_lines, design_lines, findings, gap_lines, pooled_lines, pooled_rate, provenance,
+                   reference_lines, seed_rate, status_line, test_lines)
 
 FIGURE = "generalise"
 MODE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
@@ -56,7 +60,7 @@ def _log_if_wide(ax, values, axis: str = "y") -> None:
         (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
 
 
-def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame) -> str:
+def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame, seeds: pd.DataFrame) -> str:
     """The report's figure (module docstring); returns its stem."""
     plt = pyplot()
     from matplotlib.transforms import blended_transform_factory
@@ -64,7 +68,7 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame) -> str:
     layouts = list(dict.fromkeys(table.layout))
     modes = sorted({int(k) for k in table.K if k > 0})
     nbox = max(int((table.layout == lay).sum()) for lay in layouts)
-    fig, axes = plt.subplots(1, len(layouts) + 1, figsize=(max(5.2, 0.95 * nbox + 1) * len(layouts) + 5.0, 5.0),
+    fig, axes = plt.subplots(1, len(layouts) + 2, figsize=(max(5.2, 0.95 * nbox + 1) * len(layouts) + 10.5, 5.0),
                              squeeze=False)
     axes = axes[0]
     refs = {lay: j for lay, _, j in reversed(reference_rows(jobs))}  # the first held-out setting per family
@@ -93,11 +97,12 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame) -> str:
         _log_if_wide(ax, np.concatenate(boxes) if boxes else [])
         tr = blended_transform_factory(ax.transData, ax.transAxes)
         for i, r in enumerate(rows, start=1):
-            ax.text(i, 1.01, f"{100 * r.collision_probability:.0f} %\n[{100 * r.collision_low:.0f}, "
+            ax.text(i, 1.01, f"{100 * r.collision_rate:.0f} %\n[{100 * r.collision_low:.0f}, "
                     f"{100 * r.collision_high:.0f}]", transform=tr, ha="center", va="bottom", fontsize=7)
-        ax.set_title(f"'{lay}': held-out J (collision probability, 95 % Wilson, above)", fontsize=9, pad=26)
+        ax.set_title(f"'{lay}': held-out J (pooled collision rate, 95 % Wilson, above)", fontsize=9, pad=26)
         ax.set_ylabel("held-out J (every flight of every seed)")
         ax.grid(alpha=0.3, axis="y")
+    seed_panel(axes[-2], seeds, modes)
     sx = axes[-1]
     for i, lay in enumerate(layouts):
         for K in modes:
@@ -122,41 +127,76 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame) -> str:
     return FIGURE
 
 
+def seed_panel(ax, seeds: pd.DataFrame, modes: list[int]) -> None:
+    """Per-seed delivery (filled) and collision (open) rates per family, variant and mode; hand-set gains: lines."""
+    cells = list(dict.fromkeys(zip(seeds.layout, seeds.variant, seeds.K)))
+    rng = np.random.default_rng(0)  # jitter only: the dots of tied seeds stay visible
+    for i, (lay, var, K) in enumerate(cells):
+        g = seeds[(seeds.layout == lay) & (seeds.variant == var) & (seeds.K == K)]
+        x = i + rng.uniform(-0.12, 0.12, len(g))
+        c = mode_colour(K, modes)
+        ax.scatter(x - 0.2, 100 * g.delivery_rate, color=c, s=16, label="delivered" if i == 0 else None)
+        ax.scatter(x + 0.2, 100 * g.collision_rate, facecolors="none", edgecolors=c, s=16,
+                   label="collision" if i == 0 else None)
+        for dx, col, ls in ((-0.2, "hand_set_delivery_rate", "-"), (0.2, "hand_set_collision_rate", ":")):
+            ax.hlines(100 * g[col].median(), i + dx - 0.15, i + dx + 0.15, color=REFERENCE_COLOUR, ls=ls)
+    ax.set_xticks(range(len(cells)), [f"{lay}\n{short_label(v)}\nK = {K}" for lay, v, K in cells], fontsize=7)
+    ax.set(ylabel="held-out rate per seed [%]", ylim=(-3, 103),
+           title=f"per seed: delivered (left, filled), collision (right, open); grey: {HAND_LABEL}")
+    ax.title.set_fontsize(9)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7)
+
+
+def show_headline(t: pd.DataFrame) -> pd.DataFrame:
+    """The README's first table: per family, variant and mode, and the hand-set gains."""
+    t = t[(t.K > 0) | (t.variant == HAND_LABEL)]
+    return pd.DataFrame({
+        "family": t.layout, "gains": [LABEL.get(v, v) for v in t.variant],
+        "tuning": [m if k > 0 else "hand-set" for m, k in zip(t["mode"], t.K)],
+        "seeds": [int(j) if k > 0 else "–" for j, k in zip(t.jobs, t.K)],
+        "delivered per seed, median [min–max]": [seed_rate(r, "delivery") if r.K > 0 else "–" for r in t.itertuples()],
+        "delivered, pooled [95 % Wilson] (description)": [pooled_rate(r, "delivery") for r in t.itertuples()],
+        "collision per seed, median [min–max]": [seed_rate(r, "collision") if r.K > 0 else "–"
+                                                 for r in t.itertuples()],
+        "collision, pooled [95 % Wilson] (description)": [pooled_rate(r, "collision") for r in t.itertuples()],
+    })
+
+
 def show_table(t: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame({
         "family": t.layout, "variant": [LABEL.get(v, v) for v in t.variant], "tuning": t["mode"], "jobs": t.jobs,
         "train objective (median)": [fmt(x, ".4g") for x in t.train_objective_median],
         "held-out J median": [fmt(x, ".4g") for x in t.J_median],
         "held-out J IQR": [f"{fmt(a, '.4g')} – {fmt(b, '.4g')}" for a, b in zip(t.J_q25, t.J_q75)],
-        "collision [95 % Wilson] (pooled)": [collision(r) for r in t.itertuples()],
-        "collision per seed (min – max)": [f"{100 * a:.0f} – {100 * b:.0f} %" if np.isfinite(a) else "–"
-                                           for a, b in zip(t.seed_collision_min, t.seed_collision_max)],
-        "success [95 % Wilson]": [success(r) for r in t.itertuples()],
+        "delivered, pooled [95 % Wilson]": [pooled_rate(r, "delivery") for r in t.itertuples()],
+        "collision, pooled [95 % Wilson]": [pooled_rate(r, "collision") for r in t.itertuples()],
         "min clearance [m] (median)": [fmt(x, ".2f") for x in t.min_clearance_m_median],
     })
 
 
 def show_comparisons(c: pd.DataFrame) -> pd.DataFrame:
     if c.empty:
-        return pd.DataFrame({"note": ["no variant in two tuning modes"]})
+        return pd.DataFrame({"note": ["no test"]})
     return pd.DataFrame({
-        "family": c.layout, "variant": [LABEL.get(v, v) for v in c.variant], "a vs b": c.a + " vs " + c.b,
-        "test": c.test, "pairs (seeds)": [f"{p} ({s})" for p, s in zip(c.pairs, c.seeds)],
-        "a / b": [f"{fmt(x, '.3g')} / {fmt(y, '.3g')}" for x, y in zip(c.value_a, c.value_b)],
-        "only a / only b (lower a / higher a for J)": [f"{x} / {y}" for x, y in zip(c.only_a, c.only_b)],
-        "p": [fmt(x, ".3g") for x in c.p], "smallest possible p": [fmt(x, ".3g") for x in c.p_min_possible],
-        "p (Holm)": [fmt(x, ".3g") for x in c.p_holm], "verdict": c.verdict,
+        "family": c.layout, "variant": [LABEL.get(v, v) for v in c.variant], "measure": c.measure,
+        "a vs b": c.a + " vs " + c.b, "seeds": c.seeds,
+        "per-seed median a / b": [f"{100 * x:.0f} / {100 * y:.0f} %" for x, y in zip(c.median_a, c.median_b)],
+        "a higher / lower / tied": [f"{x} / {y} / {z}" for x, y, z in zip(c.a_higher, c.a_lower, c.ties)],
+        "test": c.method, "p": [fmt(x, ".3g") for x in c.p], "p (Holm)": [fmt(x, ".3g") for x in c.p_holm],
+        "verdict": [v.split("; ")[0] for v in c.verdict],
     })
 
 
-def readme(jobs, not_used, table, comp, per_job, fig: str, tables: dict, roots: list[str]) -> str:
-    lines, tally = comparison_lines(table, comp)
+def readme(jobs, not_used, table, tests, seeds, pool, per_job, flights, fig: str, tables: dict,
+           roots: list[str]) -> str:
     ev = jobs[0].evaluation
     return render(__file__, "README.md.j2", n_jobs=len(jobs), n_not_used=len(not_used), held_out=ev.get("held_out"),
-                  held_out_seeds=ev.get("held_out_seeds"), design=design_line(jobs), answer=answer(tally),
-                  comparisons=lines, alpha=f"{ALPHA:g}", gaps=gap_lines(per_job), references=reference_lines(table),
-                  figure=fig, tables=tables, n_rows=len(per_job), not_used=not_used,
-                  provenance=provenance(jobs, roots))
+                  held_out_seeds=ev.get("held_out_seeds"), findings=findings(table, tests, seeds, ev.get("held_out")),
+                  design=design_lines(jobs), status=status_line(per_job, flights), answer=answer_lines(table, seeds),
+                  tests=test_lines(tests), alpha=f"{ALPHA:g}", pooled=pooled_lines(pool), gaps=gap_lines(per_job),
+                  references=reference_lines(table), figure=fig, tables=tables, n_rows=len(per_job),
+                  not_used=not_used, provenance=provenance(jobs, roots))
 
 
 def build_generalise_report(roots, out) -> dict:
@@ -166,22 +206,30 @@ def build_generalise_report(roots, out) -> dict:
         raise ReportInputError(f"no complete job with a held-out evaluation under {', '.join(map(str, roots))} "
                                f"({len(not_used)} not used: " + "; ".join(sorted({r['reason'] for r in not_used}))
                                + ")")
-    table, comp, per_job = summary_table(jobs), comparisons(jobs), jobs_frame(jobs)
+    table, tests, seeds, pool, per_job = (summary_table(jobs), seed_tests(jobs), seed_table(jobs), pooled(jobs),
+                                          jobs_frame(jobs))
+    flights = flights_frame(jobs)
     out = Path(out)
     with atomic_dir(out) as tmp:
-        fig = figure(tmp, jobs, table, per_job)
+        fig = figure(tmp, jobs, table, per_job, seeds)
         nu = pd.DataFrame(not_used, columns=["kind", "layout", "variant", "seed", "K", "path", "reason"])
-        tables = {"generalisation": write_table(tmp, "generalisation", table, show_table(table),
-                                                "Held-out statistics per family, variant and tuning mode, and the "
-                                                "references (95 % Wilson intervals)."),
-                  "comparisons": write_table(tmp, "comparisons", comp, show_comparisons(comp),
-                                             "Robust against per-scenario tuning, paired per (seed, scenario); "
-                                             "Holm within each family."),
+        tables = {"headline": write_table(tmp, "headline", show_headline(table), show_headline(table),
+                                          "Held-out delivery and collision per family, variant and tuning mode: per "
+                                          "seed (the unit of the tests) and pooled (description)."),
+                  "comparisons": write_table(tmp, "comparisons", tests, show_comparisons(tests),
+                                             "Per-seed tests (Wilcoxon signed-rank on the seeds), Holm within each "
+                                             "family."),
+                  "seeds": write_table(tmp, "seeds", seeds, seeds, "One row per tuning seed."),
+                  "generalisation": write_table(tmp, "generalisation", table, show_table(table),
+                                                "Pooled held-out statistics (description) per family, variant and "
+                                                "tuning mode, and the references (95 % Wilson intervals)."),
+                  "pooled": write_table(tmp, "pooled", pool, pool, "Scenario-level counts per mode pair "
+                                        "(description, no test)."),
                   "jobs": write_table(tmp, "jobs", per_job, per_job, "One row per job."),
                   "not_used": write_table(tmp, "not_used", nu, nu, "Jobs not used and why.")}
-        (tmp / "README.md").write_text(readme(jobs, not_used, table, comp, per_job, fig, tables,
-                                              [rel_path(r) for r in roots]))
-    return {"jobs": len(jobs), "not_used": len(not_used), "rows": len(table), "tests": len(comp), "figure": fig}
+        (tmp / "README.md").write_text(readme(jobs, not_used, table, tests, seeds, pool, per_job, flights, fig,
+                                              tables, [rel_path(r) for r in roots]))
+    return {"jobs": len(jobs), "not_used": len(not_used), "rows": len(table), "tests": len(tests), "figure": fig}
 
 
 def main(argv=None) -> int:
@@ -193,7 +241,7 @@ def main(argv=None) -> int:
     def build() -> str:
         info = build_generalise_report(a.dirs, a.out)
         return (f"generalisation report {a.out}: {info['jobs']} jobs, {info['not_used']} not used, {info['rows']} "
-                f"table rows, {info['tests']} paired tests")
+                f"table rows, {info['tests']} per-seed tests")
 
     return cli.run(ap.prog, build)
 

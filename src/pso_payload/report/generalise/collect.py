@@ -13,6 +13,11 @@ their held-out settings agree (:func:`heldout_key`: distribution, M, seeds, nois
 reference flights (the hand-set and paper gains, flown on every job's scenarios) are identical:
 the references are deterministic, so equal reference results show equal scenarios and flight
 settings; only such jobs are paired (numbers.py).
+
+**The status counted** (``status_used``) is ``status_fine_step`` (the flight re-flown at dt = 1 ms, written by
+evaluations that have it) where that column exists and is set, else ``status`` (older evaluations): a flight is
+**delivered** when that status is ``reached`` (at the target, no failure) and a **collision** when it is
+``collision``. ``horizon_s`` (the per-scenario horizon), when present, is carried along for the text.
 """
 
 from __future__ import annotations
@@ -33,6 +38,18 @@ REFERENCE_LABEL = {"hand_set": "hand-set gains", "paper_sapso": "paper's SAPSO g
 FLIGHT_COLUMNS = ("scenario_seed", "gains", "J", "status", "min_clearance_m")
 NOISE = ("position_noise", "attitude_noise", "swing_noise")
 NOT_USED_COLUMNS = ["kind", "layout", "variant", "seed", "K", "path", "reason"]
+FINE_STATUS = "status_fine_step"  # the status at dt = 1 ms (evaluations that re-fly it); else ``status``
+DELIVERED, COLLISION = "reached", "collision"
+
+
+def status_used(flights: pd.DataFrame) -> np.ndarray:
+    """The status each flight is counted with: ``status_fine_step`` where present and set, else ``status``."""
+    status = flights["status"].astype(str).to_numpy(object)
+    if FINE_STATUS not in flights.columns:
+        return status
+    fine = flights[FINE_STATUS]
+    ok = fine.notna().to_numpy() & (fine.astype(str).str.len() > 0).to_numpy()
+    return np.where(ok, fine.astype(str).to_numpy(object), status)
 
 
 def mode_name(k: int) -> str:
@@ -121,6 +138,7 @@ def _evaluation(d: Path, s: dict) -> tuple[dict | None, pd.DataFrame | None, str
     if ev.get("tuned_gains") not in (None, s.get("gains")):
         return None, None, "stale evaluation: evaluated other gains than the job's summary"
     flights = read_parquet(ep)
+    flights["status_used"] = status_used(flights) if "status" in flights.columns else None
     missing = [c for c in FLIGHT_COLUMNS if c not in flights.columns]
     if missing:
         raise ReportInputError(f"{ep}: missing columns {missing}")
@@ -151,7 +169,7 @@ def flights_frame(jobs: list[Evaluated]) -> pd.DataFrame:
     """Every held-out flight of the used jobs: layout, variant, K, mode, seed, scenario_seed, gains, J, status, ..."""
     parts = []
     for j in jobs:
-        f = j.flights[list(FLIGHT_COLUMNS)].copy()
+        f = j.flights[[*FLIGHT_COLUMNS, "status_used", *(c for c in ("horizon_s",) if c in j.flights)]].copy()
         f.insert(0, "seed", j.seed)
         f.insert(0, "K", j.K)
         f.insert(0, "variant", j.variant)
@@ -163,21 +181,23 @@ def flights_frame(jobs: list[Evaluated]) -> pd.DataFrame:
 
 def jobs_frame(jobs: list[Evaluated]) -> pd.DataFrame:
     """One row per used job: its training numbers (summary.json) and held-out numbers (evaluation.parquet)."""
-    from ...pipeline.evaluate import statistics
-
     rows = []
     for j in jobs:
         t = j.rows("tuned")
-        st = statistics(t.J, t.status, t.min_clearance_m)
+        st = t.status_used.to_numpy(str)
+        m = len(t)
         s = j.summary
         rows.append({"layout": j.layout, "variant": j.variant, "K": j.K, "mode": mode_name(j.K), "seed": j.seed,
                      "train_objective": float(s["objective"]),
                      "train_J_median": float(np.median(j.train_J)), "train_status": ",".join(
                          s.get("train_status") or [str(s.get("status"))]),
-                     "held_out": st["n"], "J_median": st["J_median"], "J_q25": st["J_q25"], "J_q75": st["J_q75"],
-                     "collisions": st["statuses"].get("collision", 0), "collision_probability":
-                         st["collision_probability"], "successes": st["statuses"].get("reached", 0),
-                     "success_rate": st["success_rate"], "particles": s.get("particles"),
+                     "held_out": m, "J_median": float(np.median(t.J)) if m else np.nan,
+                     "J_q25": float(np.percentile(t.J, 25)) if m else np.nan,
+                     "J_q75": float(np.percentile(t.J, 75)) if m else np.nan,
+                     "delivered": int(np.sum(st == DELIVERED)), "delivery_rate": float(np.mean(st == DELIVERED)),
+                     "collisions": int(np.sum(st == COLLISION)), "collision_rate": float(np.mean(st == COLLISION)),
+                     "status_column": FINE_STATUS if FINE_STATUS in j.flights.columns else "status",
+                     "particles": s.get("particles"),
                      "iterations": s.get("iterations"), "git_commit": s.get("git_commit"),
                      "config_hash": s.get("config_hash"), "path": rel_path(j.dir)})
     return pd.DataFrame(rows)

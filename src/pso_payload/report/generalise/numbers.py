@@ -1,28 +1,27 @@
-"""Generalisation report, the numbers: held-out statistics per tuning mode and paired comparisons.
+"""Generalisation report, the numbers: the seed is the unit of every test; pooled flights are description.
 
-**Table** (:func:`summary_table`), one row per layout family x variant x tuning mode: the held-out
-flights of all its seeds pooled (n = seeds x M), median and IQR of J, collision probability and
-success rate (status ``reached``) with 95 % Wilson intervals from ``pipeline.evaluate.statistics``
-/ ``wilson``, the per-seed spread (min-max over seeds) of the collision probability and of the
-median J, the median min clearance, and the training numbers (median over seeds of the training
-objective and of the median training J). The references (hand-set and the paper's SAPSO gains)
-appear once per family and held-out setting: they fly the same scenarios for every job, so the
-flights of one job are taken (:func:`reference_rows`).
+A tuning seed is one draw of the tuning procedure (its optimiser run and, for K > 1, its K training scenarios);
+the M held-out scenarios are the same fixed set for every job of a family. So the M flights of one seed are not M
+independent draws of the tuning: a test that counts them as such (the former McNemar and Wilcoxon over seeds x
+scenarios) is about the few gain vectors at hand, not the procedure. Here:
 
-**Paired comparisons** (:func:`comparisons`): a robust mode (K > 1) against the per-scenario mode
-(K = 1) of the same variant, on pairs (seed, held-out scenario): both modes' gains of one seed
-fly the same M scenarios, so the comparison is per scenario, pooled over the seeds present in
-both modes whose held-out scenarios are the same (collect.same_scenarios).
+**Per seed** (:func:`seed_table`): each job's held-out **delivery rate** (share of its M flights delivered:
+status ``reached``, counted with the 1 ms status where present, collect.status_used) and **collision rate**, and
+the hand-set gains' rates on the same job's scenarios.
 
-* collision: McNemar's exact test, i.e. the two-sided binomial test of b against b + c with
-  p = 1/2 (``scipy.stats.binomtest``), b = pairs where only the robust gains collide, c = pairs
-  where only the per-scenario gains do; with d = b + c discordant pairs the smallest possible p is
-  2 / 2^d, so below d = 6 no outcome can reach p < 0.05: the verdict says so;
-* held-out J: the Wilcoxon signed-rank test of robust - per-scenario (core.stats.paired_test,
-  which reports no p below 6 non-zero pairs);
+**Tests** (:func:`seed_tests`), per layout family and variant, on the per-seed rates: each pair of tuning modes
+(a = the larger K, paired by seed: the same optimiser seed, held-out scenarios checked identical by
+collect.same_scenarios; the K training draws differ between modes, so this pairing matches independent runs
+and the test stays valid), and each mode against the hand-set gains (paired with the hand-set rate on the
+same scenarios). Two-sided Wilcoxon signed-rank test of the per-seed differences a - b on the non-zero ones
+(core.stats.paired_test: exact, or scipy's exact permutation test when |d| ties, n <= 13; the ``method``
+column says which; below 6 non-zero seeds no p), Holm over every test of one family (:data:`ALPHA`), and
+whether each can reach significance under Holm (core.stats.holm_steps / power_note).
 
-Holm's correction runs over every test of one layout family (both tests, every variant and mode
-pair). Significance level :data:`ALPHA`.
+**Description** (:func:`summary_table`, :func:`pooled`): the flights of all seeds pooled (n = seeds x M) with
+95 % Wilson intervals (core.stats.wilson), median and IQR of J, the per-seed median and range of the rates,
+the references once per family and held-out setting (:func:`reference_rows`); and, per mode pair, the
+scenario-level counts (pairs where only one mode collides or delivers), without a p-value.
 """
 
 from __future__ import annotations
@@ -33,23 +32,38 @@ from itertools import combinations
 import numpy as np
 import pandas as pd
 
-from ...pipeline.evaluate import statistics
-from ..core.stats import holm, mcnemar_exact, min_p, paired_test
+from ..core.stats import holm, holm_steps, min_p, paired_test, power_note, wilson
 from ..core.style import layouts_of, variant_rank
-from .collect import REFERENCE_LABEL, REFERENCES, Evaluated, heldout_key, mode_name, same_scenarios
+from .collect import COLLISION, DELIVERED, REFERENCE_LABEL, REFERENCES, Evaluated, heldout_key, mode_name, \
+    same_scenarios
 
 ALPHA = 0.05
+MEASURES = {"delivery": DELIVERED, "collision": COLLISION}  # measure -> the status it counts
+HAND_SET = "hand_set"
+HAND_LABEL = REFERENCE_LABEL[HAND_SET]
 
 
-def _stat_row(J, status, clearance) -> dict:
-    st = statistics(np.asarray(J, float), np.asarray(status).astype(str), np.asarray(clearance, float))
-    lo, hi = st["collision_ci95"]
-    slo, shi = st["success_ci95"]
-    return {"flights": st["n"], "J_median": st["J_median"], "J_q25": st["J_q25"], "J_q75": st["J_q75"],
-            "collisions": st["statuses"].get("collision", 0), "collision_probability": st["collision_probability"],
-            "collision_low": lo, "collision_high": hi, "successes": st["statuses"].get("reached", 0),
-            "success_rate": st["success_rate"], "success_low": slo, "success_high": shi,
-            "min_clearance_m_median": st.get("min_clearance_m_median", math.nan)}
+def rate_row(J, status, clearance) -> dict:
+    """Pooled description of some flights: n, J median/IQR, delivered and collisions with 95 % Wilson intervals."""
+    J, status = np.asarray(J, float), np.asarray(status).astype(str)
+    n = int(J.size)
+    out = {"flights": n}
+    q25, q50, q75 = np.percentile(J, [25, 50, 75]) if n else (math.nan,) * 3
+    out.update(J_median=float(q50), J_q25=float(q25), J_q75=float(q75))
+    for measure, st in MEASURES.items():
+        k = int(np.sum(status == st))
+        lo, hi = wilson(k, n)
+        word = "delivered" if measure == "delivery" else "collisions"
+        out.update({word: k, f"{measure}_rate": k / n if n else math.nan, f"{measure}_low": lo,
+                    f"{measure}_high": hi})
+    clearance = np.asarray(clearance, float)
+    out["min_clearance_m_median"] = float(np.median(clearance)) if clearance.size else math.nan
+    return out
+
+
+def _rates(j: Evaluated, who: str = "tuned") -> dict[str, float]:
+    st = j.rows(who).status_used.to_numpy(str)
+    return {m: float(np.mean(st == s)) if st.size else math.nan for m, s in MEASURES.items()}
 
 
 def _order(jobs: list[Evaluated]) -> list[tuple[str, str, int]]:
@@ -69,26 +83,41 @@ def reference_rows(jobs: list[Evaluated]) -> list[tuple[str, str, Evaluated]]:
     return out
 
 
+def seed_table(jobs: list[Evaluated]) -> pd.DataFrame:
+    """One row per job (= tuning seed): its held-out delivery and collision rates, median J, the hand-set rates."""
+    rows = []
+    for lay, var, K in _order(jobs):
+        for j in sorted((j for j in jobs if (j.layout, j.variant, j.K) == (lay, var, K)), key=lambda j: j.seed):
+            r, h = _rates(j), _rates(j, HAND_SET)
+            rows.append({"layout": lay, "variant": var, "K": K, "mode": mode_name(K), "seed": j.seed,
+                         "held_out": len(j.rows("tuned")), "delivery_rate": r["delivery"],
+                         "collision_rate": r["collision"], "J_median": float(np.median(j.rows("tuned").J)),
+                         "hand_set_delivery_rate": h["delivery"], "hand_set_collision_rate": h["collision"]})
+    return pd.DataFrame(rows)
+
+
 def summary_table(jobs: list[Evaluated]) -> pd.DataFrame:
-    """One row per (layout, variant, K) and per reference and family (module docstring)."""
+    """One row per (layout, variant, K) and per reference and family: pooled flights (description) and per-seed
+    median and range of the rates (module docstring)."""
     rows = []
     refs = reference_rows(jobs)
-    settings = {}  # layout -> number of distinct held-out settings (a label only if > 1)
+    settings: dict[str, int] = {}  # layout -> number of distinct held-out settings (a label only if > 1)
     for lay, _, _ in refs:
         settings[lay] = settings.get(lay, 0) + 1
     for lay in dict.fromkeys(k[0] for k in _order(jobs)):
         for _, var, K in [k for k in _order(jobs) if k[0] == lay]:
-            group = [j for j in jobs if (j.layout, j.variant, j.K) == (lay, var, K)]
+            group = sorted((j for j in jobs if (j.layout, j.variant, j.K) == (lay, var, K)), key=lambda j: j.seed)
             t = pd.concat([j.rows("tuned") for j in group], ignore_index=True)
-            per_seed_p = [float(np.mean(j.rows("tuned").status == "collision")) for j in group]
-            per_seed_J = [float(np.median(j.rows("tuned").J)) for j in group]
+            per = [_rates(j) for j in group]
+            spread = {f"seed_{m}_{name}": float(f([p[m] for p in per])) for m in MEASURES
+                      for name, f in (("median", np.median), ("min", np.min), ("max", np.max))}
             rows.append({"layout": lay, "variant": var, "K": K, "mode": mode_name(K), "jobs": len(group),
-                         "seeds": ",".join(str(j.seed) for j in sorted(group, key=lambda j: j.seed)),
+                         "seeds": ",".join(str(j.seed) for j in group),
                          "train_objective_median": float(np.median([float(j.summary["objective"]) for j in group])),
                          "train_J_median": float(np.median([np.median(j.train_J) for j in group])),
-                         **_stat_row(t.J, t.status, t.min_clearance_m),
-                         "seed_collision_min": min(per_seed_p), "seed_collision_max": max(per_seed_p),
-                         "seed_J_median_min": min(per_seed_J), "seed_J_median_max": max(per_seed_J),
+                         **rate_row(t.J, t.status_used, t.min_clearance_m), **spread,
+                         "seed_J_median_min": min(float(np.median(j.rows("tuned").J)) for j in group),
+                         "seed_J_median_max": max(float(np.median(j.rows("tuned").J)) for j in group),
                          "heldout_settings": len({heldout_key(j.evaluation) for j in group})})
         n = 0
         for rlay, _, j in refs:
@@ -100,96 +129,125 @@ def summary_table(jobs: list[Evaluated]) -> pd.DataFrame:
                 rows.append({"layout": lay, "variant": REFERENCE_LABEL[who], "K": 0,
                              "mode": "reference" + (f" (held-out setting {n})" if settings[lay] > 1 else ""),
                              "jobs": 0, "seeds": "", "train_objective_median": math.nan, "train_J_median": math.nan,
-                             **_stat_row(r.J, r.status, r.min_clearance_m), "seed_collision_min": math.nan,
-                             "seed_collision_max": math.nan, "seed_J_median_min": math.nan,
-                             "seed_J_median_max": math.nan, "heldout_settings": 1})
+                             **rate_row(r.J, r.status_used, r.min_clearance_m)})
     return pd.DataFrame(rows)
 
 
-def pairs(robust: list[Evaluated], single: list[Evaluated]) -> tuple[pd.DataFrame, list[str]]:
-    """Tuned flights of two modes paired on (seed, scenario_seed), and notes on seeds that could not be paired."""
+def pairs(robust: list[Evaluated], single: list[Evaluated]) -> tuple[list[tuple[Evaluated, Evaluated]], list[str]]:
+    """Jobs of two modes paired by seed (held-out scenarios identical), and notes on seeds that could not be."""
     by_seed = {j.seed: j for j in single}
-    parts, notes = [], []
+    out, notes = [], []
     for a in sorted(robust, key=lambda j: j.seed):
         b = by_seed.get(a.seed)
         if b is None:
             notes.append(f"seed {a.seed}: no {mode_name(single[0].K) if single else 'per-scenario'} job")
-            continue
-        if not same_scenarios(a, b):
+        elif not same_scenarios(a, b):
             notes.append(f"seed {a.seed}: the two jobs' held-out scenarios differ (settings or reference flights)")
-            continue
-        m = a.rows("tuned").merge(b.rows("tuned"), on="scenario_seed", suffixes=("_a", "_b"), validate="one_to_one")
-        m.insert(0, "seed", a.seed)
-        parts.append(m)
+        else:
+            out.append((a, b))
     for b in single:
         if b.seed not in {a.seed for a in robust}:
             notes.append(f"seed {b.seed}: no {mode_name(robust[0].K) if robust else 'robust'} job")
-    cols = ["seed", "scenario_seed", "J_a", "J_b", "status_a", "status_b"]
-    return (pd.concat(parts, ignore_index=True)[cols] if parts else pd.DataFrame(columns=cols)), notes
+    return out, notes
 
 
-def comparisons(jobs: list[Evaluated], alpha: float = ALPHA) -> pd.DataFrame:
-    """Paired tests of every robust mode against a smaller-K mode per layout and variant (module docstring)."""
+def _test_row(common: dict, measure: str, a, b) -> dict:
+    t = paired_test(np.asarray(a, float), np.asarray(b, float))
+    d = np.asarray(a, float) - np.asarray(b, float)
+    return {**common, "measure": measure, "median_a": t.median_a, "median_b": t.median_b,
+            "mean_a": float(np.mean(a)) if len(a) else math.nan, "mean_b": float(np.mean(b)) if len(b) else math.nan,
+            "a_higher": int(np.sum(d > 0)), "a_lower": int(np.sum(d < 0)), "ties": int(np.sum(d == 0)),
+            "n_nonzero": t.n_nonzero, "statistic": t.statistic, "p": t.p, "method": t.method or t.note,
+            "effect": t.effect, "tested": t.tested}
+
+
+def seed_tests(jobs: list[Evaluated], alpha: float = ALPHA) -> pd.DataFrame:
+    """Per-seed tests of every mode pair and of every mode against the hand-set gains (module docstring)."""
     rows = []
     for lay, var in dict.fromkeys((k[0], k[1]) for k in _order(jobs)):
-        ks = sorted({j.K for j in jobs if (j.layout, j.variant) == (lay, var)})
-        for kb, ka in combinations(ks, 2):  # ka > kb: a = the larger K
-            ga = [j for j in jobs if (j.layout, j.variant, j.K) == (lay, var, ka)]
-            gb = [j for j in jobs if (j.layout, j.variant, j.K) == (lay, var, kb)]
-            p, notes = pairs(ga, gb)
-            common = {"layout": lay, "variant": var, "K_a": ka, "K_b": kb, "a": mode_name(ka), "b": mode_name(kb),
-                      "pairs": len(p), "seeds": len(set(p.seed)), "notes": "; ".join(notes)}
-            ca, cb = (p.status_a == "collision").to_numpy(), (p.status_b == "collision").to_numpy()
-            b_only, c_only = int(np.sum(ca & ~cb)), int(np.sum(~ca & cb))
-            pv, pmin = mcnemar_exact(b_only, c_only)
-            rows.append({**common, "test": "McNemar exact (collision)", "value_a": float(ca.mean()) if len(p) else
-                         math.nan, "value_b": float(cb.mean()) if len(p) else math.nan, "only_a": b_only,
-                         "only_b": c_only, "discordant": b_only + c_only, "statistic": float(b_only), "p": pv,
-                         "p_min_possible": pmin, "can_reach": pmin < alpha and len(p) > 0,
-                         "effect": (b_only - c_only) / (b_only + c_only) if b_only + c_only else 0.0})
-            if len(p):
-                t = paired_test(p.J_a.to_numpy(float), p.J_b.to_numpy(float))
-                pmin_w = min_p(t.n_nonzero)
-                rows.append({**common, "test": "Wilcoxon signed-rank (held-out J)", "value_a": t.median_a,
-                             "value_b": t.median_b, "only_a": t.a_lower, "only_b": int(np.sum(p.J_a > p.J_b)),
-                             "discordant": t.n_nonzero, "statistic": t.statistic, "p": t.p if t.tested else math.nan,
-                             "p_min_possible": pmin_w, "can_reach": t.tested and pmin_w < alpha, "effect": t.effect,
-                             "median_diff": t.median_diff})
-            else:
-                rows.append({**common, "test": "Wilcoxon signed-rank (held-out J)", "value_a": math.nan,
-                             "value_b": math.nan, "only_a": 0, "only_b": 0, "discordant": 0, "statistic": math.nan,
-                             "p": math.nan, "p_min_possible": 1.0, "can_reach": False, "effect": math.nan})
+        by_k = {K: [j for j in jobs if (j.layout, j.variant, j.K) == (lay, var, K)]
+                for K in sorted({j.K for j in jobs if (j.layout, j.variant) == (lay, var)})}
+        base = {"layout": lay, "variant": var}
+        for kb, ka in combinations(by_k, 2):  # ka > kb: a = the larger K
+            matched, notes = pairs(by_k[ka], by_k[kb])
+            common = {**base, "a": mode_name(ka), "b": mode_name(kb), "K_a": ka, "K_b": kb, "seeds": len(matched),
+                      "notes": "; ".join(notes)}
+            for m in MEASURES:
+                rows.append(_test_row(common, m, [_rates(x)[m] for x, _ in matched], [_rates(y)[m] for _, y in matched]))
+        for K in sorted(by_k, reverse=True):
+            group = sorted(by_k[K], key=lambda j: j.seed)
+            common = {**base, "a": mode_name(K), "b": HAND_LABEL, "K_a": K, "K_b": 0, "seeds": len(group), "notes": ""}
+            for m in MEASURES:
+                rows.append(_test_row(common, m, [_rates(j)[m] for j in group], [_rates(j, HAND_SET)[m] for j in group]))
     out = pd.DataFrame(rows)
     if out.empty:
         return out
-    if "median_diff" not in out:
-        out["median_diff"] = math.nan
-    out["p_holm"] = math.nan
+    out["p_holm"], out["can_reach"], out["power_note"] = math.nan, False, ""
     for lay in out.layout.unique():
-        sel = out.layout == lay
+        sel = out.index[out.layout == lay]
         out.loc[sel, "p_holm"] = holm(out.loc[sel, "p"].to_numpy(float))
+        tested = [i for i in sel if out.at[i, "tested"]]
+        steps = dict(zip(tested, holm_steps([min_p(out.at[i, "n_nonzero"]) for i in tested], alpha)))
+        for i in sel:
+            ok, note = power_note(int(out.at[i, "n_nonzero"]), steps.get(i, 1), len(tested), alpha)
+            out.at[i, "can_reach"], out.at[i, "power_note"] = ok, note
+    out["family_tests"] = out.groupby("layout").tested.transform("sum").astype(int)
     out["significant"] = out.p_holm < alpha
-    out["verdict"] = [verdict(r, alpha) for r in out.itertuples()]
+    out["direction"] = [direction(r) for r in out.itertuples()]
+    out["verdict"] = [verdict(r) for r in out.itertuples()]
     return out
 
 
-def verdict(r, alpha: float = ALPHA) -> str:
-    """Plain words for one test row: who is lower, significant or within noise, or why it cannot tell."""
-    mc = r.test.startswith("McNemar")
-    what = "collides less" if mc else "has lower held-out J"
-    if r.pairs == 0:
-        return "not tested: no pairs (" + (r.notes or "no common seed") + ")"
-    if r.discordant == 0:
-        return ("no difference: both modes collide in exactly the same scenarios (no discordant pair)" if mc else
-                "no difference: identical held-out J in every pair")
-    side = r.a if r.effect < 0 else r.b
-    seen = f"{side} {what} in these data" if r.effect != 0 else "no direction in these data"
-    if not mc and not math.isfinite(r.p):
-        return (f"within noise: {seen}, but only {r.discordant} pairs differ (the signed-rank test needs at least 6 "
-                f"to reach p < {alpha:g}; not tested)")
-    if not r.can_reach:
-        return (f"within noise: {seen}, but with {r.discordant} discordant pair(s) no outcome could reach "
-                f"p < {alpha:g} (smallest possible p = {r.p_min_possible:.3g})")
-    if r.effect != 0 and r.p_holm < alpha:
-        return f"{side} {what} (significant, Holm p = {r.p_holm:.3g})"
-    return f"within noise: {seen}, Holm p = {r.p_holm:.3g}"
+def direction(r) -> str:
+    """better / worse / not separated: a against b (delivery: higher is better; collision: lower is)."""
+    if not (r.significant and r.effect != 0):
+        return "not separated"
+    higher = r.effect > 0
+    return "better" if higher == (r.measure == "delivery") else "worse"
+
+
+def what(measure: str, higher: bool) -> str:
+    if measure == "delivery":
+        return "delivers more" if higher else "delivers less"
+    return "collides more" if higher else "collides less"
+
+
+def verdict(r) -> str:
+    """Plain words for one per-seed test row."""
+    if r.seeds == 0:
+        return "not tested: no seed in both (" + (r.notes or "no common seed") + ")"
+    if r.n_nonzero == 0:
+        return f"no difference: the same rate on every one of {r.seeds} seeds"
+    seen = f"{r.a} {what(r.measure, r.effect > 0)} in these data" if r.effect != 0 else "no direction in these data"
+    if not r.tested:
+        return f"not tested: only {r.n_nonzero} of {r.seeds} seeds differ (6 needed); {seen}"
+    if r.significant and r.effect != 0:
+        return f"{r.a} {what(r.measure, r.effect > 0)} than {r.b} (significant, Holm p = {r.p_holm:.3g})"
+    return f"not separated: {seen}, Holm p = {r.p_holm:.3g}" + ("" if r.can_reach else "; " + r.power_note)
+
+
+def pooled(jobs: list[Evaluated]) -> pd.DataFrame:
+    """Scenario-level description per mode pair (no p: the M flights of a seed are not independent draws)."""
+    rows = []
+    for lay, var in dict.fromkeys((k[0], k[1]) for k in _order(jobs)):
+        ks = sorted({j.K for j in jobs if (j.layout, j.variant) == (lay, var)})
+        for kb, ka in combinations(ks, 2):
+            matched, notes = pairs(*[[j for j in jobs if (j.layout, j.variant, j.K) == (lay, var, k)] for k in (ka, kb)])
+            row = {"layout": lay, "variant": var, "a": mode_name(ka), "b": mode_name(kb), "K_a": ka, "K_b": kb,
+                   "seeds": len(matched), "pairs": 0, "notes": "; ".join(notes)}
+            for m, st in MEASURES.items():
+                row[f"{m}_only_a"] = row[f"{m}_only_b"] = 0
+            diffs = []
+            for a, b in matched:
+                x = a.rows("tuned").merge(b.rows("tuned"), on="scenario_seed", suffixes=("_a", "_b"),
+                                          validate="one_to_one")
+                row["pairs"] += len(x)
+                for m, st in MEASURES.items():
+                    sa, sb = x.status_used_a.to_numpy(str) == st, x.status_used_b.to_numpy(str) == st
+                    row[f"{m}_only_a"] += int(np.sum(sa & ~sb))
+                    row[f"{m}_only_b"] += int(np.sum(~sa & sb))
+                diffs.append((x.J_a - x.J_b).to_numpy(float))
+            d = np.concatenate(diffs) if diffs else np.array([])
+            row["J_a_lower"], row["J_median_diff"] = int(np.sum(d < 0)), float(np.median(d)) if d.size else math.nan
+            rows.append(row)
+    return pd.DataFrame(rows)

@@ -1,19 +1,28 @@
-"""Generalisation report, README text generated from the numbers (numbers.py makes them)."""
+"""Generalisation report, README text generated from the numbers (numbers.py makes them).
+
+Every generated line stays within :data:`MAX_LINE` characters (one sentence or one bullet per line; a line
+that would be longer is split into sentences at its "; " joints). Findings: at most :data:`MAX_FINDINGS`.
+"""
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 
+import numpy as np
 import pandas as pd
 
 from ... import __version__
 from ..core.style import LABEL
 from ..core.tables import fmt
-from .collect import mode_name
-from .numbers import ALPHA
+from .collect import FINE_STATUS, mode_name
+from .numbers import ALPHA, HAND_LABEL, what
 
-DIRECTION_KEYS = ("lower", "higher", "noise")
+MAX_LINE = 300
+MAX_FINDINGS = 10
+
+
+def vlabel(v: str) -> str:
+    return LABEL.get(v, v)
 
 
 def pct(k: int, n: int, lo: float, hi: float) -> str:
@@ -23,89 +32,140 @@ def pct(k: int, n: int, lo: float, hi: float) -> str:
     return f"{100 * k / n:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}] ({k}/{n})"
 
 
-def collision(r) -> str:
-    return pct(int(r.collisions), int(r.flights), r.collision_low, r.collision_high)
+def pooled_rate(r, measure: str) -> str:
+    """Pooled rate of a table row with its Wilson interval (delivery or collision)."""
+    k = r.delivered if measure == "delivery" else r.collisions
+    return pct(int(k), int(r.flights), getattr(r, f"{measure}_low"), getattr(r, f"{measure}_high"))
 
 
-def success(r) -> str:
-    return pct(int(r.successes), int(r.flights), r.success_low, r.success_high)
+def seed_rate(r, measure: str) -> str:
+    """Per-seed median [min–max] of a tuned row's rate (``%``)."""
+    med, lo, hi = (100 * getattr(r, f"seed_{measure}_{s}") for s in ("median", "min", "max"))
+    return f"{med:.0f} % [{lo:.0f}–{hi:.0f}]"
 
 
-def vlabel(v: str) -> str:
-    return LABEL.get(v, v)
+def fit(parts: list[str], head: str = "", limit: int = MAX_LINE) -> list[str]:
+    """``head`` + the parts joined by "; " as one sentence, or as several sentences (one per line) if too long."""
+    one = head + "; ".join(parts) + "."
+    if len(one) <= limit or len(parts) < 2:
+        return [one]
+    out, cur = [], []
+    for p in parts:
+        if cur and len(head + "; ".join([*cur, p]) + ".") > limit:
+            out.append(head + "; ".join(cur) + ".")
+            cur = []
+        cur.append(p)
+    return out + [head + "; ".join(cur) + "."]
 
 
-def direction(test_row) -> str:
-    """lower / higher / noise: what a test row says about mode a (the robust one) against b."""
-    if not (test_row.pairs and test_row.can_reach and math.isfinite(test_row.p_holm)) or test_row.effect == 0:
-        return "noise"
-    if test_row.p_holm >= ALPHA:
-        return "noise"
-    return "lower" if test_row.effect < 0 else "higher"
+def _rows(table: pd.DataFrame, lay: str, var: str) -> tuple[list, object | None]:
+    sub = table[table.layout == lay]
+    tuned = [r for r in sub[(sub.variant == var) & (sub.K > 0)].itertuples()]
+    hand = [r for r in sub[sub.variant == HAND_LABEL].itertuples()]
+    return sorted(tuned, key=lambda r: -r.K), (hand[0] if hand else None)
 
 
-def comparison_lines(table: pd.DataFrame, comp: pd.DataFrame) -> tuple[list[str], dict[str, Counter]]:
-    """One bullet per (family, variant, mode pair) with both tests, and the tally of their directions."""
-    lines, tally = [], {"collision": Counter(), "J": Counter()}
-    if comp.empty:
-        return ["No variant was run in two tuning modes: nothing to compare."], tally
-    t = table.set_index(["layout", "variant", "K"])
-    for (lay, var, ka, kb), g in comp.groupby(["layout", "variant", "K_a", "K_b"], sort=False):
-        ra, rb = t.loc[(lay, var, ka)], t.loc[(lay, var, kb)]
-        mc = g[g.test.str.startswith("McNemar")].iloc[0]
-        wx = g[g.test.str.startswith("Wilcoxon")].iloc[0]
-        tally["collision"][direction(mc)] += 1
-        tally["J"][direction(wx)] += 1
-        lines.append(
-            f"* `{lay}`, {vlabel(var)}: collision probability {mode_name(ka)} {collision(ra)} vs {mode_name(kb)} "
-            f"{collision(rb)}; paired over {mc.pairs} (seed, scenario) pairs of {mc.seeds} seed(s): "
-            f"{mc.only_a} collide only with K = {ka}, {mc.only_b} only with K = {kb} -> **{mc.verdict}**. "
-            f"Held-out J median {fmt(ra.J_median, '.4g')} (IQR {fmt(ra.J_q25, '.4g')} – {fmt(ra.J_q75, '.4g')}) vs "
-            f"{fmt(rb.J_median, '.4g')} (IQR {fmt(rb.J_q25, '.4g')} – {fmt(rb.J_q75, '.4g')}); K = {ka} lower in "
-            f"{wx.only_a} of {wx.pairs} pairs, median difference {fmt(wx.get('median_diff', math.nan), '.4g')} -> "
-            f"**{wx.verdict}**." + (f" ({mc.notes})" if mc.notes else ""))
-    return lines, tally
+def rates_sentence(table: pd.DataFrame, lay: str, var: str) -> list[str]:
+    """Per-seed delivery and collision per tuning mode, next to the hand-set gains, for one family and variant."""
+    tuned, hand = _rows(table, lay, var)
+    seeds = sorted({int(r.jobs) for r in tuned})
+    n = f"{seeds[0]}" if len(seeds) == 1 else f"{seeds[0]}-{seeds[-1]}"
+    parts = []
+    for m in ("delivery", "collision"):
+        vals = [f"{r.mode} {seed_rate(r, m)}" for r in tuned]
+        if hand is not None:
+            vals.append(f"{HAND_LABEL} {100 * getattr(hand, f'{m}_rate'):.0f} %")
+        parts.append(f"{m} " + ", ".join(vals))
+    return fit(parts, f"`{lay}`, {vlabel(var)}, held-out rate per seed (median [min–max] of {n} seeds, "
+                      f"{int(tuned[0].flights / max(tuned[0].jobs, 1))} scenarios each): ")
 
 
-def answer(tally: dict[str, Counter]) -> str:
-    """The README's answer to: does robust tuning lower held-out collision probability and held-out J?"""
-    def one(what: str, c: Counter) -> str:
-        n = sum(c.values())
-        if n == 0:
-            return f"{what}: no comparison"
-        if c["lower"] == n:
-            return f"{what}: **yes**, significantly lower in all {n} comparison(s)"
-        if c["higher"] == n:
-            return f"{what}: **no, higher**: significantly higher in all {n} comparison(s)"
-        if c["noise"] == n:
-            return f"{what}: **not detectably**: every difference is within noise ({n} comparison(s))"
-        return (f"{what}: **mixed**: significantly lower in {c['lower']}, significantly higher in {c['higher']}, "
-                f"within noise in {c['noise']} of {n} comparisons")
+def tests_sentence(tests: pd.DataFrame, lay: str, var: str, measure: str) -> list[str]:
+    """The per-seed tests of one family, variant and measure in one sentence."""
+    g = tests[(tests.layout == lay) & (tests.variant == var) & (tests.measure == measure)]
+    parts = []
+    for r in g.itertuples():
+        if r.significant and r.effect != 0:
+            parts.append(f"{r.a} {what(measure, r.effect > 0)} than {r.b}, Holm p = {r.p_holm:.3g}")
+        elif r.tested:
+            parts.append(f"{r.a} vs {r.b} not separated, Holm p = {r.p_holm:.3g}")
+        else:
+            parts.append(f"{r.a} vs {r.b} not tested ({r.n_nonzero} of {r.seeds} seeds differ)")
+    fam = int(g.family_tests.iloc[0]) if len(g) else 0
+    return fit(parts, f"{measure.capitalize()} on `{lay}` ({vlabel(var)}), per-seed Wilcoxon, Holm over {fam} "
+                      "tests: ")
 
-    return ("Does robust tuning lower the held-out numbers compared with single-scenario tuning? "
-            + one("collision probability", tally["collision"]) + "; " + one("held-out J", tally["J"]) + ".")
+
+def findings(table: pd.DataFrame, tests: pd.DataFrame, seeds: pd.DataFrame, held_out) -> list[str]:
+    """At most ten sentences, each from the numbers: the unit, per family and variant the rates and the tests."""
+    per_cell = sorted(set(seeds.groupby(["layout", "variant", "K"]).size()))
+    n = f"{per_cell[0]}" if len(per_cell) == 1 else f"{per_cell[0]}-{per_cell[-1]}"
+    out = [f"The tuning seed is the unit: {n} seeds per tuning mode, each flown on the same {held_out} held-out "
+           f"scenarios of its family; the tests compare per-seed rates, the pooled flights are description only."]
+    cells = list(dict.fromkeys(zip(seeds.layout, seeds.variant)))
+    for lay, var in cells:
+        out += rates_sentence(table, lay, var)
+        if not tests.empty:
+            for m in ("delivery", "collision"):
+                out += tests_sentence(tests, lay, var, m)
+    if len(out) > MAX_FINDINGS:
+        out = out[:MAX_FINDINGS - 1] + ["Further families and variants: see the Answer section below."]
+    return out
+
+
+def answer_lines(table: pd.DataFrame, seeds: pd.DataFrame) -> list[str]:
+    """Per family, variant and mode: delivery and collision (per seed and pooled); the hand-set gains once per family."""
+    lines = []
+    cells = list(dict.fromkeys(zip(seeds.layout, seeds.variant)))
+    for lay in dict.fromkeys(c[0] for c in cells):
+        hand = None
+        for var in (v for l, v in cells if l == lay):
+            tuned, hand = _rows(table, lay, var)
+            for r in tuned:
+                lines.append(f"* `{lay}`, {vlabel(var)}, {r.mode}: delivered per seed {seed_rate(r, 'delivery')} "
+                             f"({r.jobs} seeds), pooled {pooled_rate(r, 'delivery')}; collision per seed "
+                             f"{seed_rate(r, 'collision')}, pooled {pooled_rate(r, 'collision')}.")
+        if hand is not None:
+            lines.append(f"* `{lay}`, {HAND_LABEL}: delivered {pooled_rate(hand, 'delivery')}, collision "
+                         f"{pooled_rate(hand, 'collision')} (the same scenarios for every seed).")
+    return lines
+
+
+def test_lines(tests: pd.DataFrame) -> list[str]:
+    """One bullet per per-seed test, and the power note under it where the test cannot reach significance."""
+    if tests.empty:
+        return ["No test: no job."]
+    lines = []
+    for r in tests.itertuples():
+        lines.append(f"* `{r.layout}`, {vlabel(r.variant)}, {r.measure}, {r.a} vs {r.b}: per-seed median "
+                     f"{100 * r.median_a:.0f} % vs {100 * r.median_b:.0f} % ({r.seeds} seeds: a higher in {r.a_higher},"
+                     f" lower in {r.a_lower}, tied in {r.ties}) -> **{r.verdict.split('; ')[0]}**.")
+        if r.tested:
+            lines.append(f"  * {r.method}; W = {fmt(r.statistic, '.4g')}, p = {fmt(r.p, '.3g')}, r = {r.effect:+.2f}.")
+        if not r.can_reach and r.power_note:
+            lines.append(f"  * {r.power_note}.")
+        if r.notes:
+            lines.append(f"  * not paired: {r.notes}.")
+    return lines
+
+
+def pooled_lines(pool: pd.DataFrame) -> list[str]:
+    """The scenario-level counts per mode pair (description: no test)."""
+    lines = []
+    for r in pool.itertuples():
+        lines.append(f"* `{r.layout}`, {vlabel(r.variant)}, {r.a} vs {r.b}, {r.pairs} (seed, scenario) pairs of "
+                     f"{r.seeds} seeds: collide only with K = {r.K_a} {r.collision_only_a}, only with K = {r.K_b} "
+                     f"{r.collision_only_b}; delivered only with K = {r.K_a} {r.delivery_only_a}, only with K = "
+                     f"{r.K_b} {r.delivery_only_b}; K = {r.K_a} lower J in {r.J_a_lower} (median difference "
+                     f"{fmt(r.J_median_diff, '.4g')}).")
+    return lines
 
 
 def reference_lines(table: pd.DataFrame) -> list[str]:
-    """Per family: each reference's numbers and how its collision interval lies against every tuned row."""
-    lines = []
-    for lay in dict.fromkeys(table.layout):
-        sub = table[table.layout == lay]
-        tuned, refs = sub[sub.K > 0], sub[sub.K == 0]
-        for r in refs.itertuples():
-            below = [f"{vlabel(t.variant)} {t.mode}" for t in tuned.itertuples() if r.collision_high < t.collision_low]
-            above = [f"{vlabel(t.variant)} {t.mode}" for t in tuned.itertuples() if r.collision_low > t.collision_high]
-            overlap = len(tuned) - len(below) - len(above)
-            rel = "; ".join(x for x in (
-                f"collision interval below that of {', '.join(below)}" if below else "",
-                f"above that of {', '.join(above)}" if above else "",
-                f"overlapping that of {overlap} tuned row(s)" if overlap else "") if x)
-            ratio = (f"; its median J is {r.J_median / tuned.J_median.median():.2g}x the tuned rows' median"
-                     if len(tuned) and tuned.J_median.median() > 0 else "")
-            lines.append(f"* `{lay}`, {r.variant} ({r.mode}): collision {collision(r)}, success {success(r)}, median "
-                         f"J {fmt(r.J_median, '.4g')}, median min clearance {fmt(r.min_clearance_m_median, '.2f')} m"
-                         f"{ratio}" + (f"; {rel}" if rel else "") + ".")
-    return lines
+    """Per family: each reference's pooled numbers (the same scenarios as every job of the family)."""
+    return [f"* `{r.layout}`, {r.variant} ({r.mode}): delivered {pooled_rate(r, 'delivery')}, collision "
+            f"{pooled_rate(r, 'collision')}, median J {fmt(r.J_median, '.4g')}, median min clearance "
+            f"{fmt(r.min_clearance_m_median, '.2f')} m." for r in table[table.K == 0].itertuples()]
 
 
 def gap_lines(jobs: pd.DataFrame) -> list[str]:
@@ -118,7 +178,21 @@ def gap_lines(jobs: pd.DataFrame) -> list[str]:
     return out
 
 
-def design_line(jobs: list) -> str:
+def status_line(per_job: pd.DataFrame, flights: pd.DataFrame) -> list[str]:
+    """Which status the rates count, and the per-scenario horizon where the evaluation records it."""
+    fine = int((per_job.status_column == FINE_STATUS).sum())
+    n = len(per_job)
+    out = [f"Delivered = status `reached` (at the target, no failure); counted with the 1 ms status "
+           f"(`{FINE_STATUS}`) in {fine} of {n} jobs" + (", with the 10 ms `status` in the others (older "
+                                                         "evaluations)." if fine < n else ".")]
+    if "horizon_s" in flights and flights.horizon_s.notna().any():
+        h = flights.horizon_s.to_numpy(float)
+        out.append(f"Held-out horizon per scenario: median {np.nanmedian(h):.0f} s ({np.nanmin(h):.0f}-"
+                   f"{np.nanmax(h):.0f} s).")
+    return out
+
+
+def design_lines(jobs: list) -> list[str]:
     """Whether the tuning modes differ only in K (training distribution, noise, aggregate; from evaluation.json)."""
     keys = ("distribution", "aggregate", "alpha", "position_noise", "attitude_noise", "swing_noise")
     by_k: dict[int, set] = {}
@@ -127,17 +201,18 @@ def design_line(jobs: list) -> str:
         by_k.setdefault(j.K, set()).add(tuple(sc.get(k) for k in keys))
     settings = set().union(*by_k.values()) if by_k else set()
     if len(by_k) < 2:
-        return "Only one tuning mode is present."
+        return ["Only one tuning mode is present."]
     if len(settings) == 1:
         (one,) = settings
         d = dict(zip(keys, one))
-        return (f"The tuning modes differ only in K: every job drew its training scenarios from its family "
-                f"(distribution {d['distribution']}) with the same initial-state noise (position {d['position_noise']} "
-                f"m, attitude {d['attitude_noise']} rad, swing {d['swing_noise']} rad) and the same aggregate "
-                f"({d['aggregate']}, alpha {d['alpha']}; over one scenario any aggregate is that scenario's J).")
+        return [f"The tuning modes differ only in K: every job drew its training scenarios from its family "
+                f"(distribution {d['distribution']}) with the same initial-state noise (position "
+                f"{d['position_noise']} m, attitude {d['attitude_noise']} rad, swing {d['swing_noise']} rad).",
+                f"They share the aggregate ({d['aggregate']}, alpha {d['alpha']}; over one scenario any aggregate is "
+                "that scenario's J)."]
     differ = [k for i, k in enumerate(keys) if len({t[i] for t in settings}) > 1]
-    return ("**The tuning modes differ in more than K**: also in " + ", ".join(differ) + " (see the provenance); "
-            "a difference between them is not due to K alone.")
+    return ["**The tuning modes differ in more than K**: also in " + ", ".join(differ) + " (see the provenance); "
+            "a difference between them is not due to K alone."]
 
 
 def provenance(jobs: list, roots: list[str]) -> list[str]:
@@ -169,3 +244,6 @@ def provenance(jobs: list, roots: list[str]) -> list[str]:
     lines += [f"* training, K = {K}: {text} ({n} jobs);" for (K, text), n in sorted(modes.items())]
     lines += ["* held-out evaluation: " + "; ".join(f"{h} ({n} jobs)" for h, n in held.items()) + "."]
     return lines
+
+
+ALPHA_TEXT = f"{ALPHA:g}"
