@@ -31,7 +31,7 @@ def jobs_of(s: spec.Study) -> list[tuple[str, dict]]:
 
 
 @pytest.mark.parametrize("name, jobs, flights", [
-    ("quick", 8, 144), ("paper", 300, 1_500_000), ("budget", 400, 4_240_000), ("generalise", 24, 540_000),
+    ("quick", 8, 144), ("paper", 300, 1_500_000), ("budget", 400, 4_240_000), ("generalise", 40, 900_000),
     ("reference", 8, 800_000), ("leader_limits", 14, 28_000)])
 def test_every_study_plans_the_jobs_of_its_former_script(name, jobs, flights, tmp_path):
     s = spec.load(name, root=tmp_path)
@@ -158,7 +158,8 @@ def test_the_generalise_study_end_to_end_at_a_tiny_budget(tmp_path):
         t = t[t.gains == "tuned"]
         row = table[(table.layout == s["layout"]) & (table.K == s["train_scenarios"])].iloc[0]
         assert row.collisions == int((t.status == "collision").sum()) and row.J_median == float(np.median(t.J))
-    comp = pd.read_csv(out / "comparisons.csv")
-    assert set(comp.layout) == {"paper", "static"} and set(comp.pairs) == {4}
+    comp = pd.read_csv(out / "comparisons.csv")  # per-seed tests: 1 seed per mode here
+    assert set(comp.layout) == {"paper", "static"} and set(comp.seeds) == {1}
+    assert set(pd.read_csv(out / "pooled.csv").pairs) == {4}  # the scenario-level description
     text = (out / "README.md").read_text()
     assert "4 jobs used, 0 not used" in text and "## Provenance" in text and "differ only in K" in text
