@@ -23,6 +23,8 @@ from pso_payload.report.budget import numbers as BN
 from pso_payload.report.budget.text import pick_at
 from pso_payload.report.core.jobs import ReportInputError
 from pso_payload.report.core.stats import wilson
+from pso_payload.report.core.style import LABEL
+from scipy import stats as sst
 
 
 
@@ -93,26 +95,71 @@ def test_best_known_file_is_used_and_checked(tmp_path):
         BN.best_known(df, str(f))
 
 
-def _res(rates: dict[str, tuple[int, int]], layout="paper", budget=5000):
+def _res(rates: dict[str, tuple[int, int]], layout="paper", budget=5000, delivered: dict | None = None):
+    """Budget rows: variant -> (successes, runs); ``delivered``: variant -> (delivered, runs with a flight)."""
     rows = []
     for v, (k, n) in rates.items():
         lo, hi = wilson(k, n)
+        dk, dn = (delivered or {}).get(v, (k, n))
+        dlo, dhi = wilson(dk, dn)
         rows.append({"layout": layout, "variant": v, "evaluations": budget, "n": n, "successes": k,
                      "success_rate": k / n, "wilson_low": lo, "wilson_high": hi, "J_median": 1.0 + (n - k),
-                     "J_star": 1.0})
+                     "J_star": 1.0, "delivered": dk, "n_status": dn, "delivery_rate": dk / dn if dn else math.nan,
+                     "delivery_low": dlo, "delivery_high": dhi})
     return pd.DataFrame(rows)
 
 
-def test_the_pick_names_a_winner_only_when_its_interval_is_above_the_others():
+def test_the_pick_names_a_winner_only_when_fishers_test_separates_it():
     clear = "\n".join(pick_at(_res({"cmaes": (20, 20), "classic": (0, 20)}), 5000))
-    assert "**Pick at 5,000: CMA-ES (baseline)**." in clear and "lies above every other's" in clear
-    assert "CMA-ES (baseline, not in the paper) 20/20 = 100 % [84, 100]" in clear
+    assert "**Pick at 5,000: CMA-ES (baseline)**." in clear and "separated from every other (Fisher's exact" in clear
+    assert "* CMA-ES (baseline, not in the paper): success 20/20 = 100 % [84, 100]" in clear
     close = "\n".join(pick_at(_res({"cmaes": (6, 10), "classic": (4, 10)}), 5000))
-    assert "(or classic PSO: the data do not tell them apart)" in close and "does not separate them" in close
+    p = sst.fisher_exact([[6, 4], [4, 6]]).pvalue
+    assert f"Fisher's exact test, Holm over 1 separates it from none of the other 1 (Holm p >= {p:.3g})" in close
+    assert "(or classic PSO: Fisher's exact test does not separate them from it, n = 10 runs)" in close
     both = pd.concat([_res({"cmaes": (6, 10), "classic": (1, 10)}), _res({"cmaes": (4, 10), "classic": (0, 10)}, "dense")])
     pooled = "\n".join(pick_at(both, 5000))
     assert "pooled over `dense`, `paper`" in pooled and "10/20 = 50 %" in pooled
     assert "no optimiser reached J* in any run" in "\n".join(pick_at(_res({"lhs": (0, 10)}), 5000)) and "not in this study" in pick_at(both, 20000)[0]
+
+
+def test_separation_rests_on_a_test_not_on_overlapping_intervals():
+    """8/10 against 2/10: the Wilson intervals overlap ([49, 94] and [6, 51]; the former text said 'the study does
+    not separate them'), Fisher's exact test does (p = 0.023)."""
+    r = _res({"de": (8, 10), "classic": (2, 10)})
+    (lo8, _), (_, hi2) = wilson(8, 10), wilson(2, 10)
+    assert lo8 < hi2  # overlapping
+    text = "\n".join(pick_at(r, 5000))
+    p = sst.fisher_exact([[8, 2], [2, 8]]).pvalue
+    assert p < 0.05 and f"separated from every other (Fisher's exact test, Holm over 1: Holm p <= {p:.3g})" in text
+    assert "**Pick at 5,000: DE (baseline)**." in text and "does not separate" not in text and "overlap" not in text
+
+
+def test_a_tie_at_the_top_is_named_not_ranked():
+    """Five optimisers at 10/10 (`sparse` in issue 25.7): no 'highest: DE', the five are named together."""
+    r = _res({v: (10, 10) for v in ("de", "classic", "sapso", "tviw", "cmaes")} | {"random": (3, 10)})
+    text = "\n".join(pick_at(r, 5000))
+    assert "share the highest success rate, 10/10" in text
+    assert all(LABEL[v] in text.split("share the highest")[0] for v in ("de", "classic", "sapso", "tviw", "cmaes"))
+    assert "has the highest" not in text and "ranks first" not in text
+    assert "**Pick at 5,000: " in text and "random search" not in text.split("**Pick at 5,000: ")[1].split("**")[0]
+
+
+def test_findings_first_and_lines_within_300_characters():
+    from pso_payload.report.budget.text import findings
+
+    names = ("classic", "tviw", "sapso", "de", "cmaes", "random", "lhs", "ngopt")
+    res = pd.concat([_res({v: (i % 3, 10) for i, v in enumerate(names)}, lay, b,
+                          delivered={v: (10 - i, 10) if b == 5000 else (0, 0) for i, v in enumerate(names)})
+                     for lay in ("paper", "static") for b in (5000, 20000)], ignore_index=True)
+    f = findings(res, 5000, 0.001)
+    assert 4 <= len(f) <= 10 and all(len(x) <= 300 for x in f)
+    assert f[0].startswith("At 5,000 evaluations on `paper` (n = 10 runs each), success = J within 0.1 % of J*: ")
+    assert "classic PSO, DE (baseline) and Latin hypercube (baseline) share the highest success rate, 2/10" not in f[0]
+    assert "share the highest success rate, 2/10" in f[0]  # sapso, random (i % 3 == 2)
+    dl = next(x for x in f if x.startswith("Delivered at 5,000 on `paper`"))
+    assert "10/10 classic PSO; 9/10 PSO-TVIW" in dl
+    assert any("not known for" in x and "(no flight at 20,000)" in x for x in f)
 
 
 # --------------------------------------------------------------------------- end to end

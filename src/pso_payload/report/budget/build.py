@@ -8,8 +8,12 @@ writes, into ``--out`` (built in a temporary directory and renamed into place):
 * tables ``budget_results`` (layout, variant, evaluations: n, median and IQR of the best J,
   successes, rate, Wilson interval, where the numbers come from) and ``evaluations_needed``
   (the smallest study budget at which a variant's success rate reaches each ``--target``);
-* ``README.md``: text generated from the numbers, incl. which optimiser to pick at the paper's
-  budget (5,000 evaluations) and at 4x it.
+* ``README.md``: Findings first (per layout at the paper's budget, 5,000 evaluations, and at 4x it: who has
+  the highest success rate, ties named, and whether Fisher's exact test separates it from each other
+  optimiser, Holm over those comparisons; the delivery counts), the ``headline`` table, then the detail.
+
+Delivery: the share of runs whose final flight is delivered (budget/numbers.py: only values of a job of that
+budget have a flight; the 1 ms status where recorded).
 
 Best J at a budget B. A job of budget ``particles x iterations`` = B gives its final global best.
 For a variant whose trajectory does not depend on the total budget (``Entry.budget_prefix``:
@@ -40,7 +44,7 @@ from ..core.style import COLOR, LABEL, LINESTYLE, layouts_of, variants_of
 from ..core.tables import fmt, write_table
 from .collect import find_jobs
 from .numbers import (
-    PAPER_BUDGET, TARGETS, TOLERANCE, best_at_budgets, best_known, evaluations_needed, interval, summarise,
+    PAPER_BUDGET, TARGETS, TOLERANCE, best_at_budgets, best_known, delivery, evaluations_needed, interval, summarise,
 )
 from .text import readme
 
@@ -100,7 +104,10 @@ def build_budget_report(roots, out, budgets, best_known_file: str | None = None,
         figs = [figure(tmp, lay, res, tolerance, paper_budget) for lay in layouts_of(res)]
         shown = show_results(res)
         nu = pd.DataFrame(not_used, columns=["layout", "variant", "seed", "particles", "iterations", "path", "reason"])
-        tables = {"budget_results": write_table(tmp, "budget_results", res, shown, "Best J per layout, variant and "
+        head = res[res.evaluations.isin([paper_budget, 4 * paper_budget])]
+        tables = {"headline": write_table(tmp, "headline", head, show_headline(head), "Success and delivery at "
+                                          "the paper's budget and 4x it (95 % Wilson intervals)."),
+                  "budget_results": write_table(tmp, "budget_results", res, shown, "Best J per layout, variant and "
                                                 "budget (median over seeds), success rate and 95 % Wilson interval."),
                   "evaluations_needed": write_table(tmp, "evaluations_needed", need, show_needed(need, targets),
                                                     "Smallest study budget at which the success rate reaches "
@@ -113,12 +120,23 @@ def build_budget_report(roots, out, budgets, best_known_file: str | None = None,
     return {"jobs": len(jobs), "values": len(df), "not_used": len(not_used), "figures": figs, "tables": list(tables)}
 
 
+def show_headline(res: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({
+        "layout": res.layout, "evaluations": [f"{b:,}" for b in res.evaluations],
+        "variant": res.variant.map(lambda v: LABEL.get(v, v)), "runs": res.n,
+        "success [95 % Wilson]": [interval(r) for r in res.itertuples()],
+        "delivered [95 % Wilson]": [delivery(r) for r in res.itertuples()],
+        "median J": [fmt(x, ".1f") for x in res.J_median],
+    })
+
+
 def show_results(res: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame({
         "layout": res.layout, "variant": res.variant.map(lambda v: LABEL.get(v, v)), "evaluations": res.evaluations,
         "n": res.n, "median J": [fmt(x, ".1f") for x in res.J_median],
         "J IQR": [f"{fmt(a, '.1f')} – {fmt(b, '.1f')}" for a, b in zip(res.J_q25, res.J_q75)],
         "success [95 % Wilson]": [interval(r) for r in res.itertuples()],
+        "delivered [95 % Wilson]": [delivery(r) for r in res.itertuples()],
         "stopped early": res.stopped_early, "from a longer job": res.from_prefix,
     })
 

@@ -1,6 +1,11 @@
 """Budget study, the numbers: jobs (collect.py) -> best J per (layout, variant, seed, budget) -> success rates.
 
 Definitions (best J at a budget, prefixes of longer jobs, success, Wilson intervals): budget/build.py.
+
+**Delivery** at a budget B: the share of runs whose final flight is delivered (status ``reached``, counted with
+the 1 ms status where recorded: collect.counted_status), over the values that *have* a flight at B: those of a job
+of budget B itself. A prefix of a longer job has no flight at B (its best gains after B evaluations were never
+re-flown), so it counts in the success rate, not in the delivery rate; ``n_status`` says how many do.
 """
 
 from __future__ import annotations
@@ -29,10 +34,10 @@ def best_at_budgets(jobs: list[dict], budgets, not_used: list[dict] | None = Non
         prefix = REGISTRY[j["variant"]].budget_prefix if j["variant"] in REGISTRY else False
         for b in budgets:
             if b == own:
-                value, source, rank = j["gbest"][-1], "own job", 0
+                value, source, rank, status = j["gbest"][-1], "own job", 0, j.get("status")
             elif prefix and b < own and b % j["particles"] == 0:
                 k = min(b // j["particles"], len(j["gbest"])) - 1  # a run that stopped early keeps its best
-                value, source, rank = j["gbest"][k], f"prefix of a {own}-evaluation job", 1
+                value, source, rank, status = j["gbest"][k], f"prefix of a {own}-evaluation job", 1, None
             else:
                 continue
             key = (j["layout"], j["variant"], j["seed"], b)
@@ -43,7 +48,7 @@ def best_at_budgets(jobs: list[dict], budgets, not_used: list[dict] | None = Non
                                      "reason": f"duplicate for {b} evaluations (used {rows[key]['path']})"})
                 continue
             rows[key] = {"layout": j["layout"], "variant": j["variant"], "seed": j["seed"], "evaluations": b,
-                         "J": float(value), "source": source, "rank": rank, "path": j["path"],
+                         "J": float(value), "source": source, "rank": rank, "path": j["path"], "status": status,
                          "calls_made": len(j["gbest"]), "calls_budget": j["iterations"]}
     df = pd.DataFrame(list(rows.values()))
     return df.drop(columns="rank") if len(df) else df
@@ -81,11 +86,16 @@ def summarise(df: pd.DataFrame, jstar: dict[str, float], tolerance: float = TOLE
                 J = g["J"].to_numpy(float)
                 ok = J <= jstar[lay] + tolerance * abs(jstar[lay])
                 lo, hi = wilson(int(ok.sum()), len(J))
+                st = g["status"].dropna().astype(str) if "status" in g else pd.Series([], dtype=str)
+                dk, dn = int((st == "reached").sum()), len(st)
+                dlo, dhi = wilson(dk, dn)
                 rows.append({"layout": lay, "variant": var, "evaluations": int(b), "n": len(J),
                              "J_median": float(np.median(J)), "J_q25": float(np.percentile(J, 25)),
                              "J_q75": float(np.percentile(J, 75)), "J_best": float(J.min()), "J_star": jstar[lay],
                              "successes": int(ok.sum()), "success_rate": float(ok.mean()), "wilson_low": lo,
-                             "wilson_high": hi, "stopped_early": int((g["calls_made"] < g["calls_budget"]).sum()),
+                             "wilson_high": hi, "delivered": dk, "n_status": dn,
+                             "delivery_rate": dk / dn if dn else math.nan, "delivery_low": dlo, "delivery_high": dhi,
+                             "stopped_early": int((g["calls_made"] < g["calls_budget"]).sum()),
                              "from_prefix": int((g["source"] != "own job").sum())})
     return pd.DataFrame(rows)
 
@@ -109,6 +119,14 @@ def evaluations_needed(res: pd.DataFrame, targets=TARGETS) -> pd.DataFrame:
         row["max_evaluations"] = int(g["evaluations"].max())
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def delivery(r) -> str:
+    """``k/n = p % [low, high]`` of a row's delivery, or why it is not known."""
+    if not r.n_status:
+        return "not known (no flight at this budget: prefixes only)"
+    return f"{r.delivered}/{r.n_status} = {100 * r.delivery_rate:.0f} % [{100 * r.delivery_low:.0f}, " \
+           f"{100 * r.delivery_high:.0f}]"
 
 
 def interval(r) -> str:
