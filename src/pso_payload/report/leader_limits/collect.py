@@ -21,11 +21,17 @@ def launched(d: Path, key: str):
     return value
 
 
+def counted_status(summary: dict) -> str:
+    """The final flight's status as the rates count it: ``status_fine_step`` if recorded, else ``status``."""
+    fine = summary.get("status_fine_step")
+    return fine if isinstance(fine, str) and fine else str(summary.get("status"))
+
+
 def limit_rows(sweep: Path) -> list[dict]:
     """Per job of the speed-limit sweep: v_max, seed, J, its speed floor, swing, clearance, settling, status."""
     out = [{"v_max": float(launched(d, "planner.v_max")), "seed": s["seed"], "J": s["objective"],
             "J_time": s.get("J_time"), "J_floor": s.get("J_floor"), "floor_share": s.get("floor_share"),
-            "status": s["status"], "max_swing_deg": np.degrees(s["max_swing_rad"]),
+            "status": s["status"], "counted_status": counted_status(s), "max_swing_deg": np.degrees(s["max_swing_rad"]),
             "min_clearance_m": s["min_clearance_m"], "settling_time_s": s["settling_time_s"]}
            for d, s in scan([sweep]).jobs]
     return sorted(out, key=lambda r: (r["v_max"], r["seed"]))
