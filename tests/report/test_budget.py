@@ -111,11 +111,11 @@ def _res(rates: dict[str, tuple[int, int]], layout="paper", budget=5000, deliver
 
 def test_the_pick_names_a_winner_only_when_fishers_test_separates_it():
     clear = "\n".join(pick_at(_res({"cmaes": (20, 20), "classic": (0, 20)}), 5000))
-    assert "**Pick at 5,000: CMA-ES (baseline)**." in clear and "separated from every other (Fisher's exact" in clear
+    assert "**Pick at 5,000: CMA-ES (baseline)**." in clear and "separated from every other by Fisher's exact" in clear
     assert "* CMA-ES (baseline, not in the paper): success 20/20 = 100 % [84, 100]" in clear
     close = "\n".join(pick_at(_res({"cmaes": (6, 10), "classic": (4, 10)}), 5000))
     p = sst.fisher_exact([[6, 4], [4, 6]]).pvalue
-    assert f"Fisher's exact test, Holm over 1 separates it from none of the other 1 (Holm p >= {p:.3g})" in close
+    assert f"Fisher's exact test (Holm over 1) separates it from none of the other 1 (Holm p >= {p:.3g})" in close
     assert "(or classic PSO: Fisher's exact test does not separate them from it, n = 10 runs)" in close
     both = pd.concat([_res({"cmaes": (6, 10), "classic": (1, 10)}), _res({"cmaes": (4, 10), "classic": (0, 10)}, "dense")])
     pooled = "\n".join(pick_at(both, 5000))
@@ -131,7 +131,7 @@ def test_separation_rests_on_a_test_not_on_overlapping_intervals():
     assert lo8 < hi2  # overlapping
     text = "\n".join(pick_at(r, 5000))
     p = sst.fisher_exact([[8, 2], [2, 8]]).pvalue
-    assert p < 0.05 and f"separated from every other (Fisher's exact test, Holm over 1: Holm p <= {p:.3g})" in text
+    assert p < 0.05 and f"separated from every other by Fisher's exact test (Holm over 1), Holm p <= {p:.3g}" in text
     assert "**Pick at 5,000: DE (baseline)**." in text and "does not separate" not in text and "overlap" not in text
 
 

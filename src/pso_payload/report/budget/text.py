@@ -75,14 +75,16 @@ def separation(g: pd.DataFrame) -> Separation:
 def separation_text(sep: Separation) -> str:
     """Sentence: who has the highest success rate (ties named) and whether Fisher's test separates it."""
     t = sep.top[0]
+    if t.successes == 0:
+        return f"no optimiser reached J* in any run ({names(sep.top)}: 0/{t.n} each)"
     share = (f"{names(sep.top)} share the highest success rate, {t.successes}/{t.n}" if len(sep.top) > 1 else
              f"{names(sep.top)} has the highest success rate, {interval(t)}")
     if not sep.others:
         return f"{share}; there is no other optimiser to compare"
     m = len(sep.others)
-    test = f"Fisher's exact test, Holm over {m}"
+    test = f"Fisher's exact test (Holm over {m})"
     if not sep.close:
-        return f"{share}, separated from every other ({test}: Holm p <= {max(p for _, p in sep.others):.3g})"
+        return f"{share}, separated from every other by {test}, Holm p <= {max(p for _, p in sep.others):.3g}"
     low = min(p for _, p in sep.close)
     if not sep.apart:
         return f"{share}; {test} separates it from none of the other {m} (Holm p >= {low:.3g})"

@@ -21,6 +21,10 @@ MAX_LINE = 300
 MAX_FINDINGS = 10
 
 
+def plural(n: str) -> str:
+    return "" if n == "1" else "s"
+
+
 def vlabel(v: str) -> str:
     return LABEL.get(v, v)
 
@@ -76,7 +80,7 @@ def rates_sentence(table: pd.DataFrame, lay: str, var: str) -> list[str]:
         if hand is not None:
             vals.append(f"{HAND_LABEL} {100 * getattr(hand, f'{m}_rate'):.0f} %")
         parts.append(f"{m} " + ", ".join(vals))
-    return fit(parts, f"`{lay}`, {vlabel(var)}, held-out rate per seed (median [min–max] of {n} seeds, "
+    return fit(parts, f"`{lay}`, {vlabel(var)}, held-out rate per seed (median [min–max] of {n} seed{plural(n)}, "
                       f"{int(tuned[0].flights / max(tuned[0].jobs, 1))} scenarios each): ")
 
 
@@ -92,15 +96,15 @@ def tests_sentence(tests: pd.DataFrame, lay: str, var: str, measure: str) -> lis
         else:
             parts.append(f"{r.a} vs {r.b} not tested ({r.n_nonzero} of {r.seeds} seeds differ)")
     fam = int(g.family_tests.iloc[0]) if len(g) else 0
-    return fit(parts, f"{measure.capitalize()} on `{lay}` ({vlabel(var)}), per-seed Wilcoxon, Holm over {fam} "
-                      "tests: ")
+    how = f"per-seed Wilcoxon, Holm over {fam} tests" if fam else "no test possible (6 differing seeds needed)"
+    return fit(parts, f"{measure.capitalize()} on `{lay}` ({vlabel(var)}), {how}: ")
 
 
 def findings(table: pd.DataFrame, tests: pd.DataFrame, seeds: pd.DataFrame, held_out) -> list[str]:
     """At most ten sentences, each from the numbers: the unit, per family and variant the rates and the tests."""
     per_cell = sorted(set(seeds.groupby(["layout", "variant", "K"]).size()))
     n = f"{per_cell[0]}" if len(per_cell) == 1 else f"{per_cell[0]}-{per_cell[-1]}"
-    out = [f"The tuning seed is the unit: {n} seeds per tuning mode, each flown on the same {held_out} held-out "
+    out = [f"The tuning seed is the unit: {n} seed{plural(n)} per tuning mode, each flown on the same {held_out} held-out "
            f"scenarios of its family; the tests compare per-seed rates, the pooled flights are description only."]
     cells = list(dict.fromkeys(zip(seeds.layout, seeds.variant)))
     for lay, var in cells:
