@@ -11,7 +11,7 @@ workers: 2  # hydra.launcher.n_jobs (joblib only)
 record: true  # job.record: write recording.rrd
 overrides: []  # further Hydra overrides for every sweep
 sweep_dir: multirun/quick
-out: reports/quick
+out: multirun/quick/report  # scratch; --set out=reports/quick (pipelines/quick.py --update) rebuilds the committed report
 sweeps:
   - name: quick
     dir: ${sweep_dir}

@@ -162,3 +162,16 @@ def test_the_generalise_study_end_to_end_at_a_tiny_budget(tmp_path):
     assert set(comp.layout) == {"paper", "static"} and set(comp.pairs) == {4}
     text = (out / "README.md").read_text()
     assert "4 jobs used, 0 not used" in text and "## Provenance" in text and "differ only in K" in text
+
+
+def test_the_quick_pipeline_writes_a_scratch_report_unless_told_to_update(tmp_path):
+    """pipelines/quick.py leaves the committed reports/quick alone by default (issue 23.6); --dry-run shows where."""
+    script = Path(__file__).resolve().parents[2] / "pipelines" / "quick.py"
+    run = lambda *a: subprocess.run([sys.executable, str(script), "--dry-run", *a], cwd=tmp_path, capture_output=True,
+                                    text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    scratch, update, own = run(), run("--update"), run("--out", "elsewhere")
+    assert scratch.returncode == update.returncode == own.returncode == 0, scratch.stderr
+    assert scratch.stdout.splitlines()[-1].endswith("--out multirun/quick/report")
+    assert update.stdout.splitlines()[-1].endswith("--out reports/quick")
+    assert own.stdout.splitlines()[-1].endswith("--out elsewhere")
+    assert not (tmp_path / "reports").exists() and not (tmp_path / "multirun").exists()  # a dry run writes nothing

@@ -214,3 +214,18 @@ def test_a_reference_computed_with_other_settings_is_flagged(tmp_path):
     df = pd.DataFrame({"layout": ["paper"], "variant": ["classic"], "seed": [0], "objective": [10.0]})
     bk = ref.best_known(df, {"paper": {"J": 9.0, "job": "multirun/other"}}, f, {"paper": ours})
     assert "**computed with other settings**" in bk["paper"].sentence("best_known.json")
+
+
+def test_a_reference_carries_its_settings_so_no_job_directory_is_needed(tmp_path):
+    """best_known.json entries with ``config`` are checked without the job directory (a fresh clone, issue 23.6)."""
+    from pso_payload.report.core.settings import flat
+
+    ours = flat({"sim": {"dt": 0.01, "horizon": 60.0}, "layout": {"name": "paper"}})
+    f = tmp_path / "reports" / "reference" / "best_known.json"
+    same = {"job": "multirun/gone", "config": {"sim": {"dt": 0.01, "horizon": 60.0}, "layout": {"name": "paper"},
+                                               "seed": 3}}
+    assert ref.settings_check(same, f, ours) == ""
+    other = {"job": "multirun/gone", "config": {"sim": {"dt": 0.005, "horizon": 60.0}, "layout": {"name": "paper"}}}
+    assert "sim.dt = 0.005 there, 0.01 here" in ref.settings_check(other, f, ours)
+    assert "not checked" in ref.settings_check({"job": "multirun/gone"}, f, ours)  # an old file: no config
+

@@ -45,6 +45,8 @@ def test_reference_picks_the_best_job_with_the_default_settings(tmp_path):
     best = json.loads((out / "best_known.json").read_text())
     assert best["command"] == "python pipelines/reference.py"
     assert best["layouts"]["paper"]["J"] == 90.0 and best["layouts"]["paper"]["variant"] == "cmaes"
+    # the problem's settings travel with J* (no optimiser, budget or seed), so a fresh clone can check them
+    assert best["layouts"]["paper"]["config"] == default_settings("paper")
     readme = (out / "README.md").read_text()
     assert "at 2 x the paper's 5,000 evaluations" in readme and f"under {tmp_path / 'also'} (`--also`)" in readme
     assert "| paper | 90.0 | cmaes seed 0 | 100 | reached | 0.8 |" in readme

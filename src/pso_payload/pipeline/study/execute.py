@@ -115,6 +115,9 @@ def run(study: Study, command: str, reuse_dirs=(), skip_sweep: bool = False, dry
         print("note:", n)
     print(text[-1], flush=True)
     if dry_run:
+        values = {"inputs": [s.dir for s in study.sweeps], "sweeps": {s.name: s.dir for s in study.sweeps},
+                  "command": command, "sweep_minutes": None}
+        print("report:", shlex.join(["python", *map(str, report_command(study, values)[1:])]))
         return 0
     if not skip_sweep:
         reuse.preflight(sweeps)

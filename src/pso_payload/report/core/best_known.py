@@ -20,7 +20,7 @@ import pandas as pd
 
 from ...pipeline.jobdir import SUMMARY
 from .jobs import ReportInputError, job_summary
-from .settings import settings
+from .settings import flat, settings
 from .style import LABEL
 
 TOLERANCE = 1e-3  # success: J within 0.1 % of J*
@@ -62,12 +62,18 @@ def _reference_job(job: str, file) -> Path | None:
 
 
 def settings_check(entry: dict, file, ours: dict) -> str:
-    """'' if the reference job (found from the entry's ``job`` path) solved the same problem as the report's jobs
-    (``ours``: inputs.settings of one of them), else a note: the settings that differ, or why it was not checked."""
-    d = _reference_job(str(entry["job"]), file) if entry.get("job") and file is not None else None
-    if d is None:
-        return "settings not checked: the reference job's directory is not available"
-    theirs = settings(d, job_summary(d))
+    """'' if the reference job solved the same problem as the report's jobs (``ours``: inputs.settings of one of
+    them), else a note: the settings that differ, or why it was not checked. The reference's settings are the
+    entry's ``config`` (written into best_known.json with it), else read from its job directory (the entry's
+    ``job`` path), so a report on a fresh clone reads the same as where the reference was run."""
+    if isinstance(entry.get("config"), dict):
+        theirs = flat(entry["config"])
+        theirs.pop("seed", None)
+    else:
+        d = _reference_job(str(entry["job"]), file) if entry.get("job") and file is not None else None
+        if d is None:
+            return "settings not checked: the reference job's directory is not available"
+        theirs = settings(d, job_summary(d))
     keys = sorted(k for k in set(theirs) | set(ours) if not k.startswith(FREE_SETTINGS)
                   and theirs.get(k, "(absent)") != ours.get(k, "(absent)"))
     if not keys:

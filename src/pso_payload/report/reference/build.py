@@ -4,7 +4,9 @@ From the jobs of the reference searches (the sweep directories; ``pipelines/refe
 ``--factor`` x the paper's 5,000 evaluations per layout, seed 0, default settings) and of the ``--also``
 directories (other sweeps whose jobs used the default settings: only the optimiser, its budget and the seed
 differ; collect.py), the best J per layout becomes ``best_known.json`` ({"command", "layouts": {layout: {"J",
-"variant", "seed", "gains", "evaluations", "status", "min_clearance_m", "job", "git_commit"}}}), which the paper
+"variant", "seed", "gains", "evaluations", "status", "min_clearance_m", "job", "git_commit", "config"}}}; config =
+the job's resolved settings but its optimiser, budget and seed, so a report can check it solved the same problem
+without the job's directory), which the paper
 and budget reports read for the optimality gap and the success rate, and ``README.md`` says where each comes
 from (``--out`` is replaced whole, core/output.py). Exit status 2 if a directory does not exist, 1 if a layout has no complete job with the default settings.
 """

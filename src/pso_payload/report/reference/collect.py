@@ -44,5 +44,5 @@ def best_runs(sweep_dirs, layouts: list[str]) -> tuple[dict, list[str]]:
             best[s["layout"]] = {"J": float(J), "variant": s["variant"], "seed": s["seed"], "gains": s["gains"],
                                  "evaluations": s.get("evaluations"), "status": s.get("status"),
                                  "min_clearance_m": s.get("min_clearance_m"), "job": rel_path(job),
-                                 "git_commit": s.get("git_commit")}
+                                 "git_commit": s.get("git_commit"), "config": cfg}
     return best, [f"{n} job(s) under {d} not used: {why}" for (d, why), n in sorted(skipped.items())]
