@@ -207,7 +207,7 @@ def test_a_sweep_with_a_failed_job_goes_on_prints_the_summary_and_exits_1(tmp_pa
     st = s_good.status  # a quick job's best flight may or may not settle
     out = p.stdout[p.stdout.index("== pso_payload.run: sweep"):]
     assert out.startswith(f"== pso_payload.run: sweep sweep: 2 job(s): 1 {st}, 1 failed")
-    assert re.search(rf"{re.escape(good)}\s+classic\s+0\s+paper\s+{st}\s+\d", out)
+    assert re.search(rf"{re.escape(good)}\s+classic\s+0\s+paper\s+{st}\s+(yes|no)\b.*\s\d", out)
     assert re.search(rf"{re.escape(bad)}\s+classic\s+0\s+paper\s+failed\s+-", out)
     assert f"failed (1):\n  {bad}: RuntimeError: random_layout('paper'): could not place obstacle" in out
     assert f"{st} = " in out  # its status is explained
@@ -228,7 +228,7 @@ def test_a_single_run_prints_its_summary_and_a_failed_one_exits_1(tmp_path):
     p = cli([*QUICK, "variant=de", "hydra.run.dir=good"], tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
     out = p.stdout[p.stdout.index("== pso_payload.run: run good: 1 job(s)"):]
-    assert re.search(r"de\s+0\s+paper\s+(reached|timeout|collision|diverged|stuck)\s+\d", out)
+    assert re.search(r"de\s+0\s+paper\s+(reached|timeout|collision|diverged|stuck|swing)\s+(yes|no)\b.*\s\d", out)
     assert "python -m pso_payload.report good --out reports/NAME" in out
     p = cli([*QUICK, "layout.n_static=200", "layout.max_tries=50", "hydra.run.dir=bad"], tmp_path)
     assert p.returncode == 1

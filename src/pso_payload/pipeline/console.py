@@ -22,6 +22,7 @@ from typing import Any, Iterable
 
 from hydra.experimental.callback import Callback
 
+from . import best_known
 from .jobdir import COMPLETE, INCOMPLETE, RECORDING, SUMMARY, JobRecord, JobSummary, iter_jobs, read_job, recorded_busy
 
 # What each status of summary.json means (the flight statuses are sim.statuses.STATUS).
@@ -157,30 +158,58 @@ def shown(path) -> str:
         return str(p)
 
 
-def _cells(r: Row) -> tuple[str, ...]:
+def delivered(r: Row) -> str:
+    """yes / no for a complete job (the final flight reached the target without a failure, at the production step
+    and, where it was flown again at 1 ms, there too); '-' for a job without a flight."""
+    if not r.complete or r.summary is None:
+        return "-"
+    fine = r.summary.extra.get("status_fine_step", getattr(r.summary, "status_fine_step", None))
+    if r.status != "reached":
+        return "no"
+    return "yes" if fine in (None, "reached") else f"no (at 1 ms: {fine})"
+
+
+def gap_cell(r: Row, refs: dict) -> str:
+    """The job's objective against the layout's J* (best_known.Reference), e.g. ``+234 %``; '-' if none applies."""
+    s = r.summary
+    ref = refs.get(s.layout) if r.complete and s is not None else None
+    if ref is None:
+        return "-"
+    gap, note = ref.gap(s.objective if s.objective is not None else s.J, s.config)
+    if gap is None:
+        return "-"
+    return f"{100 * gap:+.3g} %" + (" (?)" if note else "")
+
+
+def _cells(r: Row, refs: dict) -> tuple[str, ...]:
     s = r.summary or JobSummary()
     return (r.job, str(s.variant or "-"), num(s.seed, "d"), str(s.layout or "-"),
-            r.status + (" (kept)" if r.skipped else ""), num(s.J, ".6g"), qty(s.final_error_m, "m", ".3g"),
-            qty(s.min_clearance_m, "m", ".3g"), qty(s.wall_time_s, "s", ".1f"))
+            r.status + (" (kept)" if r.skipped else ""), delivered(r), num(s.J, ".6g"), gap_cell(r, refs),
+            qty(s.final_error_m, "m", ".3g"), qty(s.min_clearance_m, "m", ".3g"), qty(s.wall_time_s, "s", ".1f"))
 
 
-def _table(rows: list[Row]) -> list[str]:
-    head = ("job", "variant", "seed", "layout", "status", "J", "final error", "min clearance", "wall")
-    cells = [head] + [_cells(r) for r in rows]
+def _table(rows: list[Row], refs: dict) -> list[str]:
+    head = ("job", "variant", "seed", "layout", "status", "delivered", "J", "gap to J*", "final error",
+            "min clearance", "wall")
+    cells = [head] + [_cells(r, refs) for r in rows]
     width = [max(len(c[i]) for c in cells) for i in range(len(head))]
     return ["  " + "  ".join(c.ljust(w) for c, w in zip(line, width)).rstrip() for line in cells]
 
 
-def render(rows: list[Row], directory, mode: str) -> str:
-    """The end-of-run text: header with status counts, the jobs, failures, status legend, next commands."""
+def render(rows: list[Row], directory, mode: str, reference: Path | None = None) -> str:
+    """The end-of-run text: header with status counts, the jobs (with the gap to the layout's best known J from
+    ``reference``, a best_known.json; default: best_known.find()), failures, status legend, next commands."""
     where = shown(directory)
+    reference = best_known.find() if reference is None else reference
+    refs = best_known.read(reference)
     counts: dict[str, int] = {}
     for r in rows:
         counts[r.status] = counts.get(r.status, 0) + 1
     tally = ", ".join(f"{n} {s}" for s, n in counts.items())
     what = "sweep" if mode == "multirun" else "run"
     lines = [f"== pso_payload.run: {what} {where}: {len(rows)} job(s): {tally or 'none found'}"]
-    lines += _table(rows) if rows else ["  (no job directory found)"]
+    lines += _table(rows, refs) if rows else ["  (no job directory found)"]
+    lines += gap_lines(rows, refs, reference)
     lines += clearance_lines(rows)
     bad = failures(rows)
     if bad:
@@ -197,6 +226,23 @@ def render(rows: list[Row], directory, mode: str) -> str:
         target = where if mode == "multirun" and len(recorded) > 1 else shown(recorded[0].dir)
         lines += [f"  python -m pso_payload.view {shlex.quote(target)}    # the recorded flight(s) in a browser (rerun web viewer)"]
     return "\n".join(lines)
+
+
+def gap_lines(rows: list[Row], refs: dict, reference: Path | None) -> list[str]:
+    """Where J* comes from, and what '-' and '(?)' in the gap column mean (nothing when no job has a flight)."""
+    if not any(r.complete for r in rows):
+        return []
+    if not refs:
+        return ["gap to J*: no best known J (reports/reference/best_known.json) was found or readable"]
+    lines = [f"gap to J* = (J - J*) / J*, J* the best known J of the layout in {shown(reference)}"]
+    notes = {gap_note for r in rows if r.complete and r.summary is not None and r.summary.layout in refs
+             for gap_note in [refs[r.summary.layout].gap(r.summary.objective if r.summary.objective is not None
+                                                          else r.summary.J, r.summary.config)[1]] if gap_note}
+    if "J* is for other settings" in notes:
+        lines.append("  - = J* was found with other settings (not only optimiser, budget and seed): no gap shown")
+    if "settings of J* not recorded" in notes:
+        lines.append("  (?) = the file does not record the settings J* was found with: not checked")
+    return lines
 
 
 def clearance_lines(rows: list[Row]) -> list[str]:

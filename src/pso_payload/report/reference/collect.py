@@ -7,18 +7,15 @@ not used (core/jobs.py's policy), one line per directory and reason.
 
 from __future__ import annotations
 
+from ...pipeline.best_known import SEARCH_KEYS, problem
 from ..core.jobs import rel_path, scan
-
-# what a search may change and still count for the layout's best known J under the default settings (its budget
-# group is ``pso`` in jobs written before it was named ``budget``)
-SEARCH_KEYS = ("variant", "budget", "pso", "seed")
 
 
 def default_settings(layout: str) -> dict:
     """The resolved default config of ``layout`` without the search's own keys (:data:`SEARCH_KEYS`)."""
     from ...pipeline.config import compose, resolved_config
 
-    return {k: v for k, v in resolved_config(compose([f"layout={layout}"])).items() if k not in SEARCH_KEYS}
+    return problem(resolved_config(compose([f"layout={layout}"])))
 
 
 def best_runs(sweep_dirs, layouts: list[str]) -> tuple[dict, list[str]]:
@@ -34,7 +31,7 @@ def best_runs(sweep_dirs, layouts: list[str]) -> tuple[dict, list[str]]:
         J = s["objective"]
         if s.get("layout") not in layouts or J is None:
             continue
-        cfg = {k: v for k, v in (s.get("config") or {}).items() if k not in SEARCH_KEYS}
+        cfg = problem(s.get("config") or {})
         if cfg != defaults[s["layout"]]:
             key = (rel_path(job.parent), "settings other than the defaults")
             skipped[key] = skipped.get(key, 0) + 1
