@@ -210,3 +210,41 @@ def test_ray_cluster_launcher_attaches_to_an_existing_cluster(tmp_path):
                 os.kill(pid, signal.SIGKILL)
         shutil.rmtree(temp_dir, ignore_errors=True)
     assert not left, f"cluster processes left behind: {left}"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc (Linux)")
+@pytest.mark.parametrize("launcher", ["basic", "joblib"])
+def test_sigterm_is_handled_like_ctrl_c_and_prints_the_summary(tmp_path, launcher):
+    """SIGTERM to the driver (issue 24.8): the summary is printed, the interrupted jobs are incomplete, exit 143."""
+    d = tmp_path / "sweep"
+    names = [f"budget.iterations=40,budget.particles=40,seed={i}" for i in range(2)]
+    extra = LAUNCHERS["joblib"] if launcher == "joblib" else []
+    driver = subprocess.Popen([sys.executable, "-m", "pso_payload.run", "-m", "seed=0,1", *QUICK, "job.record=false",
+                               "budget.particles=40", "budget.iterations=40", *extra, f"hydra.sweep.dir={d}"],
+                              cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and driver.poll() is None and not locks.holder(d / names[0]):
+            time.sleep(0.05)
+        assert driver.poll() is None and locks.holder(d / names[0]), "the first job never started"
+        time.sleep(0.5)
+        workers = descendants(driver.pid)
+        os.kill(driver.pid, signal.SIGTERM)  # the driver only, not its process group
+        try:
+            out, err = driver.communicate(timeout=90)
+        except subprocess.TimeoutExpired:
+            os.killpg(driver.pid, signal.SIGKILL)
+            out, err = driver.communicate()
+            raise AssertionError(f"the driver did not stop after SIGTERM:\n{err[-3000:]}") from None
+        assert driver.returncode == 143, err[-2000:]
+        assert "terminated (SIGTERM)" in err
+        assert "== pso_payload.run: sweep" in out and "incomplete" in out.split("== pso_payload.run:")[1]
+        deadline = time.monotonic() + 15
+        while any(alive(p) for p in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(alive(p) for p in workers), "a worker outlived the terminated driver"
+        assert check_manifest(d / names[0], OUTPUTS) != [] and locks.holder(d / names[0]) is None
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(driver.pid, signal.SIGKILL)

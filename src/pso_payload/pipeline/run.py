@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import re
+import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -225,6 +226,18 @@ def _fail(exc: ConfigError) -> None:
     raise SystemExit(2)
 
 
+class Terminated:
+    """SIGTERM handler of the driver: handled like Ctrl-C (KeyboardInterrupt: the launcher stops its workers, the
+    interrupted jobs stay incomplete, the summary is printed), then exit 143 (128 + SIGTERM) instead of 130."""
+
+    def __init__(self) -> None:
+        self.received = False
+
+    def __call__(self, signum, frame) -> None:
+        self.received = True
+        raise KeyboardInterrupt  # every time: a second SIGTERM still stops a driver whose first one was swallowed
+
+
 def main() -> None:
     """``python -m pso_payload.run``: pre-flight, Hydra, then the summary and the exit status."""
     argv = sys.argv[1:]
@@ -244,13 +257,17 @@ def main() -> None:
     sm.forget()
     since = time.time() - 1.0  # file mtimes have coarse resolution on some file systems
     code: int | str | None = 0
+    term = Terminated()
+    old = signal.signal(signal.SIGTERM, term)
     try:
         hydra_main()
     except SystemExit as exc:
         code = exc.code
     except KeyboardInterrupt:
-        code = 130
-        print("\npso_payload.run: interrupted", file=sys.stderr)
+        code = 143 if term.received else 130
+        print(f"\npso_payload.run: {'terminated (SIGTERM)' if term.received else 'interrupted'}", file=sys.stderr)
+    finally:
+        signal.signal(signal.SIGTERM, old)
     code = code if isinstance(code, int) else (0 if code is None else 1)
     where = sm.started()
     if where:
