@@ -172,11 +172,10 @@ def tmpfs(path: Path, size: str = "3m", ro: bool = False):
 def fill(path: Path, leave: int = 0) -> None:
     """Fill the file system of ``path`` up, then give back ``leave`` bytes."""
     filler = path / "filler"
-    with open(filler, "wb") as f:
+    with open(filler, "wb", buffering=0) as f:  # unbuffered: closing it has nothing left to flush onto the full disk
         try:
             while True:
                 f.write(b"\0" * 65536)
-                f.flush()
         except OSError as exc:
             assert exc.errno == errno.ENOSPC
     if leave:
@@ -269,3 +268,20 @@ def test_sweep_goes_on_past_a_full_and_a_read_only_job_directory(tmp_path, run_c
     nu = {(r["kind"], r["seed"]): r["reason"] for r in discover([d]).not_used}
     assert "Read-only file system" in nu[("failed", 1)]  # the report lists it too
     assert elapsed < 200
+
+
+def test_runs_table_on_a_full_disk_is_one_line_and_keeps_the_previous_table(tmp_path, fake_job, capsys):
+    """python -m pso_payload.runs with no room for runs.parquet (issue 24.10): exit 1, one line, no traceback."""
+    d = tmp_path / "sweep"
+    fake_job(d / "seed=0", {"variant": "classic", "seed": 0, "layout": "paper", "J": 10.0, "status": "reached",
+                            "complete": True, "version": 2})
+    with tmpfs(tmp_path / "disk") as disk:
+        out = disk / "runs.parquet"
+        assert R.main([str(d), "--out", str(out)]) == 0
+        previous = out.read_bytes()
+        fill(disk)
+        capsys.readouterr()
+        assert R.main([str(d), "--out", str(out)]) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "No space left on device" in err[0] and "Traceback" not in err[0]
+        assert out.read_bytes() == previous and sorted(p.name for p in disk.iterdir()) == ["filler", "runs.parquet"]

@@ -86,9 +86,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pso_payload.runs: no jobs under {', '.join(args.dirs)}", file=sys.stderr)
         return 1
     out = Path(args.out) if args.out else Path(args.dirs[0]) / "runs.parquet"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out) as tmp:
-        df.to_parquet(tmp, index=False)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(out) as tmp:
+            df.to_parquet(tmp, index=False)
+    except OSError as exc:  # a full disk, a read-only directory: one line, the previous table unchanged
+        print(f"pso_payload.runs: error: could not write {out}: {exc.strerror or exc}; the previous table (if any) "
+              "is unchanged", file=sys.stderr)
+        return 1
     cols = list(df.columns) if args.all_columns else [c for c in DISPLAY if c in df.columns]
     with pd.option_context("display.width", 200, "display.max_columns", None, "display.max_colwidth", 60):
         print(df[cols].to_string(index=False))
