@@ -60,3 +60,30 @@ def test_a_refused_job_writes_no_output(tmp_path):
     s = J.run_job(C.compose([*QUICK, "layout.target=[40,40,50]"]), tmp_path)
     assert s.status == "failed" and "layout.target" in s.error and "below the ground" in s.error
     assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", SUMMARY]
+
+
+def test_a_job_too_large_for_memory_is_refused_before_it_allocates(tmp_path):
+    """job.max_memory (issue 24.9): 1e8 particles are refused naming the estimate and the key; a limit is honoured."""
+    from pso_payload.pipeline import memory
+
+    with pytest.raises(C.ConfigError, match=r"job\.max_memory") as info:
+        C.build(C.compose(["experiment=quick", "budget.particles=100000000", "budget.iterations=1",
+                           "job.max_flight_steps=null"]))
+    assert "GiB" in str(info.value) and "budget.particles 100000000" in str(info.value)
+    C.build(C.compose(["experiment=quick", "budget.particles=100000", "budget.iterations=1"]))  # ~0.5 GiB: fine
+    with pytest.raises(C.ConfigError, match=r"more than job\.max_memory = 0\.1 GiB"):
+        C.build(C.compose(["experiment=quick", "budget.particles=100000", "budget.iterations=1", "job.max_memory=0.1"]))
+    for bad in ("0", "-1", "inf"):
+        with pytest.raises(C.ConfigError, match=r"job\.max_memory must be a number > 0"):
+            C.build(C.compose(["experiment=quick", f"job.max_memory={bad}"]))
+    # the estimate is an upper bound of what was measured (peak RSS, /usr/bin/time -f %M, docs/pipeline.md)
+    for particles, iterations, measured_kb in ((2000, 2, 308764), (40000, 6, 403084), (160000, 2, 510292)):
+        assert memory.estimate(particles, iterations) > measured_kb * 1024
+    assert memory.limit_bytes(None, physical=10 * 2**30) == 8 * 2**30
+    assert memory.limit_bytes(None, physical=float("nan")) == float("inf")
+
+
+def test_the_memory_limit_is_checked_by_the_command_before_anything_is_written(tmp_path, run_cli):
+    p = run_cli(["experiment=quick", "budget.particles=100000000", "job.max_flight_steps=null",
+                 "hydra.run.dir=out"], cwd=tmp_path, timeout=120)
+    assert p.returncode == 2 and "job.max_memory" in p.stderr and not (tmp_path / "out").exists()

@@ -35,6 +35,7 @@ from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
 from ..sim.scenario_draws import ScenarioConfig
 from ..sim.sim_config import SimConfig
+from . import memory
 from .schema import (  # noqa: F401  (CONF_DIR, GROUPS, check_overrides: the config API in one place)
     BUDGET_FIELDS, CONF_DIR, GROUPS, ConfigError, PipelineConf, check_overrides, schema_child, schema_fields,
 )
@@ -185,6 +186,11 @@ def build(cfg: DictConfig) -> JobSpec:
                    planner=planner, sim=sim, cost=cost, scenario_config=scenario_config)
     check_mission(spec)
     check_cost(spec, (c.get("job") or {}).get("max_flight_steps", MAX_FLIGHT_STEPS))
+    try:
+        memory.check(budget.particles, budget.iterations, scenario_config.train,
+                     (c.get("job") or {}).get("max_memory"))
+    except memory.MemoryLimitError as exc:
+        raise ConfigError(str(exc)) from None
     return spec
 
 

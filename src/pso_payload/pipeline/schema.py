@@ -179,6 +179,8 @@ class JobConf:
     progress: bool = True  # tqdm bar (shown on a terminal only)
     # refuse a job whose estimated particle-steps (evaluations x horizon / dt) exceed this; null = no limit
     max_flight_steps: Optional[int] = 1_000_000_000
+    # refuse a job whose estimated memory (pipeline/memory.py) exceeds this [GiB]; null = 80 % of the machine's
+    max_memory: Optional[float] = None
 
 
 @dataclass
