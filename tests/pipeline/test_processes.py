@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import signal
 import socket
@@ -248,3 +249,48 @@ def test_sigterm_is_handled_like_ctrl_c_and_prints_the_summary(tmp_path, launche
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(driver.pid, signal.SIGKILL)
+
+
+def _kill_holder(d: Path, name: str, times: int, driver: subprocess.Popen, deadline: float) -> list[int]:
+    """SIGKILL the process holding job ``name``'s lock (a joblib worker), ``times`` times; the pids killed."""
+    killed: list[int] = []
+    while len(killed) < times and time.monotonic() < deadline and driver.poll() is None:
+        m = re.match(r"pid (\d+)", locks.holder(d / name) or "")  # the holder's text may still be being written
+        pid = int(m.group(1)) if m else None
+        if pid and pid not in killed and pid != driver.pid:  # inside the job: it holds the job's lock
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+        time.sleep(0.01)
+    return killed
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc (Linux)")
+@pytest.mark.parametrize("kills", [1, 2])
+def test_a_killed_joblib_worker_costs_only_its_own_job(tmp_path, kills):
+    """kill -9 of the worker running one job (issue 24.6): once, the job is run again alone and completes; twice,
+    it is recorded as failed (WorkerLost). Every other job completes, the summary is printed."""
+    d = tmp_path / "sweep"
+    names = [f"budget.iterations=6,budget.particles=20,seed={i}" for i in range(3)]
+    driver = subprocess.Popen([sys.executable, "-m", "pso_payload.run", "-m", "seed=0,1,2", *QUICK, "job.record=false",
+                               "budget.particles=20", "budget.iterations=6", *LAUNCHERS["joblib"],
+                               f"hydra.sweep.dir={d}"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, start_new_session=True)
+    try:
+        killed = _kill_holder(d, names[0], kills, driver, time.monotonic() + 240)
+        out, err = driver.communicate(timeout=300)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(driver.pid, signal.SIGKILL)
+    assert len(killed) == kills, err[-3000:]
+    for n in names[1:]:  # the other jobs, the one in flight beside it included
+        assert check_manifest(d / n, OUTPUTS) == [], err[-3000:]
+    s0 = read_summary(d / names[0])
+    summary = out[out.index("== pso_payload.run: sweep"):]
+    if kills == 1:
+        assert driver.returncode == 0 and s0.complete and check_manifest(d / names[0], OUTPUTS) == []
+        assert "3 job(s)" in summary and "failed" not in summary
+    else:
+        assert driver.returncode == 1 and s0.status == "failed" and "WorkerLost" in s0.error
+        assert "failed (1):" in summary and "its worker process died" in summary
+        assert f"1 of 3 job(s) failed: {names[0]} (failed)" in err

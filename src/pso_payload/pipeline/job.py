@@ -129,6 +129,18 @@ def _record_failure(out_dir: Path, summary: JobSummary) -> None:
         log.exception("could not record the failure of %s anywhere but this log", out_dir)
 
 
+def record_lost_worker(cfg, out_dir: Path, reason: str) -> None:
+    """The failed summary of a job whose worker process died running it (pipeline/pool.py): status failed,
+    ``reason`` as its error, the config hash of ``cfg`` (its task config) so resume runs it again."""
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.create(cfg) if not isinstance(cfg, DictConfig) else cfg
+    s = _base_summary(cfg, None, config_hash(cfg))
+    s.status, s.error = "failed", f"WorkerLost: {reason}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _record_failure(out_dir, s)
+
+
 def _skipped(cfg: DictConfig, out_dir: Path, chash: str | None, exc: LockHeld) -> JobSummary:
     """The summary of a job whose directory another live process holds: ``locked`` when that process runs the same
     config (it writes this job's outputs), else ``busy`` (not run; recorded in the sweep's busy_jobs.jsonl)."""

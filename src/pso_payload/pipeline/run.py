@@ -240,6 +240,10 @@ class Terminated:
 
 def main() -> None:
     """``python -m pso_payload.run``: pre-flight, Hydra, then the summary and the exit status."""
+    import warnings
+
+    # the joblib launcher's file shadows the plugin's schema of the same name on purpose (conf/hydra/launcher/joblib.yaml)
+    warnings.filterwarnings("ignore", message=r"\s*'hydra/launcher/joblib' is validated against ConfigStore schema")
     argv = sys.argv[1:]
     try:
         check_overrides(argv)
