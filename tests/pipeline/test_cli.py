@@ -161,10 +161,11 @@ def test_render_of_a_sweep_with_every_kind_of_job(tmp_path, fake_job):
         complete=False, error="RuntimeError: could not place obstacle 22")
     (tmp_path / "c" / ".hydra").mkdir(parents=True)  # killed before its summary
     rows = sm.job_rows(tmp_path, ["a", "b", "c"])
-    text = sm.render(rows, tmp_path, "multirun")
+    text = sm.render(rows, tmp_path, "multirun", reference=tmp_path / "no_best_known.json")  # no J*: no gap
     assert "3 job(s): 1 timeout, 1 failed, 1 incomplete" in text
-    assert re.search(r"a\s+classic\s+0\s+paper\s+timeout\s+123\.457\s+16\.2 m\s+-\s+2\.0 s", text)
-    assert re.search(r"b\s+de\s+1\s+dense\s+failed\s+-\s+-\s+-\s+0\.0 s", text)
+    # delivered, J, gap to J*, final error, min clearance, wall
+    assert re.search(r"a\s+classic\s+0\s+paper\s+timeout\s+no\s+123\.457\s+-\s+16\.2 m\s+-\s+2\.0 s", text)
+    assert re.search(r"b\s+de\s+1\s+dense\s+failed\s+-\s+-\s+-\s+-\s+-\s+0\.0 s", text)
     assert "b: RuntimeError: could not place obstacle 22" in text and "c: no summary.json" in text
     assert "timeout = the horizon ended the flight before the payload settled" in text
     assert f"python -m pso_payload.runs {tmp_path}" in text and "--out reports/NAME" in text

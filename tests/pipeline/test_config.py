@@ -122,12 +122,14 @@ def test_experiments():
 def test_launcher_configs_compose():
     for opt in options("hydra/launcher"):
         plugin = {"slurm": "hydra_plugins.hydra_submitit_launcher", "ray_local": "hydra_plugins.hydra_ray_launcher",
-                  "ray_cluster": "hydra_plugins.hydra_ray_launcher"}
+                  "ray_cluster": "hydra_plugins.hydra_ray_launcher", "joblib": "hydra_plugins.hydra_joblib_launcher"}
         pytest.importorskip(plugin[opt], reason=f"hydra/launcher={opt} needs its extra")
         cfg = C.compose([f"hydra/launcher={opt}"], return_hydra_config=True)
         assert "_target_" in cfg.hydra.launcher
     cfg = C.compose(["hydra/launcher=joblib"], return_hydra_config=True)
-    assert "Joblib" in cfg.hydra.launcher._target_
+    # this project's launcher (a sweep that survives a killed worker), validated against the plugin's schema
+    assert cfg.hydra.launcher._target_ == "hydra_plugins.pso_payload_launcher.resilient_joblib.ResilientJoblibLauncher"
+    assert cfg.hydra.launcher.n_jobs == -1 and cfg.hydra.launcher.prefer == "processes"
 
 
 def test_schema_mirrors_the_module_dataclasses():

@@ -81,7 +81,7 @@ def test_evaluation_table_equals_a_direct_reflight(robust_job):
     # every held-out flight again at dt = 1 ms: its J and status per row, and the rates count the 1 ms status
     from pso_payload.sim.assess import fine_step_setup
 
-    fine = simulate(scenarios, gains, setup=fine_step_setup(spec.setup()))
+    fine = simulate(scenarios, gains, setup=fine_step_setup(spec.setup()), gain_bounds=spec.space.gain_bounds)
     np.testing.assert_array_equal(tuned["J_fine_step"], fine.J[:, 0])
     assert list(tuned["status_fine_step"]) == list(np.array(fine.status_names).reshape(4, 1)[:, 0])
     saved = json.loads((robust_job / ev.EVALUATION_SUMMARY).read_text())
@@ -93,7 +93,7 @@ def test_evaluation_table_equals_a_direct_reflight(robust_job):
     assert saved["horizon_s"] == list(direct.horizon[:, 0]) and saved["fine_step_s"] == 1e-3
     # the job's own summary: the 1 ms status and the horizon of every training scenario (K = 2)
     train = spec.training_scenarios()
-    tr_fine = simulate(train, gains, setup=fine_step_setup(spec.setup()))
+    tr_fine = simulate(train, gains, setup=fine_step_setup(spec.setup()), gain_bounds=spec.space.gain_bounds)
     assert summary.train_status_fine_step == list(np.array(tr_fine.status_names))
     assert summary.status_fine_step == summary.train_status_fine_step[0]
     assert summary.train_horizon_s == list(tr_fine.horizon[:, 0]) and summary.horizon_s == summary.train_horizon_s[0]

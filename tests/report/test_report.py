@@ -507,8 +507,10 @@ def test_file_names_are_the_writers():
 
 def test_thesetting_line_says_which_of_the_two_settings_the_jobs_ran(report, tmp_path):
     out, _ = report
-    assert ("**Setting:** the safety-aware benchmark (cost `safe`, collision margin 0.5 m"
-            in (out / "README.md").read_text())
+    assert ("**Setting:** the delivery-first benchmark (a payload not delivered at the horizon is a failure, cost "
+            "`delivery`, collision margin 0.5 m" in unwrap_markdown((out / "README.md").read_text()))
+    assert "safety-aware benchmark (cost `safe`, collision margin 0.5 m" in rp.setting_line([Job(tmp_path, {
+        "cost": "safe", "collision_margin_m": 0.5})])
     job = lambda cost, margin: Job(tmp_path, {"cost": cost, "collision_margin_m": margin})  # noqa: E731
     assert "the paper taken literally" in rp.setting_line([job("time", 0.0), job("time", 0.0)])
     assert "safety-aware benchmark (cost `time`, collision margin 0.3 m" in rp.setting_line([job("time", 0.3)])

@@ -124,8 +124,11 @@ def setting_line(jobs: list[Job]) -> str:
     if kind == "time" and not margin:
         return ("**Setting:** the paper taken literally (J alone, no collision margin: `experiment=paper_literal`), "
                 f"whose flights are bitwise those of the project's first version ({LITERAL_TESTS}).")
-    return (f"**Setting:** the safety-aware benchmark (cost `{kind}`, collision margin {margin:g} m; docs/model.md "
-            "§8-§12), not the paper's literal experiment: that is `experiment=paper_literal`, whose flights are "
+    name = ("the delivery-first benchmark (a payload not delivered at the horizon is a failure" if kind == "delivery"
+            else "the safety-aware benchmark (")
+    name += ", " if kind == "delivery" else ""
+    return (f"**Setting:** {name}cost `{kind}`, collision margin {margin:g} m; docs/model.md "
+            "§8-§14), not the paper's literal experiment: that is `experiment=paper_literal`, whose flights are "
             f"bitwise those of the project's first version ({LITERAL_TESTS}), so the earlier literal results stay "
             "reachable.")
 
