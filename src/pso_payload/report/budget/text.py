@@ -9,6 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from ... import __version__
+from ..core.lines import fit_sentences
 from ..core.stats import fisher_exact, holm, top_tied, wilson
 from ..core.style import IN_PAPER, LABEL, variants_of
 from ..core.templates import render
@@ -24,19 +25,7 @@ def _lab(v: str) -> str:
 
 
 ALPHA = 0.05
-MAX_LINE = 300  # no generated line longer (one sentence or bullet per line)
 MAX_FINDINGS = 10
-
-
-def fit(parts: list[str], head: str = "", limit: int = MAX_LINE) -> list[str]:
-    """``head`` + the parts joined by "; " as one sentence, or several (one per line) where that is too long."""
-    out, cur = [], []
-    for p in parts:
-        if cur and len(head + "; ".join([*cur, p]) + ".") > limit:
-            out.append(head + "; ".join(cur) + ".")
-            cur = []
-        cur.append(p)
-    return out + [head + "; ".join(cur) + "."] if cur else out
 
 
 def names(rows) -> str:
@@ -163,7 +152,7 @@ def findings(res: pd.DataFrame, paper_budget: int, tolerance: float) -> list[str
             parts = [f"{k}/{n} {names(rows)}" if n else f"not known for {names(rows)} (no flight at {b:,})"
                      for (k, n), rows in sorted(groups.items(), key=lambda t: (-(t[0][0] / t[0][1]) if t[0][1]
                                                                              else 1, t[0]))]
-            out += fit(parts, f"Delivered at {b:,} on `{lay}` (final flight reached, 1 ms status where recorded): ")
+            out += fit_sentences(parts, f"Delivered at {b:,} on `{lay}` (final flight reached, 1 ms status where recorded): ")
     if len(out) > MAX_FINDINGS:
         out = out[:MAX_FINDINGS - 1] + ["Further budgets and layouts: see below."]
     return out

@@ -63,3 +63,16 @@ def unwrap_markdown(text: str) -> str:
 def long_lines(text: str, width: int = MAX_LINE) -> list[tuple[int, int]]:
     """(line number, length) of every line longer than ``width``."""
     return [(i + 1, len(x)) for i, x in enumerate(text.split("\n")) if len(x) > width]
+
+
+def fit_sentences(parts: list[str], head: str = "", limit: int = MAX_LINE) -> list[str]:
+    """``head`` + the parts joined by "; " as one sentence, or several (one per line, each repeating ``head``)
+    where that would be longer than ``limit``; [] without parts."""
+    out: list[str] = []
+    cur: list[str] = []
+    for p in parts:
+        if cur and len(head + "; ".join([*cur, p]) + ".") > limit:
+            out.append(head + "; ".join(cur) + ".")
+            cur = []
+        cur.append(p)
+    return out + [head + "; ".join(cur) + "."] if cur else out

@@ -1,6 +1,6 @@
 """Generalisation report, README text generated from the numbers (numbers.py makes them).
 
-Every generated line stays within :data:`MAX_LINE` characters (one sentence or one bullet per line; a line
+Every generated line stays within core.lines.MAX_LINE characters (one sentence or one bullet per line; a line
 that would be longer is split into sentences at its "; " joints). Findings: at most :data:`MAX_FINDINGS`.
 """
 
@@ -12,12 +12,12 @@ import numpy as np
 import pandas as pd
 
 from ... import __version__
+from ..core.lines import fit_sentences
 from ..core.style import LABEL
 from ..core.tables import fmt
 from .collect import FINE_STATUS, mode_name
 from .numbers import ALPHA, HAND_LABEL, what
 
-MAX_LINE = 300
 MAX_FINDINGS = 10
 
 
@@ -48,20 +48,6 @@ def seed_rate(r, measure: str) -> str:
     return f"{med:.0f} % [{lo:.0f}–{hi:.0f}]"
 
 
-def fit(parts: list[str], head: str = "", limit: int = MAX_LINE) -> list[str]:
-    """``head`` + the parts joined by "; " as one sentence, or as several sentences (one per line) if too long."""
-    one = head + "; ".join(parts) + "."
-    if len(one) <= limit or len(parts) < 2:
-        return [one]
-    out, cur = [], []
-    for p in parts:
-        if cur and len(head + "; ".join([*cur, p]) + ".") > limit:
-            out.append(head + "; ".join(cur) + ".")
-            cur = []
-        cur.append(p)
-    return out + [head + "; ".join(cur) + "."]
-
-
 def _rows(table: pd.DataFrame, lay: str, var: str) -> tuple[list, object | None]:
     sub = table[table.layout == lay]
     tuned = [r for r in sub[(sub.variant == var) & (sub.K > 0)].itertuples()]
@@ -80,7 +66,7 @@ def rates_sentence(table: pd.DataFrame, lay: str, var: str) -> list[str]:
         if hand is not None:
             vals.append(f"{HAND_LABEL} {100 * getattr(hand, f'{m}_rate'):.0f} %")
         parts.append(f"{m} " + ", ".join(vals))
-    return fit(parts, f"`{lay}`, {vlabel(var)}, held-out rate per seed (median [min–max] of {n} seed{plural(n)}, "
+    return fit_sentences(parts, f"`{lay}`, {vlabel(var)}, held-out rate per seed (median [min–max] of {n} seed{plural(n)}, "
                       f"{int(tuned[0].flights / max(tuned[0].jobs, 1))} scenarios each): ")
 
 
@@ -97,7 +83,7 @@ def tests_sentence(tests: pd.DataFrame, lay: str, var: str, measure: str) -> lis
             parts.append(f"{r.a} vs {r.b} not tested ({r.n_nonzero} of {r.seeds} seeds differ)")
     fam = int(g.family_tests.iloc[0]) if len(g) else 0
     how = f"per-seed Wilcoxon, Holm over {fam} tests" if fam else "no test possible (6 differing seeds needed)"
-    return fit(parts, f"{measure.capitalize()} on `{lay}` ({vlabel(var)}), {how}: ")
+    return fit_sentences(parts, f"{measure.capitalize()} on `{lay}` ({vlabel(var)}), {how}: ")
 
 
 def findings(table: pd.DataFrame, tests: pd.DataFrame, seeds: pd.DataFrame, held_out) -> list[str]:
