@@ -12,7 +12,9 @@ sweep aborts, losing every job in flight. :class:`ResilientJoblibLauncher` catch
 3. the jobs not yet started run in parallel again, and so on until none is left.
 
 A job that completes is never run twice (nor skipped by resume: only unfinished jobs are resubmitted), so
-the sweep's results are those of an uninterrupted sweep. Everything else (config, logging, workers, the
+the sweep's results are those of an uninterrupted sweep. Each worker arms the driver watch as it starts (loky's
+``initializer``: pipeline/lifetime.watch_parent), so a worker ends with a killed driver also while it is still
+starting or idle between jobs, not only inside a job (issue 24.7). Everything else (config, logging, workers, the
 ``execute_job`` each worker calls) is the plugin's own.
 """
 
@@ -30,6 +32,7 @@ from joblib import Parallel, delayed
 from joblib.externals.loky.process_executor import TerminatedWorkerError
 from omegaconf import open_dict
 
+from pso_payload.pipeline import lifetime
 from pso_payload.pipeline.jobdir import SUMMARY
 
 log = logging.getLogger(__name__)
@@ -66,6 +69,7 @@ class ResilientJoblibLauncher(JoblibLauncher):
         _core.process_joblib_cfg(cfg)
         log.info("Joblib.Parallel(%s) is launching %d jobs", ",".join(f"{k}={v}" for k, v in cfg.items()),
                  len(job_overrides))
+        cfg["initializer"] = lifetime.watch_parent  # each worker ends with the driver from its start on
         started = time.time() - 1.0  # file mtimes have a coarse resolution on some file systems
         runs: dict[int, JobReturn] = {}
         pending = list(range(len(job_overrides)))

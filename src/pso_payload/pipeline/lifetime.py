@@ -10,16 +10,23 @@ released by the kernel and its half-written job has no manifest, so resume redoe
 pid is compared, not the driver's pid, so pid reuse cannot fool it.
 
 Jobs in the driver itself (basic launcher) and jobs whose parent is not the driver (Ray workers,
-whose parent is the raylet; Slurm jobs, on other hosts) are not watched by that thread. For what
-the driver starts indirectly (a local Ray cluster: GCS, raylet, workers, and Ray's DashboardAgent
-and RuntimeEnvAgent, which outlive a killed driver), the driver of a sweep also starts a *reaper*
-(:func:`start_reaper`, Linux): a small process in its own session that records the driver's
-descendants (pid and start time, so a reused pid is never hit) once a second and, when the driver
-is gone, sends SIGTERM, then SIGKILL after ``REAP_GRACE_S``, to those still alive.
+whose parent is the raylet; Slurm jobs, on other hosts) are not watched by that thread. The joblib
+launcher arms the watch as each loky worker starts (its initializer), not only when a job starts: a
+worker still starting or idle when the driver dies ends too (loky alone keeps an idle worker 300 s).
+
+For everything else the driver starts (loky's resource trackers; a local Ray cluster: GCS, raylet,
+workers, and Ray's DashboardAgent and RuntimeEnvAgent, which outlive a killed driver), the driver of
+a sweep also starts a *reaper* (:func:`start_reaper`, Linux): a small process in its own session that
+records the driver's descendants (pid and start time, so a reused pid is never hit) once a second,
+checks its parent every ``REAP_WATCH_S``, and when the driver is gone sends SIGTERM, then SIGKILL
+after ``REAP_GRACE_S``, to those still alive **and** to every process of the driver's session that
+carries the driver's mark in its environment and started after it (:func:`marked`): what the driver
+started in the last moments before it died, which no scan had seen yet (issue 24.7).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import socket
@@ -32,7 +39,8 @@ from pathlib import Path
 DRIVER_ENV = "PSO_PAYLOAD_DRIVER"
 POLL_S = 0.25
 EXIT_CODE = 70
-REAP_POLL_S = 1.0
+REAP_POLL_S = 1.0  # [s] between scans of the driver's descendants
+REAP_WATCH_S = 0.1  # [s] between checks that the driver lives
 REAP_GRACE_S = 3.0
 
 _armed = False
@@ -81,27 +89,59 @@ def watch_parent(poll: float = POLL_S) -> bool:
 # --------------------------------------------------------------------------- reaper (Linux /proc)
 
 
-def _stat(pid: int) -> tuple[int, int] | None:
-    """(ppid, start time in clock ticks) of a live, non-zombie process, else None."""
+def _fields(pid: int) -> list[str] | None:
+    """The fields of /proc/<pid>/stat after the command name (state is [0]), or None if it is gone."""
     try:
         text = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return None
-    fields = text[text.rindex(")") + 2:].split()
-    return None if fields[0] in ("Z", "X") else (int(fields[1]), int(fields[19]))
+    return text[text.rindex(")") + 2:].split()
+
+
+def _stat(pid: int) -> tuple[int, int] | None:
+    """(ppid, start time in clock ticks) of a live, non-zombie process, else None."""
+    f = _fields(pid)
+    return None if f is None or f[0] in ("Z", "X") else (int(f[1]), int(f[19]))
+
+
+def identity(pid: int) -> tuple[int, int] | None:
+    """(start time in clock ticks, session id) of a live process, else None."""
+    f = _fields(pid)
+    return None if f is None or f[0] in ("Z", "X") else (int(f[19]), int(f[3]))
+
+
+def _pids() -> list[int]:
+    return [int(p.name) for p in Path("/proc").iterdir() if p.name.isdigit()]
 
 
 def descendants(pid: int) -> dict[int, int]:
     """pid -> start time of every live descendant of ``pid``."""
-    procs = {}
-    for p in Path("/proc").iterdir():
-        if p.name.isdigit() and (st := _stat(int(p.name))) is not None:
-            procs[int(p.name)] = st
+    procs = {q: st for q in _pids() if (st := _stat(q)) is not None}
     out: dict[int, int] = {}
     frontier = {pid}
     while frontier:
         frontier = {q for q, (ppid, _) in procs.items() if ppid in frontier and q not in out}
         out.update({q: procs[q][1] for q in frontier})
+    return out
+
+
+def marked(driver: int, since: int, session: int, host: str | None = None) -> dict[int, int]:
+    """pid -> start time of every live process started by the marked ``driver``: the driver's mark
+    (``PSO_PAYLOAD_DRIVER=<host>:<driver>``) in its environment, started at or after ``since`` (the driver's
+    start, clock ticks: an earlier process of a reused pid is not it) and in the driver's ``session`` (a
+    Slurm job on this host inherits the mark but runs in its own session and must outlive the driver)."""
+    mark = f"{DRIVER_ENV}={host or socket.gethostname()}:{driver}".encode()
+    out: dict[int, int] = {}
+    for q in _pids():
+        ident = identity(q)
+        if ident is None or ident[0] < since or ident[1] != session:
+            continue
+        try:
+            env = Path(f"/proc/{q}/environ").read_bytes()
+        except OSError:  # another user's process, or gone
+            continue
+        if mark in env.split(b"\0"):
+            out[q] = ident[0]
     return out
 
 
@@ -119,35 +159,48 @@ def signal_same(known: dict[int, int], sig: int) -> int:
     return hit
 
 
-def reap(driver: int, poll: float = REAP_POLL_S, grace: float = REAP_GRACE_S) -> int:
-    """Run in the reaper: follow ``driver`` (our parent); when it is gone end what it left; returns the count."""
+def _alive(known: dict[int, int]) -> dict[int, int]:
+    return {p: t for p, t in known.items() if (st := _stat(p)) is not None and st[1] == t}
+
+
+def reap(driver: int, since: int, session: int, poll: float = REAP_POLL_S, watch: float = REAP_WATCH_S,
+         grace: float = REAP_GRACE_S) -> int:
+    """Run in the reaper: follow ``driver`` (our parent; started at ``since`` ticks, in ``session``); when it is
+    gone end what it left (its descendants seen and the processes :func:`marked` with it); returns the count."""
     known: dict[int, int] = {}
     me = os.getpid()
+    last = -math.inf
     while os.getppid() == driver:
-        known.update({p: t for p, t in descendants(driver).items() if p != me})
-        known = {p: t for p, t in known.items() if (st := _stat(p)) is not None and st[1] == t}
-        time.sleep(poll)
-    if not signal_same(known, signal.SIGTERM):
+        if time.monotonic() - last >= poll:
+            known = _alive({**known, **descendants(driver)})
+            last = time.monotonic()
+        time.sleep(watch)
+    victims = {p: t for p, t in {**known, **marked(driver, since, session)}.items() if p != me}
+    if not signal_same(victims, signal.SIGTERM):
         return 0
     deadline = time.monotonic() + grace
-    while time.monotonic() < deadline and any((st := _stat(p)) is not None and st[1] == t for p, t in known.items()):
+    while time.monotonic() < deadline and _alive(victims):
+        late = {p: t for p, t in marked(driver, since, session).items() if p != me and p not in victims}
+        signal_same(late, signal.SIGTERM)  # started while the others were ending
+        victims.update(late)
         time.sleep(0.1)
-    signal_same(known, signal.SIGKILL)
-    return len(known)
+    signal_same(victims, signal.SIGKILL)  # loky's resource trackers ignore SIGTERM (they end at EOF)
+    return len(victims)
 
 
 def start_reaper() -> subprocess.Popen | None:
     """Start the reaper of this process (the sweep's driver) once; None where /proc is missing."""
     global _reaper
-    if _reaper is not None or not Path("/proc/self/stat").exists():
+    ident = identity(os.getpid()) if Path("/proc/self/stat").exists() else None
+    if _reaper is not None or ident is None:
         return _reaper
-    _reaper = subprocess.Popen([sys.executable, "-m", __name__, "reap", str(os.getpid())], stdin=subprocess.DEVNULL,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-                               close_fds=True)
+    _reaper = subprocess.Popen([sys.executable, "-m", __name__, "reap", str(os.getpid()), *map(str, ident)],
+                               stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               start_new_session=True, close_fds=True)
     return _reaper
 
 
-if __name__ == "__main__":  # python -m pso_payload.pipeline.lifetime reap <driver pid>
-    if len(sys.argv) == 3 and sys.argv[1] == "reap" and sys.argv[2].isdigit():
+if __name__ == "__main__":  # python -m pso_payload.pipeline.lifetime reap <driver pid> <its start ticks> <its session>
+    if len(sys.argv) == 5 and sys.argv[1] == "reap" and all(a.isdigit() for a in sys.argv[2:]):
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C of the sweep is for the driver
-        reap(int(sys.argv[2]))
+        reap(*map(int, sys.argv[2:]))
