@@ -15,9 +15,17 @@ scenario's horizon, and ``J_fine_step`` / ``status_fine_step`` of the 1 ms fligh
 the settings, the table's SHA-256). With
 ``--record``, ``heldout.rrd``: the job's held-out flights, one entity path per scenario.
 
+The files are written as one unit (:func:`write_unit`): all of them into a staging directory in the job
+(``.tmp-evaluation-<pid>/``, each fsynced) first, then moved into place, ``heldout.rrd`` and the table before
+``evaluation.json``, which holds the SHA-256 of both and so says which table and recording are its own. A
+failed write (a full disk) leaves the previous evaluation as it was and is one line naming the file; a
+reader (report/generalise) that finds a table or recording other than the one ``evaluation.json``
+describes treats the job as not evaluated, never mixes two evaluations. The staging directory and
+temporary files of a killed evaluation are removed by the next one (under the job lock).
+
 Resume: a job whose ``evaluation.json`` matches it (same config hash and tuned gains as its
 summary.json, same M and distribution, ``evaluation.parquet`` with the recorded SHA-256, and
-``heldout.rrd`` of that evaluation if asked for) is skipped (:func:`is_current`); ``--force`` re-evaluates it.
+``heldout.rrd`` with the recorded SHA-256 if asked for) is skipped (:func:`is_current`); ``--force`` re-evaluates it.
 """
 
 from __future__ import annotations
@@ -26,6 +34,8 @@ import argparse
 import hashlib
 import json
 import math
+import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -33,12 +43,13 @@ from pathlib import Path
 import numpy as np
 
 from . import jobfiles as jf
-from .jobdir import DAMAGED, HYDRA_CONFIG, JobSummary, iter_jobs, read_job
+from .jobdir import DAMAGED, HYDRA_CONFIG, TMP_PREFIX, JobSummary, iter_jobs, read_job
 from .locks import JobLock, LockHeld
 
 EVALUATION = "evaluation.parquet"
 EVALUATION_SUMMARY = "evaluation.json"
 HELDOUT_RECORDING = "heldout.rrd"
+STAGE = f"{TMP_PREFIX}evaluation-"  # + pid: the staging directory of one evaluation (write_unit)
 # equal gains, the best of a coarse grid (pipelines/handset_grid.py; docs/model.md): fewest failures
 HAND_SET = (0.6, 0.6, 0.6, 0.05, 0.05, 0.05)
 PAPER_SAPSO = (0.0649, 0.0646, 0.065, 0.0122, 0.0121, 0.0123)  # §IV, SAPSO
@@ -111,9 +122,67 @@ def is_current(job: Path, summary: JobSummary, m: int, distribution: str, record
     same = (old.get("config_hash") is not None and old.get("config_hash") == summary.config_hash
             and old.get("tuned_gains") == summary.gains and old.get("held_out") == m
             and old.get("distribution") == distribution and (old.get("recorded") is True or not record))
-    if not same or old.get("evaluation_sha256") != hashlib.sha256((job / EVALUATION).read_bytes()).hexdigest():
+    if not same or old.get("evaluation_sha256") != _sha256(job / EVALUATION):
         return None
+    if record and old.get("heldout_sha256") != _sha256(job / HELDOUT_RECORDING):
+        return None  # a recording of another evaluation (or one written before the SHA-256 was recorded)
     return old
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+class NotWritten(OSError):
+    """The evaluation's files could not be written (a full disk, a read-only directory); the previous ones stand."""
+
+
+def clean_leftovers(job: Path) -> list[Path]:
+    """Remove what a killed evaluation left in ``job`` (its staging directory, temporary files); only under the
+    job lock (jobfiles.clean_tmp: every writer holds it, so what is found then belongs to a writer that is gone)."""
+    removed = jf.clean_tmp(job, (EVALUATION, EVALUATION_SUMMARY, HELDOUT_RECORDING))
+    for d in job.glob(f"{STAGE}*"):
+        shutil.rmtree(d, ignore_errors=True)
+        removed.append(d)
+    return removed
+
+
+def write_unit(job: Path, table, out: dict, recording=None) -> None:
+    """Write ``evaluation.parquet``, ``heldout.rrd`` (``recording(path)`` writes it; None: no recording, an older
+    one is removed) and ``evaluation.json`` (``out`` + the SHA-256 of the other two) as one unit (module docstring).
+
+    :class:`NotWritten` (one line naming the file) if any cannot be written: then nothing in ``job`` changed."""
+    stage = job / f"{STAGE}{os.getpid()}"
+    shutil.rmtree(stage, ignore_errors=True)
+    name = EVALUATION
+    try:
+        try:
+            stage.mkdir()
+            jf.write_table(stage / EVALUATION, table)  # each file fsynced (jobfiles.atomic_path)
+            out["evaluation_sha256"] = _sha256(stage / EVALUATION)
+            if recording is not None:
+                name = HELDOUT_RECORDING
+                recording(stage / HELDOUT_RECORDING)
+                out["heldout_sha256"] = _sha256(stage / HELDOUT_RECORDING)
+            name = EVALUATION_SUMMARY
+            jf.write_json(stage / EVALUATION_SUMMARY, out)
+        except OSError as exc:
+            raise NotWritten(exc.errno, f"could not write {job / name}: {exc.strerror or exc}; the previous "
+                                        "evaluation (if any) is unchanged") from exc
+        # every file is complete: move them in, evaluation.json (which names the other two by SHA-256) last
+        if recording is not None:
+            os.replace(stage / HELDOUT_RECORDING, job / HELDOUT_RECORDING)
+        else:
+            (job / HELDOUT_RECORDING).unlink(missing_ok=True)  # an older one would not show these flights
+        os.replace(stage / EVALUATION, job / EVALUATION)
+        os.replace(stage / EVALUATION_SUMMARY, job / EVALUATION_SUMMARY)
+        fd = os.open(job, os.O_RDONLY)
+        try:
+            os.fsync(fd)  # the renames themselves
+        finally:
+            os.close(fd)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", record: bool = False,
@@ -124,6 +193,7 @@ def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", 
     The job directory is locked meanwhile (locks.py): :class:`LockHeld` if a job or another evaluation holds it;
     ValueError if the job is not complete (jobdir.read_job) once locked."""
     with JobLock(job).acquire():  # LockHeld: a job or another evaluation runs in this directory now
+        clean_leftovers(job)
         return _evaluate_locked(job, m, distribution, record, force)
 
 
@@ -166,28 +236,25 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     cols["J_fine_step"] = np.asarray(fine.J, dtype=np.float64).reshape(-1)
     cols["status_fine_step"] = status_fine.reshape(-1).astype(object)
     table = jf.table(cols, {"job": str(job.name), "distribution": distribution}, units=True)
-    jf.write_table(job / EVALUATION, table)
-    digest = hashlib.sha256((job / EVALUATION).read_bytes()).hexdigest()
     out = {"job": str(job), "variant": summary.variant, "seed": summary.seed,
            "layout": summary.layout, "train_scenarios": summary.train_scenarios or 1,
            "scenario": dataclasses.asdict(spec.scenario_config), "distribution": distribution, "held_out": m,
            "held_out_seeds": [int(seeds[0]), int(seeds[-1])],
            "train_J": summary.objective if summary.objective is not None else summary.J,
            "config_hash": summary.config_hash, "tuned_gains": summary.gains, "fine_step_s": FINE_DT,
-           "horizon_s": [float(h) for h in np.atleast_2d(res.horizon)[:, 0]],
-           "evaluation_sha256": digest}
+           "horizon_s": [float(h) for h in np.atleast_2d(res.horizon)[:, 0]]}
     for i, w in enumerate(who):
         out[w] = statistics(res.J[:, i], status_fine[:, i], res.min_clearance[:, i], status[:, i])
+    recording = None
     if record:
         from .heldout_recording import write_heldout_recording
 
-        write_heldout_recording(job / HELDOUT_RECORDING, scenarios, [res.trajectories[(j, 0)] for j in range(m)],
-                                [status[j, 0] for j in range(m)], title=f"held-out flights of {job.name}")
-    else:
-        (job / HELDOUT_RECORDING).unlink(missing_ok=True)  # an older one would not show these flights
+        def recording(path):
+            write_heldout_recording(path, scenarios, [res.trajectories[(j, 0)] for j in range(m)],
+                                    [status[j, 0] for j in range(m)], title=f"held-out flights of {job.name}")
     out["recorded"] = bool(record)
     out["wall_time_s"] = time.perf_counter() - t0
-    jf.write_json(job / EVALUATION_SUMMARY, out)
+    write_unit(job, table, out, recording)
     return out
 
 
@@ -223,6 +290,10 @@ def main(argv=None) -> int:
         except LockHeld as exc:
             busy += 1
             print(f"evaluate {job}: not evaluated: {exc}; rerun after it ends", file=sys.stderr)
+            continue
+        except NotWritten as exc:  # a full disk: one line naming the file
+            failed += 1
+            print(f"evaluate {job}: failed: {exc.strerror}", file=sys.stderr)
             continue
         except Exception as exc:  # noqa: BLE001 (one bad job must not stop the others)
             failed += 1

@@ -138,6 +138,8 @@ def _evaluation(d: Path, s: dict) -> tuple[dict | None, pd.DataFrame | None, str
     if ev.get("tuned_gains") not in (None, s.get("gains")):
         return None, None, "stale evaluation: evaluated other gains than the job's summary"
     flights = read_parquet(ep)
+    if hashlib.sha256(ep.read_bytes()).hexdigest() != ev["evaluation_sha256"]:  # replaced while read: a newer one
+        return None, None, f"stale evaluation: {EVALUATION} was replaced while it was read (rerun the report)"
     flights["status_used"] = status_used(flights) if "status" in flights.columns else None
     missing = [c for c in FLIGHT_COLUMNS if c not in flights.columns]
     if missing:
