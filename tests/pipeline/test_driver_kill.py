@@ -100,6 +100,8 @@ def test_a_driver_killed_while_the_workers_start_leaves_no_process(tmp_path, del
         while survivors() and time.monotonic() - t_kill < 15:
             time.sleep(0.1)
         left = survivors()
+        print(f"driver killed {delay} s after its first worker: {len(seen)} processes, all gone "
+              f"{time.monotonic() - t_kill:.2f} s after the kill" if not left else "")
         assert not left, f"{time.monotonic() - t_kill:.1f} s after the kill these still run: {left}"
         assert time.monotonic() - t_kill < 10
         assert not marked(driver.pid), "a process started by the killed driver is still running"
