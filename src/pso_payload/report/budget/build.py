@@ -37,10 +37,10 @@ from pathlib import Path
 import pandas as pd
 
 from ..core import cli
-from ..core.figures import pyplot, save_figure
+from ..core.figures import PRIMARY, coincidence_note, coinciding, draw_note, plot_variants, pyplot, save_figure
 from ..core.jobs import ReportInputError, rel_path
 from ..core.output import atomic_dir
-from ..core.style import COLOR, LABEL, LINESTYLE, layouts_of, variants_of
+from ..core.style import LABEL, layouts_of, style, variants_of
 from ..core.tables import fmt, write_table
 from .collect import find_jobs
 from .numbers import (
@@ -53,18 +53,23 @@ from .text import readme
 
 
 def figure(out: Path, layout: str, res: pd.DataFrame, tolerance: float, paper_budget: int = PAPER_BUDGET) -> str:
+    """(a) median best J and (b) success rate against evaluations, one line per optimiser in its style
+    (core/style.py); curves that coincide drawn apart and named in the panel (core/figures.py)."""
     plt = pyplot()
     stem = f"budget_{layout}"
     sub = res[res.layout == layout]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.4))
     names = variants_of(sub)
-    for i, var in enumerate(names):
-        g = sub[sub.variant == var].sort_values("evaluations")
-        style = dict(color=COLOR.get(var), ls=LINESTYLE.get(var, "-"), marker="o", ms=3)
-        ax.plot(g.evaluations, g.J_median, label=f"{LABEL.get(var, var)} (n = {g.n.max()})", **style)
+    rows = {var: sub[sub.variant == var].sort_values("evaluations") for var in names}
+    med = {var: (g.evaluations.to_numpy(float), g.J_median.to_numpy(float)) for var, g in rows.items()}
+    rate = {var: (g.evaluations.to_numpy(float), g.success_rate.to_numpy(float)) for var, g in rows.items()}
+    groups = {"a": coinciding(med), "b": coinciding(rate)}
+    plot_variants(ax, med, groups["a"], lw=1.5, ms=4,
+                  labels={var: f"{LABEL.get(var, var)} (n = {g.n.max()})" for var, g in rows.items()})
+    for i, (var, g) in enumerate(rows.items()):
         x = g.evaluations * 1.04 ** (i - (len(names) - 1) / 2)  # side by side, so the intervals stay readable
         bx.errorbar(x, g.success_rate, yerr=[g.success_rate - g.wilson_low, g.wilson_high - g.success_rate],
-                    capsize=2, elinewidth=0.8, **style)
+                    capsize=2, elinewidth=0.8, ms=4, gid=PRIMARY.format(var), **style(var))
     ticks = sorted(set(sub.evaluations))
     jstar = float(sub.J_star.iloc[0])
     ax.axhline(jstar, color="k", lw=0.6, ls=":")
@@ -79,6 +84,8 @@ def figure(out: Path, layout: str, res: pd.DataFrame, tolerance: float, paper_bu
     bx.set(ylabel="success rate", ylim=(-0.03, 1.03),
            title=f"(b) share of runs within {100 * tolerance:g} % of J* (95 % Wilson intervals)")
     ax.legend(fontsize=8)
+    draw_note(ax, coincidence_note(med, groups["a"], lambda v: f"{v:.1f}"))
+    draw_note(bx, coincidence_note(rate, groups["b"], lambda v: f"{100 * v:.0f} %"))
     fig.suptitle(f"Budget study, layout '{layout}' (dotted vertical: the paper's {paper_budget} evaluations)")
     fig.tight_layout()
     save_figure(fig, out, stem)

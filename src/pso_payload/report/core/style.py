@@ -1,4 +1,6 @@
-"""How the reports show the optimisers: labels, colours, line styles and the order of variants and layouts."""
+"""How the reports show the optimisers: labels, colours, line styles, markers and the order of variants and
+layouts; the colours of the scene (obstacles, start, target, references). Every figure of every report takes its
+styles from here (tests/report/test_figure_styles.py checks that a variant looks the same in all of them)."""
 
 import pandas as pd
 
@@ -11,7 +13,26 @@ COLOR = {"classic": "tab:blue", "tviw": "tab:orange", "sapso": "tab:green", "de"
          "random": "tab:brown", "lhs": "tab:purple", "ngopt": "tab:olive"}
 # the paper's variants solid, the baselines (not in the paper) dashed, in every figure
 LINESTYLE = {name: "-" if e.in_paper else "--" for name, e in REGISTRY.items()}
+# one filled marker per variant (so an open one can mean "robust" or "collision"): curves that coincide stay apart
+MARKER = {"classic": "o", "tviw": "s", "sapso": "^", "de": "D", "cmaes": "v", "random": "P", "lhs": "X", "ngopt": "h"}
 IN_PAPER = tuple(name for name, e in REGISTRY.items() if e.in_paper)
+UNKNOWN = dict(color="k", ls=":", marker="*")  # a variant the registry does not know
+
+# the scene: not an optimiser, so no variant's colour
+REFERENCE_COLOR = "0.6"  # hand-set and paper gains in the generalisation report
+FIXED = dict(fc="0.7", ec="0.4")
+MOVING_T0 = dict(fc="#f7a8d0", ec="#d0508f")
+MOVING_END = dict(fc="#8e44ad", ec="#5b2c6f")
+GRAZED = dict(fc="none", ec="red", lw=2.0, hatch="///")
+START = dict(marker="s", color="k", ls="none", ms=7)
+TARGET = dict(marker="*", color="red", ls="none", ms=13)
+
+
+def style(variant: str) -> dict:
+    """The variant's colour, line style and marker as matplotlib keywords (``color``, ``ls``, ``marker``)."""
+    if variant not in COLOR:
+        return dict(UNKNOWN)
+    return dict(color=COLOR[variant], ls=LINESTYLE[variant], marker=MARKER[variant])
 
 
 def label(variant) -> str:

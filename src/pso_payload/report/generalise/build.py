@@ -10,7 +10,9 @@ directory and renamed into place):
   with the pooled collision rate and its 95 % Wilson interval above each box (log y when J spans
   more than 10x); next panel: the per-seed delivery and collision rates (one dot per seed) per
   family, variant and mode, the hand-set gains' rates as lines; last panel: training J (median over
-  the job's K training scenarios) against the job's held-out median J, one colour per mode;
+  the job's K training scenarios) against the job's held-out median J, each layout family named. Every
+  variant in its colour and marker (core/style.py); robust tuning (K > 1): hatched boxes, open points in the
+  last panel;
 * tables ``headline`` (per family, variant and mode: per-seed and pooled delivery and collision),
   ``comparisons`` (the per-seed tests, Holm per family: generalise/numbers.py), ``seeds`` (one row per
   seed), ``generalisation`` (pooled description and the references), ``pooled`` (scenario-level
@@ -28,10 +30,10 @@ import numpy as np
 import pandas as pd
 
 from ..core import cli
-from ..core.figures import pyplot, save_figure
+from ..core.figures import PRIMARY, pyplot, save_figure
 from ..core.jobs import ReportInputError, rel_path
 from ..core.output import atomic_dir
-from ..core.style import LABEL
+from ..core.style import COLOR, LABEL, REFERENCE_COLOR, style
 from ..core.tables import fmt, write_table
 from ..core.templates import render
 from .collect import REFERENCE_LABEL, find_jobs, flights_frame, jobs_frame, mode_name
@@ -40,13 +42,13 @@ from .text import (answer_lines, design_lines, findings, gap_lines, pooled_lines
                    reference_lines, seed_rate, status_line, test_lines)
 
 FIGURE = "generalise"
-MODE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
-REFERENCE_COLOUR = "0.6"
-MARKERS = ("o", "s", "^", "D", "v")
+ROBUST_HATCH = "///"  # a robust (K > 1) job's box is hatched, its point open; per-scenario (K = 1) plain and filled
 
 
-def mode_colour(K: int, modes: list[int]) -> str:
-    return MODE_COLOURS[modes.index(K) % len(MODE_COLOURS)]
+def mode_marks(var: str, K: int) -> dict:
+    """The variant's colour and marker (core/style.py); filled for per-scenario tuning (K = 1), open for robust."""
+    st = style(var)
+    return dict(color=st["color"], marker=st["marker"], ls="none", mfc=st["color"] if K <= 1 else "white")
 
 
 def short_label(variant: str) -> str:
@@ -66,7 +68,6 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame, seeds: p
     from matplotlib.transforms import blended_transform_factory
 
     layouts = list(dict.fromkeys(table.layout))
-    modes = sorted({int(k) for k in table.K if k > 0})
     nbox = max(int((table.layout == lay).sum()) for lay in layouts)
     fig, axes = plt.subplots(1, len(layouts) + 2, figsize=(max(5.2, 0.95 * nbox + 1) * len(layouts) + 10.5, 5.0),
                              squeeze=False)
@@ -79,7 +80,7 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame, seeds: p
             boxes.append(np.concatenate([j.rows("tuned").J.to_numpy(float) for j in jobs
                                          if (j.layout, j.variant, j.K) == (lay, r.variant, r.K)]))
             labels.append(f"{short_label(r.variant)}\nK = {r.K}")
-            colours.append(mode_colour(r.K, modes))
+            colours.append((COLOR.get(r.variant, "k"), ROBUST_HATCH if r.K > 1 else None, PRIMARY.format(r.variant)))
             rows.append(r)
         ref_rows = sub[sub.K == 0]
         for who, lab in REFERENCE_LABEL.items():
@@ -87,12 +88,11 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame, seeds: p
             if len(r) and lay in refs:
                 boxes.append(refs[lay].rows(who).J.to_numpy(float))
                 labels.append(lab.replace(" gains", "").replace("paper's ", "paper\n"))
-                colours.append(REFERENCE_COLOUR)
+                colours.append((REFERENCE_COLOR, None, None))
                 rows.append(next(r.itertuples()))
         bp = ax.boxplot(boxes, patch_artist=True, widths=0.6, flierprops={"markersize": 2, "alpha": 0.5})
-        for patch, c in zip(bp["boxes"], colours):
-            patch.set_facecolor(c)
-            patch.set_alpha(0.6)
+        for patch, (c, hatch, gid) in zip(bp["boxes"], colours):
+            patch.set(facecolor=c, alpha=0.6, hatch=hatch, gid=gid)
         ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
         _log_if_wide(ax, np.concatenate(boxes) if boxes else [])
         tr = blended_transform_factory(ax.transData, ax.transAxes)
@@ -102,14 +102,19 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame, seeds: p
         ax.set_title(f"'{lay}': held-out J (pooled collision rate, 95 % Wilson, above)", fontsize=9, pad=26)
         ax.set_ylabel("held-out J (every flight of every seed)")
         ax.grid(alpha=0.3, axis="y")
-    seed_panel(axes[-2], seeds, modes)
+    seed_panel(axes[-2], seeds)
     sx = axes[-1]
-    for i, lay in enumerate(layouts):
-        for K in modes:
-            g = per_job[(per_job.layout == lay) & (per_job.K == K)]
-            if len(g):
-                sx.scatter(g.train_J_median, g.J_median, color=mode_colour(K, modes), marker=MARKERS[i % len(MARKERS)],
-                           label=f"{lay}, {mode_name(K)}", s=28, alpha=0.85)
+    seen = set()
+    for lay in layouts:
+        for (var, K), g in per_job[per_job.layout == lay].groupby(["variant", "K"], sort=False):
+            if K <= 0 or not len(g):
+                continue
+            lab = f"{short_label(var)}, {mode_name(K)}"
+            sx.plot(g.train_J_median, g.J_median, ms=5.5, alpha=0.85, gid=PRIMARY.format(var),
+                    label=None if lab in seen else lab, **mode_marks(var, K))
+            seen.add(lab)
+            sx.annotate(lay, (float(g.train_J_median.median()), float(g.J_median.median())), fontsize=7,
+                        xytext=(6, 4), textcoords="offset points")
     vals = np.concatenate([per_job.train_J_median.to_numpy(float), per_job.J_median.to_numpy(float)])
     vals = vals[np.isfinite(vals) & (vals > 0)]
     if vals.size:
@@ -127,19 +132,20 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame, seeds: p
     return FIGURE
 
 
-def seed_panel(ax, seeds: pd.DataFrame, modes: list[int]) -> None:
+def seed_panel(ax, seeds: pd.DataFrame) -> None:
     """Per-seed delivery (filled) and collision (open) rates per family, variant and mode; hand-set gains: lines."""
     cells = list(dict.fromkeys(zip(seeds.layout, seeds.variant, seeds.K)))
     rng = np.random.default_rng(0)  # jitter only: the dots of tied seeds stay visible
     for i, (lay, var, K) in enumerate(cells):
         g = seeds[(seeds.layout == lay) & (seeds.variant == var) & (seeds.K == K)]
         x = i + rng.uniform(-0.12, 0.12, len(g))
-        c = mode_colour(K, modes)
-        ax.scatter(x - 0.2, 100 * g.delivery_rate, color=c, s=16, label="delivered" if i == 0 else None)
-        ax.scatter(x + 0.2, 100 * g.collision_rate, facecolors="none", edgecolors=c, s=16,
-                   label="collision" if i == 0 else None)
+        m = mode_marks(var, 1)
+        ax.plot(x - 0.2, 100 * g.delivery_rate, ms=4, gid=PRIMARY.format(var), label="delivered" if i == 0 else None,
+                **m)
+        ax.plot(x + 0.2, 100 * g.collision_rate, ms=4, gid=PRIMARY.format(var), label="collision" if i == 0 else None,
+                **{**m, "mfc": "white"})
         for dx, col, ls in ((-0.2, "hand_set_delivery_rate", "-"), (0.2, "hand_set_collision_rate", ":")):
-            ax.hlines(100 * g[col].median(), i + dx - 0.15, i + dx + 0.15, color=REFERENCE_COLOUR, ls=ls)
+            ax.hlines(100 * g[col].median(), i + dx - 0.15, i + dx + 0.15, color=REFERENCE_COLOR, ls=ls)
     ax.set_xticks(range(len(cells)), [f"{lay}\n{short_label(v)}\nK = {K}" for lay, v, K in cells], fontsize=7)
     ax.set(ylabel="held-out rate per seed [%]", ylim=(-3, 103),
            title=f"per seed: delivered (left, filled), collision (right, open); grey: {HAND_LABEL}")

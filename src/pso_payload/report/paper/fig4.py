@@ -14,14 +14,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..core.figures import pyplot, save_figure
-from ..core.style import COLOR, LABEL, LINESTYLE
+from ..core.figures import AUX, PRIMARY, coincidence_note, coinciding, draw_note, plot_variants, pyplot, save_figure
+from ..core.style import COLOR, FIXED, GRAZED, LABEL, MOVING_END, MOVING_T0, START, TARGET, style
 from .collect import Job
 
-FIXED = dict(fc="0.7", ec="0.4")
-MOVING_T0 = dict(fc="#f7a8d0", ec="#d0508f")
-MOVING_END = dict(fc="#8e44ad", ec="#5b2c6f")
-GRAZED = dict(fc="none", ec="red", lw=2.0, hatch="///")
 SEGMENT_SAMPLES = 41  # points per cable segment (the simulator's exact search is to 1e-5 m; this only names it)
 
 
@@ -106,13 +102,14 @@ def _zoom(ax, job: Job, var: str, ca: dict, margin: float, letter: str) -> None:
             ax.add_patch(_patch(r, ca["t"], zorder=2, **GRAZED))
             if margin > 0:
                 ax.add_patch(_patch(r, ca["t"], pad=margin, fc="none", ec="red", lw=0.9, ls="--", zorder=2))
-    style = dict(color=COLOR.get(var), ls=LINESTYLE.get(var, "-"))
-    ax.plot(tr["quad_x_m"], tr["quad_y_m"], lw=1.4, zorder=3, **style)
-    ax.plot(tr["payload_x_m"], tr["payload_y_m"], lw=0.8, zorder=3, alpha=0.8, color=COLOR.get(var), ls=":")
+    ax.plot(tr["quad_x_m"], tr["quad_y_m"], lw=1.4, zorder=3, markevery=max(len(tr) // 8, 1), ms=4,
+            gid=PRIMARY.format(var), **style(var))
+    ax.plot(tr["payload_x_m"], tr["payload_y_m"], lw=0.8, zorder=3, alpha=0.8, color=COLOR.get(var), ls=":",
+            gid=AUX.format(var))
     xy = ca["chain_xy"]
     ax.plot(xy[:, 0], xy[:, 1], "-", color="k", lw=1.0, zorder=4)
-    ax.plot(*xy[0], "o", color=COLOR.get(var), mec="k", ms=6, zorder=5)
-    ax.plot(*xy[-1], "s", color=COLOR.get(var), mec="k", ms=4, zorder=5)
+    ax.plot(*xy[0], "o", color=COLOR.get(var), mec="k", ms=6, zorder=5, gid=AUX.format(var))
+    ax.plot(*xy[-1], "s", color=COLOR.get(var), mec="k", ms=4, zorder=5, gid=AUX.format(var))
     half = max(2.5, 1.5 * ca["clearance"] + 1.5)
     cx, cy = xy.mean(axis=0)
     ax.set(xlim=(cx - half, cx + half), ylim=(cy - half, cy + half), xlabel="x [m]")
@@ -125,7 +122,8 @@ def _zoom(ax, job: Job, var: str, ca: dict, margin: float, letter: str) -> None:
 def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
     """(a) quadrotor and (b) payload paths over the obstacles; one zoomed panel per flight at its closest
     approach. Returns ``t_final``, ``any_moving``, ``closest`` (variant -> :func:`closest_approach`), ``margin``
-    and the ``legend`` labels."""
+    the ``legend`` labels and ``coincide`` ("quad", "payload" -> the groups of variants whose paths coincide,
+    core/figures.py: the same times and positions within a relative 1e-3; each panel's note names them)."""
     plt = pyplot()
     from matplotlib.gridspec import GridSpec
     from matplotlib.lines import Line2D
@@ -142,22 +140,26 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
     fig = plt.figure(figsize=(max(10.0, 2.6 * cols), 10.5 if zoomed else 7.5))
     gs = GridSpec(2 if zoomed else 1, 2 * cols, figure=fig, height_ratios=[2.3, 1.0] if zoomed else None)
     axes = [fig.add_subplot(gs[0, :cols]), fig.add_subplot(gs[0, cols:])]
+    coincide = {}
     for ax, who, title in zip(axes, ("quad", "payload"), ("(a) quadrotor position", "(b) payload position")):
         _draw_obstacles(ax, obs, t_final)
-        for k, (var, j) in enumerate(reps.items()):  # widest first, so overlapping paths stay visible
-            tr = j.trajectory
-            ax.plot(tr[f"{who}_x_m"], tr[f"{who}_y_m"], color=COLOR.get(var), lw=max(4.0 - 0.9 * k, 1.0), zorder=3,
-                    ls=LINESTYLE.get(var, "-"), label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})")
+        paths = {var: (j.trajectory["t_s"].to_numpy(float), j.trajectory[[f"{who}_x_m", f"{who}_y_m"]].to_numpy(float).T)
+                 for var, j in reps.items()}
+        coincide[who] = together = coinciding(paths)
+        plot_variants(ax, {var: (p[1][0], p[1][1]) for var, p in paths.items()}, together, lw=1.3, ms=5,
+                      labels={var: f"{LABEL.get(var, var)} (seed {j.summary['seed']})" for var, j in reps.items()})
+        for var, j in reps.items():
             ca = closest[var]
             if ca is not None:  # where the closest approach happens
                 ax.plot(*j.trajectory[[f"{who}_x_m", f"{who}_y_m"]].iloc[ca["row"]], "x", color="k", ms=6, zorder=5)
         if start and target:
-            ax.plot(*start[:2], "ks", ms=7, zorder=4, label="start")
-            ax.plot(*target[:2], "r*", ms=13, zorder=4, label="target")
+            ax.plot(*start[:2], zorder=4, label="start", **START)
+            ax.plot(*target[:2], zorder=4, label="target", **TARGET)
         ax.set_aspect("equal")
         ax.autoscale_view()
         ax.set(xlabel="x [m]", ylabel="y [m]", title=title)
         ax.grid(alpha=0.3)
+        draw_note(ax, coincidence_note(paths, together))
     margin = float(first.summary.get("collision_margin_m") or 0.0)
     for k, var in enumerate(zoomed):
         ax = fig.add_subplot(gs[1, 2 * k:2 * k + 2])
@@ -179,4 +181,5 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
     fig.legend(handles=handles, loc="lower center", ncol=4, frameon=False, bbox_to_anchor=(0.5, 0.0), fontsize=8)
     save_figure(fig, out, stem)
     return {"t_final": t_final, "any_moving": any_moving, "closest": closest,
-            "margin": margin if math.isfinite(margin) else 0.0, "legend": [h.get_label() for h in handles]}
+            "margin": margin if math.isfinite(margin) else 0.0, "legend": [h.get_label() for h in handles],
+            "coincide": coincide}

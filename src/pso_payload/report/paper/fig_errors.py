@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..core.figures import pyplot, save_figure
+from ..core.figures import AUX, coincidence_note, coinciding, draw_note, plot_variants, pyplot, save_figure
 from ..core.style import COLOR, LABEL, LINESTYLE
 from .collect import Job
 
@@ -61,28 +61,32 @@ def axis_convergence(tr: pd.DataFrame, who: str) -> dict:
 
 
 def fig_errors(out: Path, stem: str, layout: str, reps: dict[str, Job], who: str, title: str) -> dict:
-    """Figs 5 and 6: error components against time, the 5 % bands dashed, the convergence times marked;
-    returns per-variant :func:`axis_convergence`."""
+    """Figs 5 and 6: error components against time, the 5 % bands dotted, the convergence times marked; curves
+    that coincide drawn apart and named in the panel (core/figures.py); returns per-variant :func:`axis_convergence`."""
     plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
-    conv = {}
-    for var, j in reps.items():
-        tr = j.trajectory
-        t = tr["t_s"].to_numpy()
-        conv[var] = c = axis_convergence(tr, who)
-        for ax, a in zip(axes, "xyz"):
-            e = tr[f"{who}_err_{a}_m"].to_numpy()
-            style = dict(color=COLOR.get(var), ls=LINESTYLE.get(var, "-"))
-            ax.plot(t, e, label=f"{LABEL.get(var, var)} (seed {j.summary['seed']})", **style)
+    conv = {var: axis_convergence(j.trajectory, who) for var, j in reps.items()}
+    labels = {var: f"{LABEL.get(var, var)} (seed {j.summary['seed']})" for var, j in reps.items()}
+    panels = []
+    for ax, a in zip(axes, "xyz"):
+        curves = {var: (j.trajectory["t_s"].to_numpy(float), j.trajectory[f"{who}_err_{a}_m"].to_numpy(float))
+                  for var, j in reps.items()}
+        together = coinciding(curves)
+        plot_variants(ax, curves, together, labels=labels, lw=1.5, ms=4)
+        panels.append((ax, curves, together))
+        for var, c in conv.items():
             for sign in (1, -1):
-                ax.axhline(sign * c["band"][a], color=COLOR.get(var), lw=0.6, ls=":", alpha=0.7)
+                ax.axhline(sign * c["band"][a], color=COLOR.get(var), lw=0.6, ls=":", alpha=0.7, gid=AUX.format(var))
             if math.isfinite(c[a]):
-                ax.axvline(c[a], color=COLOR.get(var), lw=0.8, ls=LINESTYLE.get(var, "-"), alpha=0.6)
+                ax.axvline(c[a], color=COLOR.get(var), lw=0.8, ls=LINESTYLE.get(var, "-"), alpha=0.6,
+                           gid=AUX.format(var))
     for ax, a in zip(axes, "xyz"):
         ax.axhline(0, color="k", lw=0.5)
         ax.set_ylabel(f"e_{a} [m]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
+    for ax, curves, together in panels:  # after the legend: the note keeps it
+        draw_note(ax, coincidence_note(curves, together, lambda v: f"{v:.3g} m"))
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(f"{title}, layout '{layout}' (median-J seed per variant)\n"
                  f"dotted: ±{100 * REL_BAND:.0f} % of each axis's initial error; vertical: time it stays inside")
