@@ -37,7 +37,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..core import cli
-from ..core.figures import PRIMARY, coincidence_note, coinciding, draw_note, plot_variants, pyplot, save_figure
+from ..core.figures import AUX, PRIMARY, coincidence_note, coinciding, draw_note, plot_variants, pyplot, save_figure
 from ..core.jobs import ReportInputError, rel_path
 from ..core.output import atomic_dir
 from ..core.style import LABEL, layouts_of, style, variants_of
@@ -68,8 +68,11 @@ def figure(out: Path, layout: str, res: pd.DataFrame, tolerance: float, paper_bu
                   labels={var: f"{LABEL.get(var, var)} (n = {g.n.max()})" for var, g in rows.items()})
     for i, (var, g) in enumerate(rows.items()):
         x = g.evaluations * 1.04 ** (i - (len(names) - 1) / 2)  # side by side, so the intervals stay readable
-        bx.errorbar(x, g.success_rate, yerr=[g.success_rate - g.wilson_low, g.wilson_high - g.success_rate],
-                    capsize=2, elinewidth=0.8, ms=4, gid=PRIMARY.format(var), **style(var))
+        _, caps, bars = bx.errorbar(x, g.success_rate, yerr=[g.success_rate - g.wilson_low,
+                                                             g.wilson_high - g.success_rate],
+                                    capsize=2, elinewidth=0.8, ms=4, gid=PRIMARY.format(var), **style(var))
+        for a in (*caps, *bars):  # the intervals: the variant's colour, not its curve
+            a.set_gid(AUX.format(var))
     ticks = sorted(set(sub.evaluations))
     jstar = float(sub.J_star.iloc[0])
     ax.axhline(jstar, color="k", lw=0.6, ls=":")

@@ -90,7 +90,8 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame, seeds: p
                 labels.append(lab.replace(" gains", "").replace("paper's ", "paper\n"))
                 colours.append((REFERENCE_COLOR, None, None))
                 rows.append(next(r.itertuples()))
-        bp = ax.boxplot(boxes, patch_artist=True, widths=0.6, flierprops={"markersize": 2, "alpha": 0.5})
+        bp = ax.boxplot(boxes, patch_artist=True, widths=0.6, flierprops={"markersize": 2, "alpha": 0.5},
+                        medianprops={"color": "k"})  # not the default orange: that is PSO-TVIW's
         for patch, (c, hatch, gid) in zip(bp["boxes"], colours):
             patch.set(facecolor=c, alpha=0.6, hatch=hatch, gid=gid)
         ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)

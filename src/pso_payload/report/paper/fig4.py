@@ -88,7 +88,7 @@ def _draw_obstacles(ax, obs: pd.DataFrame, t_final: float) -> None:
             ax.add_patch(_patch(r, 0.0, alpha=0.8, lw=0.8, zorder=1, **MOVING_T0))
             ax.add_patch(_patch(r, t_final, alpha=0.6, lw=0.8, zorder=1, **MOVING_END))
             ax.annotate("", xy=(r.cx_m + r.vx_m_s * t_final, r.cy_m + r.vy_m_s * t_final), xytext=(r.cx_m, r.cy_m),
-                        arrowprops=dict(arrowstyle="->", color="#5b2c6f", lw=0.6), zorder=2)
+                        arrowprops=dict(arrowstyle="->", color=MOVING_END["ec"], lw=0.6), zorder=2)
         else:
             ax.add_patch(_patch(r, 0.0, lw=0.8, zorder=1, **FIXED))
 
@@ -101,7 +101,7 @@ def _zoom(ax, job: Job, var: str, ca: dict, margin: float, letter: str) -> None:
         if k == ca["row_obstacle"]:
             ax.add_patch(_patch(r, ca["t"], zorder=2, **GRAZED))
             if margin > 0:
-                ax.add_patch(_patch(r, ca["t"], pad=margin, fc="none", ec="red", lw=0.9, ls="--", zorder=2))
+                ax.add_patch(_patch(r, ca["t"], pad=margin, fc="none", ec=GRAZED["ec"], lw=0.9, ls="--", zorder=2))
     ax.plot(tr["quad_x_m"], tr["quad_y_m"], lw=1.4, zorder=3, markevery=max(len(tr) // 8, 1), ms=4,
             gid=PRIMARY.format(var), **style(var))
     ax.plot(tr["payload_x_m"], tr["payload_y_m"], lw=0.8, zorder=3, alpha=0.8, color=COLOR.get(var), ls=":",
@@ -174,7 +174,7 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
         handles += [Line2D([], [], ls="", marker="x", color="k", label="closest approach"),
                     Patch(label="grazed obstacle", **GRAZED)]
         if margin > 0:
-            handles.append(Line2D([], [], color="red", ls="--", lw=0.9, label=f"collision margin ({margin:g} m)"))
+            handles.append(Line2D([], [], color=GRAZED["ec"], ls="--", lw=0.9, label=f"collision margin ({margin:g} m)"))
         handles.append(Line2D([], [], color="k", marker="o", ms=5, label="quadrotor, cable, payload (square) then"))
     fig.suptitle(f"Fig. 4: x-y plane, layout '{layout}' (median-J seed per variant)")
     fig.tight_layout(rect=(0, 0.1 if zoomed else 0.15, 1, 0.97))
