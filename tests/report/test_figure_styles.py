@@ -191,6 +191,7 @@ def _flight(shift: float = 0.0) -> Job:
     x, y = t / 2.0, 3.0 + shift * np.sin(t / 3.0)
     tr = {"t_s": t, "quad_x_m": x, "quad_y_m": y, "quad_z_m": np.full_like(t, -2.0), "payload_x_m": x,
           "payload_y_m": y, "payload_z_m": np.full_like(t, -1.0)}
+    tr["clearance_m"] = np.minimum.accumulate(np.hypot(np.maximum(np.abs(x - 5.0) - 1.0, 0.0), y - 1.0) - 0.25)
     obs = pd.DataFrame({"index": [0], "kind": ["box"], "cx_m": [5.0], "cy_m": [0.0], "hx_m": [1.0], "hy_m": [1.0],
                         "r_m": [0.0], "vx_m_s": [0.0], "vy_m_s": [0.0], "moving": [False]})
     return Job(dir=None, summary={"seed": 0, "start": [0.0, 3.0, -2.0], "target": [10.0, 3.0, -2.0]},
@@ -206,6 +207,11 @@ def test_fig4_paths_that_coincide_are_named_and_drawn_apart(tmp_path, keep_open)
     tv, sa = (next(x for x in fig.axes[0].get_lines() if x.get_gid() == f"variant={v}") for v in ("tviw", "sapso"))
     assert tv.get_marker() != sa.get_marker() and tv.get_markevery() != sa.get_markevery()
     assert tv.get_linewidth() > sa.get_linewidth()
+    assert len(fig.axes) == 5  # (a), (b) and a zoom per flight at its closest approach
+    for a in fig.findobj(Line2D):  # the zooms too: every variant in its own style
+        if (a.get_gid() or "").startswith("variant="):
+            st = S.style(a.get_gid().split("=")[1])
+            assert (_hex(a.get_color()), a.get_marker(), a.get_linestyle()) == (_hex(st["color"]), st["marker"], st["ls"])
     differ = fig4(tmp_path, "differ", "synthetic", {"tviw": _flight(), "sapso": _flight(0.05)})
     assert differ["coincide"] == {"quad": [], "payload": []} and _notes(keep_open()[-1]) == []
 

@@ -96,8 +96,8 @@ def _draw_obstacles(ax, obs: pd.DataFrame, t_final: float) -> None:
 def _zoom(ax, job: Job, var: str, ca: dict, margin: float, letter: str) -> None:
     obs, tr = job.obstacles, job.trajectory
     for k, r in enumerate(obs.itertuples()):  # every obstacle where it is at the moment of closest approach
-        style = MOVING_END if bool(r.moving) else FIXED
-        ax.add_patch(_patch(r, ca["t"], lw=0.8, zorder=1, alpha=0.7 if bool(r.moving) else 1.0, **style))
+        look = MOVING_END if bool(r.moving) else FIXED
+        ax.add_patch(_patch(r, ca["t"], lw=0.8, zorder=1, alpha=0.7 if bool(r.moving) else 1.0, **look))
         if k == ca["row_obstacle"]:
             ax.add_patch(_patch(r, ca["t"], zorder=2, **GRAZED))
             if margin > 0:
