@@ -146,7 +146,8 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
         paths = {var: (j.trajectory["t_s"].to_numpy(float), j.trajectory[[f"{who}_x_m", f"{who}_y_m"]].to_numpy(float).T)
                  for var, j in reps.items()}
         coincide[who] = together = coinciding(paths)
-        plot_variants(ax, {var: (p[1][0], p[1][1]) for var, p in paths.items()}, together, lw=1.3, ms=5,
+        # every path tapered, widest first (paths that nearly coincide too), each with its markers
+        plot_variants(ax, {var: (p[1][0], p[1][1]) for var, p in paths.items()}, [list(paths)], lw=1.0, ms=5,
                       labels={var: f"{LABEL.get(var, var)} (seed {j.summary['seed']})" for var, j in reps.items()})
         for var, j in reps.items():
             ca = closest[var]
