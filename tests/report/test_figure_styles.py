@@ -153,7 +153,8 @@ def test_the_three_pso_medians_that_coincide_are_named_and_each_stays_visible(ev
     c = notes[2].replace("\n  ", " ")
     assert "every variant but DE (baseline) stays at 0 %" in c
     ax = fig.axes[0]
-    pso = {a.get_gid(): a for a in ax.get_lines() if a.get_gid() in {f"variant={v}" for v in ("classic", "tviw", "sapso")}}
+    wanted = {f"variant={v}" for v in ("classic", "tviw", "sapso")}
+    pso = {a.get_gid(): a for a in ax.get_lines() if a.get_gid() in wanted}
     assert len(pso) == 3
     lines = [pso[f"variant={v}"] for v in ("classic", "tviw", "sapso")]
     assert len({a.get_marker() for a in lines}) == 3  # distinct markers
@@ -211,7 +212,8 @@ def test_fig4_paths_that_coincide_are_named_and_drawn_apart(tmp_path, keep_open)
     for a in fig.findobj(Line2D):  # the zooms too: every variant in its own style
         if (a.get_gid() or "").startswith("variant="):
             st = S.style(a.get_gid().split("=")[1])
-            assert (_hex(a.get_color()), a.get_marker(), a.get_linestyle()) == (_hex(st["color"]), st["marker"], st["ls"])
+            got = (_hex(a.get_color()), a.get_marker(), a.get_linestyle())
+            assert got == (_hex(st["color"]), st["marker"], st["ls"])
     differ = fig4(tmp_path, "differ", "synthetic", {"tviw": _flight(), "sapso": _flight(0.05)})
     assert differ["coincide"] == {"quad": [], "payload": []} and _notes(keep_open()[-1]) == []
 

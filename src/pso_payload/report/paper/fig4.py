@@ -143,8 +143,8 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
     coincide = {}
     for ax, who, title in zip(axes, ("quad", "payload"), ("(a) quadrotor position", "(b) payload position")):
         _draw_obstacles(ax, obs, t_final)
-        paths = {var: (j.trajectory["t_s"].to_numpy(float), j.trajectory[[f"{who}_x_m", f"{who}_y_m"]].to_numpy(float).T)
-                 for var, j in reps.items()}
+        paths = {var: (j.trajectory["t_s"].to_numpy(float),
+                       j.trajectory[[f"{who}_x_m", f"{who}_y_m"]].to_numpy(float).T) for var, j in reps.items()}
         coincide[who] = together = coinciding(paths)
         # every path tapered, widest first (paths that nearly coincide too), each with its markers
         plot_variants(ax, {var: (p[1][0], p[1][1]) for var, p in paths.items()}, [list(paths)], lw=1.0, ms=5,
@@ -175,7 +175,8 @@ def fig4(out: Path, stem: str, layout: str, reps: dict[str, Job]) -> dict:
         handles += [Line2D([], [], ls="", marker="x", color="k", label="closest approach"),
                     Patch(label="grazed obstacle", **GRAZED)]
         if margin > 0:
-            handles.append(Line2D([], [], color=GRAZED["ec"], ls="--", lw=0.9, label=f"collision margin ({margin:g} m)"))
+            handles.append(Line2D([], [], color=GRAZED["ec"], ls="--", lw=0.9,
+                                  label=f"collision margin ({margin:g} m)"))
         handles.append(Line2D([], [], color="k", marker="o", ms=5, label="quadrotor, cable, payload (square) then"))
     fig.suptitle(f"Fig. 4: x-y plane, layout '{layout}' (median-J seed per variant)")
     fig.tight_layout(rect=(0, 0.1 if zoomed else 0.15, 1, 0.97))
