@@ -214,6 +214,11 @@ def test_a_reference_computed_with_other_settings_is_flagged(tmp_path):
     df = pd.DataFrame({"layout": ["paper"], "variant": ["classic"], "seed": [0], "objective": [10.0]})
     bk = ref.best_known(df, {"paper": {"J": 9.0, "job": "multirun/other"}}, f, {"paper": ours})
     assert "**computed with other settings**" in bk["paper"].sentence("best_known.json")
+    # a reference of another problem is not J*: the best run of the report is, and the sentence says why
+    assert bk["paper"].J_star == 10.0 and bk["paper"].source == "runs" and not bk["paper"].beaten
+    assert "(J = 9.0) is not used, it may be another problem" in bk["paper"].sentence("best_known.json")
+    same = ref.best_known(df, {"paper": {"J": 9.0, "job": "multirun/same"}}, f, {"paper": ours})
+    assert same["paper"].J_star == 9.0 and same["paper"].source == "reference"
 
 
 def test_a_reference_carries_its_settings_so_no_job_directory_is_needed(tmp_path):

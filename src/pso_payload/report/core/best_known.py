@@ -98,8 +98,8 @@ class BestKnown:
 
     @property
     def beaten(self) -> bool:
-        """A run of the report is below the reference."""
-        return math.isfinite(self.J_reference) and self.best_run_J < self.J_reference
+        """A run of the report is below the reference (of the same problem)."""
+        return math.isfinite(self.J_reference) and self.best_run_J < self.J_reference and not self.settings_note
 
     def sentence(self, file: str | None) -> str:
         """Where J* comes from, in words."""
@@ -109,7 +109,8 @@ class BestKnown:
             return f"J* = {self.J_star:.1f} m s^2 is the best J of any run in this report, {run} ({why})"
         ref = f"the reference optimum in `{file}`" + (f" ({self.reference_by})" if self.reference_by else "")
         if self.settings_note:
-            ref += f" [{self.settings_note}]"
+            return (f"J* = {self.J_star:.1f} m s^2 is the best J of any run in this report, {run}; {ref} "
+                    f"(J = {self.J_reference:.1f}) is not used, it may be another problem [{self.settings_note}]")
         if self.beaten:
             return (f"J* = {self.J_star:.1f} m s^2: {run} **beat** {ref} (J = {self.J_reference:.1f}) by "
                     f"{100 * (self.J_reference - self.best_run_J) / abs(self.J_reference):.3g} %, so J* is that run's J")
@@ -135,12 +136,13 @@ def best_known(df: pd.DataFrame, reference: dict[str, dict] | None, file=None,
         ref = (reference or {}).get(lay)
         J_ref = float(ref["J"]) if ref else math.nan
         run_J = float(best["objective"])
-        use_ref = math.isfinite(J_ref) and J_ref <= run_J
+        note = settings_check(ref, file, ours[lay]) if ref and ours and lay in ours else ""
+        # a reference of another (or an unverifiable) problem is not this report's J*: the best run is
+        use_ref = math.isfinite(J_ref) and J_ref <= run_J and not note
         out[lay] = BestKnown(lay, J_ref if use_ref else run_J, "reference" if use_ref else "runs", J_ref,
                              _by(ref) if ref else "", run_J,
                              f"{LABEL.get(best['variant'], best['variant'])} seed {int(best['seed'])}",
-                             str(best["variant"]), int(best["seed"]),
-                             settings_check(ref, file, ours[lay]) if ref and ours and lay in ours else "")
+                             str(best["variant"]), int(best["seed"]), note)
     return out
 
 
