@@ -231,20 +231,15 @@ def test_sigterm_is_handled_like_ctrl_c_and_prints_the_summary(tmp_path, launche
         assert driver.poll() is None and locks.holder(d / names[0]), "the first job never started"
         time.sleep(0.5)
         workers = descendants(driver.pid)
-        out = err = None
-        for _ in range(3):  # once in the full suite (loaded machine) a first SIGTERM was absorbed: a second one stops it
-            os.kill(driver.pid, signal.SIGTERM)  # the driver only, not its process group
-            try:
-                out, err = driver.communicate(timeout=30)
-                break
-            except subprocess.TimeoutExpired:
-                continue
-        if out is None:
+        os.kill(driver.pid, signal.SIGTERM)  # the driver only, not its process group (one signal: it must not be lost)
+        try:
+            out, err = driver.communicate(timeout=90)
+        except subprocess.TimeoutExpired:
             os.killpg(driver.pid, signal.SIGKILL)
             out, err = driver.communicate()
-            raise AssertionError(f"the driver did not stop after three SIGTERMs:\n{err[-3000:]}")
+            raise AssertionError(f"the driver did not stop after SIGTERM:\n{err[-3000:]}") from None
         assert driver.returncode == 143, err[-2000:]
-        assert "terminated (SIGTERM)" in err
+        assert "terminated (SIGTERM)" in err and "Traceback" not in out
         assert "== pso_payload.run: sweep" in out and "incomplete" in out.split("== pso_payload.run:")[1]
         deadline = time.monotonic() + 15
         while any(alive(p) for p in workers) and time.monotonic() < deadline:
@@ -299,3 +294,17 @@ def test_a_killed_joblib_worker_costs_only_its_own_job(tmp_path, kills):
         assert driver.returncode == 1 and s0.status == "failed" and "WorkerLost" in s0.error
         assert "failed (1):" in summary and "its worker process died" in summary
         assert f"1 of 3 job(s) failed: {names[0]} (failed)" in err
+
+
+def test_a_sigterm_dropped_inside_a_c_callback_still_stops_the_job():
+    """The driver's SIGTERM sets a flag the job checks every iteration (lifetime.check_termination): an interrupt
+    that a ctypes callback printed and dropped (numba compiling) is raised again at the next iteration."""
+    from pso_payload.pipeline import lifetime
+
+    lifetime.check_termination()  # nothing requested: no exception
+    lifetime.request_termination()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            lifetime.check_termination()
+    finally:
+        lifetime._TERMINATE.clear()  # noqa: SLF001 (this process's flag, reset for the other tests)

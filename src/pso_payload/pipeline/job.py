@@ -35,6 +35,7 @@ from .. import __version__
 from . import hooks, lifetime, provenance, recording
 from . import jobfiles as jf
 from .config import ConfigError, JobSpec, build, config_hash, resolved_config
+from .lifetime import check_termination
 from .console import job_name, num, qty
 from .jobdir import (BUSY, CONVERGENCE, FAILURES, HYDRA_CONFIG, MANIFEST, OBSTACLES, PARTICLES, RECORDING, SUMMARY,
                      TRAJECTORY, BusyRecord, JobSummary, outputs, read_job)
@@ -257,6 +258,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     quiet = bar.disable
 
     def callback(k, rec):
+        check_termination()  # a SIGTERM of the driver that the compiler's C callback swallowed (lifetime.py)
         bar.update(1)
         bar.set_postfix(gbest=f"{rec.gbest:.6g}", refresh=False)
         if quiet and (k % every == 0 or k == K - 1):

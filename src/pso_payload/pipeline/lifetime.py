@@ -204,3 +204,21 @@ if __name__ == "__main__":  # python -m pso_payload.pipeline.lifetime reap <driv
     if len(sys.argv) == 5 and sys.argv[1] == "reap" and all(a.isdigit() for a in sys.argv[2:]):
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C of the sweep is for the driver
         reap(*map(int, sys.argv[2:]))
+
+
+# --------------------------------------------------------------------------- SIGTERM in the driver
+
+_TERMINATE = threading.Event()  # set by the driver's SIGTERM handler (pipeline/run.py), this process only
+
+
+def request_termination() -> None:
+    """Mark this process as asked to stop (SIGTERM): :func:`check_termination` then raises at a safe point."""
+    _TERMINATE.set()
+
+
+def check_termination() -> None:
+    """KeyboardInterrupt if SIGTERM was received. The handler raises at once too, but an exception raised
+    while Python runs inside a C callback (numba's compiler notifying its object cache, through ctypes) is
+    printed and dropped; the job calls this once per optimiser iteration, so the stop is never lost."""
+    if _TERMINATE.is_set():
+        raise KeyboardInterrupt

@@ -234,8 +234,11 @@ class Terminated:
         self.received = False
 
     def __call__(self, signum, frame) -> None:
+        from .lifetime import request_termination
+
         self.received = True
-        raise KeyboardInterrupt  # every time: a second SIGTERM still stops a driver whose first one was swallowed
+        request_termination()  # if the exception below lands in a C callback and is dropped, the job raises it again
+        raise KeyboardInterrupt
 
 
 def main() -> None:
