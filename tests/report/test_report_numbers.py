@@ -219,6 +219,10 @@ def test_a_reference_computed_with_other_settings_is_flagged(tmp_path):
     assert "(J = 9.0) is not used, it may be another problem" in bk["paper"].sentence("best_known.json")
     same = ref.best_known(df, {"paper": {"J": 9.0, "job": "multirun/same"}}, f, {"paper": ours})
     assert same["paper"].J_star == 9.0 and same["paper"].source == "reference"
+    gone = ref.best_known(df, {"paper": {"J": 9.0, "job": "multirun/gone"}}, f, {"paper": ours})
+    assert gone["paper"].J_star == 10.0 and "not checked" in gone["paper"].settings_note  # a job that cannot be found
+    by_hand = ref.best_known(df, {"paper": {"J": 9.0}}, f, {"paper": ours})  # a J* given by hand: used, said so
+    assert by_hand["paper"].J_star == 9.0 and "given by hand" in by_hand["paper"].sentence("best_known.json")
 
 
 def test_a_reference_carries_its_settings_so_no_job_directory_is_needed(tmp_path):

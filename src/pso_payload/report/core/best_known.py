@@ -61,6 +61,15 @@ def _reference_job(job: str, file) -> Path | None:
     return None
 
 
+HAND_GIVEN = "settings not recorded in the file (a J* given by hand, not checked)"
+
+
+def usable(note: str) -> bool:
+    """A reference with this settings_check note may be J*: the same problem, or a value given by hand; not one whose
+    job solved another problem or cannot be found to check."""
+    return not note or note == HAND_GIVEN
+
+
 def settings_check(entry: dict, file, ours: dict) -> str:
     """'' if the reference job solved the same problem as the report's jobs (``ours``: inputs.settings of one of
     them), else a note: the settings that differ, or why it was not checked. The reference's settings are the
@@ -69,6 +78,8 @@ def settings_check(entry: dict, file, ours: dict) -> str:
     if isinstance(entry.get("config"), dict):
         theirs = flat(entry["config"])
         theirs.pop("seed", None)
+    elif not entry.get("job"):
+        return HAND_GIVEN
     else:
         d = _reference_job(str(entry["job"]), file) if entry.get("job") and file is not None else None
         if d is None:
@@ -99,7 +110,7 @@ class BestKnown:
     @property
     def beaten(self) -> bool:
         """A run of the report is below the reference (of the same problem)."""
-        return math.isfinite(self.J_reference) and self.best_run_J < self.J_reference and not self.settings_note
+        return math.isfinite(self.J_reference) and self.best_run_J < self.J_reference and usable(self.settings_note)
 
     def sentence(self, file: str | None) -> str:
         """Where J* comes from, in words."""
@@ -108,9 +119,11 @@ class BestKnown:
             why = f"no reference optimum for this layout in `{file}`" if file else "no reference optimum given"
             return f"J* = {self.J_star:.1f} m s^2 is the best J of any run in this report, {run} ({why})"
         ref = f"the reference optimum in `{file}`" + (f" ({self.reference_by})" if self.reference_by else "")
-        if self.settings_note:
+        if not usable(self.settings_note):
             return (f"J* = {self.J_star:.1f} m s^2 is the best J of any run in this report, {run}; {ref} "
                     f"(J = {self.J_reference:.1f}) is not used, it may be another problem [{self.settings_note}]")
+        if self.settings_note:
+            ref += f" [{self.settings_note}]"
         if self.beaten:
             return (f"J* = {self.J_star:.1f} m s^2: {run} **beat** {ref} (J = {self.J_reference:.1f}) by "
                     f"{100 * (self.J_reference - self.best_run_J) / abs(self.J_reference):.3g} %, so J* is that run's J")
@@ -138,7 +151,7 @@ def best_known(df: pd.DataFrame, reference: dict[str, dict] | None, file=None,
         run_J = float(best["objective"])
         note = settings_check(ref, file, ours[lay]) if ref and ours and lay in ours else ""
         # a reference of another (or an unverifiable) problem is not this report's J*: the best run is
-        use_ref = math.isfinite(J_ref) and J_ref <= run_J and not note
+        use_ref = math.isfinite(J_ref) and J_ref <= run_J and usable(note)
         out[lay] = BestKnown(lay, J_ref if use_ref else run_J, "reference" if use_ref else "runs", J_ref,
                              _by(ref) if ref else "", run_J,
                              f"{LABEL.get(best['variant'], best['variant'])} seed {int(best['seed'])}",
