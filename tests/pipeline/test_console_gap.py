@@ -11,8 +11,9 @@ CONFIG = {"sim": {"dt": 0.01}, "layout": {"name": "paper"}, "variant": {"name": 
           "seed": 0}
 
 
-def row(job, J, status="reached", config=CONFIG, layout="paper", **extra):
-    s = JobSummary(layout=layout, J=J, objective=J, status=status, complete=True, config=config, extra=extra)
+def row(job, J, status="reached", config=CONFIG, layout="paper", status_fine_step=None):
+    s = JobSummary(layout=layout, J=J, objective=J, status=status, complete=True, config=config,
+                   status_fine_step=status_fine_step)
     return sm.Row(job, Path(job), status, True, None, False, s)
 
 

@@ -164,7 +164,7 @@ def delivered(r: Row) -> str:
     and, where it was flown again at 1 ms, there too); '-' for a job without a flight."""
     if not r.complete or r.summary is None:
         return "-"
-    fine = r.summary.extra.get("status_fine_step", getattr(r.summary, "status_fine_step", None))
+    fine = r.summary.status_fine_step
     if r.status != "reached":
         return "no"
     return "yes" if fine in (None, "reached") else f"no (at 1 ms: {fine})"

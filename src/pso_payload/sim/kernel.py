@@ -116,6 +116,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         if e > sim.settle_radius:
             last_out = t
         sw, tl = swing_and_tilt(s, px, py, pz, iR)
+        grew = k == 0 or sw > swing  # the peak-swing term changes only when the running maximum does
         swing = sw if sw > swing else swing
         tilt_max = tl if tl > tilt_max else tilt_max
         d = clearance(obs, t, s, veh, max(clear, reach), broad)
@@ -128,7 +129,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
                 B += 0.5 * dt * (prev_b + b)
                 J += 0.5 * dt * cost.weight * (prev_b + b)
             prev_b = b
-        if peak and swing <= sim.swing_limit:  # beyond the limit the flight fails now; the last value stays
+        if peak and grew and swing <= sim.swing_limit:  # beyond the limit the flight fails now; the last value stays
             swing_cost = cost.swing_weight * barrier(sim.swing_limit - swing, 0.0, cost.swing_band)
         if clear < margin or (sim.ground and below_ground(s, veh, sim.ground_tolerance)):
             status = COLLISION
