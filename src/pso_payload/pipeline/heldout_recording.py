@@ -3,7 +3,9 @@
 One entity path per scenario, ``heldout/<scenario seed>/...``: its obstacles at t = 0 (static ones
 solid, moving ones as outlines with their path), the payload's path (coloured by status: green
 reached, orange timeout, red a failure), the quadrotor's path and the payload over ``sim_time``.
-Scrub the timeline to see every flight at once; hide scenarios in the viewer's tree.
+Scrub the timeline to see every flight at once; hide scenarios in the viewer's tree. Its own
+application id (``HELDOUT_APP``: rerun keeps one blueprint per application), opening on ``sim_time``
+with the camera framing every scenario's start, target and flown paths (recording_layout.framing).
 """
 
 from __future__ import annotations
@@ -14,7 +16,10 @@ import numpy as np
 
 from ..sim.obstacles import CYLINDER
 from .recording import write_stream
+from .recording_layout import framing, flight_side
 from .jobfiles import atomic_path
+
+HELDOUT_APP = "pso_payload_heldout"
 
 STATUS_COLOURS = {"reached": (40, 180, 60), "timeout": (240, 160, 20)}
 FAILED_COLOUR = (220, 40, 40)
@@ -23,13 +28,11 @@ FAILED_COLOUR = (220, 40, 40)
 def write_heldout_recording(path: str | os.PathLike, scenarios, trajectories, statuses, title: str = "") -> None:
     """Write ``heldout.rrd`` atomically: one entity path per scenario (see the module docstring)."""
     import rerun as rr
-    import rerun.blueprint as rrb
 
     with atomic_path(path) as tmp:
-        rec = rr.RecordingStream("pso_payload", recording_id=f"heldout-{title}", send_properties=False)
+        rec = rr.RecordingStream(HELDOUT_APP, recording_id=f"heldout-{title}", send_properties=False)
         stream = rec.binary_stream()  # in memory: a file sink can hang on a full disk (recording.write_stream)
-        rec.set_sinks(stream, default_blueprint=rrb.Blueprint(rrb.Spatial3DView(origin="heldout",
-                                                                                name="Held-out flights")))
+        rec.set_sinks(stream, default_blueprint=heldout_blueprint(scenarios, trajectories))
         if title:
             rec.send_recording_name(title)
         rec.log("heldout", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
@@ -57,3 +60,19 @@ def write_heldout_recording(path: str | os.PathLike, scenarios, trajectories, st
             rec.send_columns(f"{base}/payload", indexes=[tc], columns=rr.Points3D.columns(positions=tr.payload_pos))
             rec.log(f"{base}/payload", rr.Points3D.from_fields(radii=[0.1], colors=[colour]), static=True)
         write_stream(rec, stream, tmp, path)
+
+
+def heldout_blueprint(scenarios, trajectories):
+    """One 3-D view on ``sim_time``, its camera framing every start, target and flown path (z down)."""
+    import rerun.blueprint as rrb
+
+    pts = [np.asarray(p, dtype=np.float64).reshape(-1, 3) for sc, tr in zip(scenarios, trajectories)
+           for p in (sc.start, sc.target, tr.quad_pos, tr.payload_pos)]
+    eye = {}
+    if pts:
+        allp = np.concatenate(pts, axis=0)
+        pos, look = framing(allp, up=(0.0, 0.0, -1.0), side=flight_side(allp))
+        eye = {"eye_controls": rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=pos, look_target=look,
+                                                 eye_up=(0.0, 0.0, -1.0))}
+    return rrb.Blueprint(rrb.Spatial3DView(origin="heldout", name="Held-out flights (z down)", **eye),
+                         rrb.TimePanel(timeline="sim_time"), collapse_panels=False)

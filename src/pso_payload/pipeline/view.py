@@ -1,8 +1,9 @@
 """View recordings in a browser: ``python -m pso_payload.view DIR|FILE.rrd ... [--web-port N] [--grpc-port N]``.
 
 Serves every ``recording.rrd`` under the given job or sweep directories (or the given .rrd files)
-with the web viewer that ships inside the rerun wheel, with the blueprint the pipeline saves them
-with (``recording.blueprint``: tabs *Flight* and *Optimiser*). ``rerun --serve-web`` runs as a child
+with the web viewer that ships inside the rerun wheel, with the blueprints the pipeline saves them
+with (``recording_layout``: each job is two recordings, its flight on ``sim_time`` and its optimiser
+on ``iteration``, each opening on its own timeline). ``rerun --serve-web`` runs as a child
 process without files, and this process sends it the recordings' chunks over gRPC (rerun's CLI
 keeps a core busy for as long as it serves files it loaded itself; fed this way it idles). Two
 servers, both bound to 127.0.0.1 only:
@@ -89,23 +90,42 @@ def command(web_port: int, grpc_port: int) -> list[str]:
             str(grpc_port)]
 
 
-def send_recordings(recordings: list[Path], grpc_port: int) -> int:
-    """Send every recording store of the files (and the pipeline's blueprint, once) to the server; returns how many."""
+OPEN_ON = ("flight", "optimiser")  # --open: which recording the viewer shows first (it shows the last one sent)
+
+
+def send_recordings(recordings: list[Path], grpc_port: int, open_on: str = "flight") -> int:
+    """Send every recording store of the files to the server, each with its application's blueprint (the flight's
+    on ``sim_time``, the optimiser's on ``iteration``: pipeline/recording_layout.py), its cameras framing the first
+    file's points (rerun keeps one blueprint per application id); returns how many stores were sent.
+
+    The web viewer shows the recording it received last: every file's stores go in the order that
+    puts ``open_on``'s (the last file's) last."""
     import rerun as rr
 
-    from .recording import blueprint
+    from .recording_layout import FLIGHT_APP, OPTIMISER_APP, blueprint_for, scene_points
+
+    if open_on not in OPEN_ON:
+        raise ViewError(f"--open {open_on!r}: allowed values are {', '.join(OPEN_ON)}")
+    last = FLIGHT_APP if open_on == "flight" else OPTIMISER_APP
 
     url = f"rerun+http://{HOST}:{grpc_port}/proxy"
-    sent = 0
+    sent, laid_out = 0, set()
     for path in recordings:
         try:
             reader = rr.chunk.RrdReader(str(path))
             stores = reader.recordings()
+            points = scene_points(path)
         except Exception as exc:  # noqa: BLE001 (rerun raises several types for a damaged or foreign file)
             raise ViewError(f"cannot read {path}: {exc}") from None
-        for store in stores:
-            rec = rr.RecordingStream(store.application_id, recording_id=store.recording_id, send_properties=False)
-            rec.connect_grpc(url, default_blueprint=blueprint() if sent == 0 else None)
+        for store in sorted(stores, key=lambda st: st.application_id == last):  # stable: others keep their order
+            app = store.application_id
+            try:
+                bp = None if app in laid_out else blueprint_for(app, points.get(app))
+            except ValueError:  # a recording this pipeline did not write: rerun's own layout
+                bp = None
+            laid_out.add(app)
+            rec = rr.RecordingStream(app, recording_id=store.recording_id, send_properties=False)
+            rec.connect_grpc(url, default_blueprint=bp)
             rr.send_chunks(reader.stream(store=store), recording=rec)
             rec.flush(timeout_sec=60)
             rec.disconnect()
@@ -125,8 +145,10 @@ def _die_with_parent() -> None:  # runs in the child before exec (Linux): SIGTER
 class Server:
     """The rerun web-viewer server as a child process (its own process group); a context manager."""
 
-    def __init__(self, recordings: list[Path], web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT):
+    def __init__(self, recordings: list[Path], web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT,
+                 open_on: str = "flight"):
         self.recordings = recordings
+        self.open_on = open_on
         self.web_port = web_port or free_port()
         self.grpc_port = grpc_port or free_port()
         self.proc: subprocess.Popen | None = None
@@ -148,7 +170,7 @@ class Server:
                                 f"{self.grpc_port} in use? choose others with --web-port / --grpc-port)")
             if _listening(self.grpc_port) and _page_served(self.web_port):
                 try:
-                    self.sent = send_recordings(self.recordings, self.grpc_port)
+                    self.sent = send_recordings(self.recordings, self.grpc_port, self.open_on)
                 except BaseException:
                     self.stop()
                     raise
@@ -219,6 +241,9 @@ def main(argv=None) -> int:
                     "0 = a free one)")
     ap.add_argument("--grpc-port", type=int, default=GRPC_PORT, help=f"gRPC port of the recordings (default "
                     f"{GRPC_PORT}; 0 = a free one)")
+    ap.add_argument("--open", choices=OPEN_ON, default="flight", help="the recording the viewer shows first: the "
+                    "flight (timeline sim_time, default) or the optimiser (timeline iteration); the other is one click "
+                    "away in the Sources panel")
     a = ap.parse_args(argv)
 
     def on_term(signum, frame):  # SIGTERM stops as cleanly as Ctrl-C
@@ -230,7 +255,7 @@ def main(argv=None) -> int:
     old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     server = None
     try:
-        server = Server(find_recordings(a.paths), a.web_port, a.grpc_port).start()
+        server = Server(find_recordings(a.paths), a.web_port, a.grpc_port, a.open).start()
         print(instructions(server), flush=True)
         code = server.proc.wait()
         print(f"pso_payload.view: rerun exited with status {code}", file=sys.stderr)
