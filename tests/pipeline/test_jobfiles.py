@@ -183,7 +183,7 @@ def recording(tmp_path_factory, flight, swarm):
 def test_recording_entities_and_row_counts(recording, swarm):
     path, sc, traj = recording
     info = rec.read_recording(path)
-    assert info["recordings"] == 1 and info["blueprints"] == 1
+    assert info["recordings"] == 2 and info["blueprints"] == 2  # the flight's and the optimiser's (recording.py)
     ents = info["entities"]
     T = len(traj.t)
     sim_time = ["world/quadrotor", "world/cable", "world/links", "world/payload", "world/leader",
@@ -225,7 +225,9 @@ def test_recording_component_values(recording):
     from rerun.chunk import RrdReader
 
     path, _, traj = recording
-    store = RrdReader(str(path)).stream().collect()
+    reader = RrdReader(str(path))
+    flight = next(st for st in reader.recordings() if st.application_id == rec.FLIGHT_APP)
+    store = reader.stream(store=flight).collect()
     df = store.reader("sim_time", contents="/world/payload").to_pandas()
     col = next(c for c in df.columns if c.endswith("Points3D:positions"))
     got = np.array([np.stack(list(v))[0] for v in df[col]], dtype=np.float64)
