@@ -1,7 +1,8 @@
 """``python -m pso_payload.view``: finds the recordings, serves the viewer page and the recordings (with their
 blueprint) on 127.0.0.1 only, stops cleanly on Ctrl-C / SIGTERM / the parent's death; in headless Chromium
 (Debian's ``chromium`` + Playwright; skipped where either is missing, failed instead under ``CI=true``: .ci/run
-installs Chromium) the viewer starts without console errors and reads the recordings from our server."""
+installs Chromium) the viewer starts without console errors and reads the recordings from our server, and
+opens on the flight or the optimiser with their curves drawn (checked from the screenshot's pixels)."""
 
 from __future__ import annotations
 
@@ -271,6 +272,78 @@ def test_the_viewer_starts_in_headless_chromium(browser, jobs):
     assert not errors, errors
     bad = [t for kind, t in console if kind == "error"]
     assert not bad, (bad[:5], external)
+
+
+VIEWPORT = (210, 45, 1270, 765)  # x0, y0, x1, y1 [px] of a 1280 x 800 page: right of the Sources panel, above time
+
+
+def colour_pixels(png: bytes, box, colour, tol: int = 40) -> int:
+    """How many pixels inside ``box`` (x0, y0, x1, y1) are within ``tol`` of ``colour`` in every channel."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
+    x0, y0, x1, y1 = box
+    return int((np.abs(img[y0:y1, x0:x1] - np.array(colour)) <= tol).all(axis=2).sum())
+
+
+def regions() -> dict[str, tuple]:
+    """Where each view sits in the viewport (the blueprints' shares): the flight's 3-D view on the left 3/5, its
+    time series on the right; the optimiser's log10 J plot top left (the first of three), the swarm on the right."""
+    x0, y0, x1, y1 = VIEWPORT
+    w, h = x1 - x0, y1 - y0
+    return {"flight_3d": (x0, y0, x0 + int(0.58 * w), y1), "flight_series": (x0 + int(0.62 * w), y0, x1, y1),
+            "fitness": (x0, y0, x0 + int(0.48 * w), y0 + int(h / 3)), "swarm": (x0 + int(0.52 * w), y0, x1, y1)}
+
+
+def wait_for_pixels(page, checks: dict, seconds: float = 240.0) -> tuple[bytes, dict]:
+    """Screenshots (CDP: Playwright's own waits for web fonts the page cannot load offline) every 2 s until every
+    check (name -> (region, colour, minimum count)) passes or time runs out; the last PNG and the counts."""
+    import base64
+
+    cdp = page.context.new_cdp_session(page)
+    deadline = time.monotonic() + seconds
+    while True:
+        png = base64.b64decode(cdp.send("Page.captureScreenshot", {"format": "png"})["data"])
+        counts = {k: colour_pixels(png, regions()[r], c) for k, (r, c, _) in checks.items()}
+        if all(counts[k] >= m for k, (_, _, m) in checks.items()) or time.monotonic() > deadline:
+            return png, counts
+        page.wait_for_timeout(2000)
+
+
+@pytest.mark.parametrize("open_on", ["optimiser", "flight"])
+def test_each_recording_opens_on_its_timeline_and_shows_its_curves(browser, jobs, open_on, tmp_path):
+    """A real job's recording in headless Chromium, opened (``--open``) on the optimiser or the flight, without a
+    click: the log10 J plot has its global best (red) and iteration best (green) curves and the swarm view shows
+    the best point, or the flight's 3-D view shows the quadrotor's (blue) and payload's (orange) paths and the
+    distance plot both curves. No timeline is switched by hand: each recording's blueprint sets its own."""
+    from pso_payload.pipeline.recording_layout import COLOURS
+
+    sync_api, exe = browser
+    checks = ({"gbest": ("fitness", COLOURS["gbest"], 60), "iteration best": ("fitness", COLOURS["iteration_best"], 60),
+               "swarm best": ("swarm", COLOURS["gbest"], 20)} if open_on == "optimiser" else
+              {"quadrotor path": ("flight_3d", COLOURS["quadrotor"], 30), "payload path": ("flight_3d",
+               COLOURS["payload"], 30), "distance curves": ("flight_series", COLOURS["payload"], 30)})
+    proc, s = start([str(jobs / "seed=0"), "--web-port", "0", "--grpc-port", "0", "--open", open_on], jobs)
+    try:
+        with sync_api.sync_playwright() as pw:
+            chrome = pw.chromium.launch(executable_path=exe, args=["--no-sandbox", "--enable-unsafe-swiftshader"])
+            page = chrome.new_page(viewport={"width": 1280, "height": 800})
+            page.route("**/*", lambda r: r.continue_() if urlparse(r.request.url).hostname in ("127.0.0.1",
+                                                                                                "localhost")
+                       else r.fulfill(status=204, body=""))
+            page.goto(s["url"])
+            png, counts = wait_for_pixels(page, checks)
+            chrome.close()
+    finally:
+        stop(proc)
+    shot = tmp_path / f"{open_on}.png"
+    shot.write_bytes(png)
+    short = {k: counts[k] for k, (_, _, m) in checks.items() if counts[k] < m}
+    assert not short, f"too few pixels of the curves ({short}; needed {[(k, m) for k, (_, _, m) in checks.items()]}): " \
+                      f"see {shot}"
 
 
 def test_ctrl_c_stops_it_even_when_started_with_sigint_ignored(jobs):

@@ -133,9 +133,11 @@ def _log_flight(rec, scenario, traj, payload_radius: float, body_radius: float) 
 
     # ---- world, start, target
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
-    rec.log("world/target", rr.Points3D([scenario.target], radii=0.3, colors=[(40, 200, 40)], labels=["target"]),
+    rec.log("world/target", rr.Points3D([scenario.target], radii=rr.Radius.ui_points(8.0), colors=[(40, 200, 40)],
+                                         labels=["target"]),
             static=True)
-    rec.log("world/start", rr.Points3D([scenario.start], radii=0.2, colors=[(200, 200, 200)], labels=["start"]),
+    rec.log("world/start", rr.Points3D([scenario.start], radii=rr.Radius.ui_points(6.0), colors=[(200, 200, 200)],
+                                        labels=["start"]),
             static=True)
 
     # ---- obstacles
@@ -192,20 +194,22 @@ def _log_flight(rec, scenario, traj, payload_radius: float, body_radius: float) 
             static=True)
     rec.send_columns("world/leader", indexes=[tc], columns=rr.Points3D.columns(positions=traj.leader_pos))
     rec.log("world/leader", rr.Points3D.from_fields(radii=[0.12], colors=[COLOURS["leader"]]), static=True)
-    for name, pos, radius in (("leader", traj.leader_pos, 0.03), ("payload", traj.payload_pos, 0.03),
-                              ("quadrotor", traj.quad_pos, 0.02)):
+    # paths, start and target in screen points (visible at any zoom); the vehicle, cable and payload in metres
+    for name, pos, radius in (("leader", traj.leader_pos, rr.Radius.ui_points(1.0)),
+                              ("payload", traj.payload_pos, rr.Radius.ui_points(2.5)),
+                              ("quadrotor", traj.quad_pos, rr.Radius.ui_points(1.5))):
         rec.log(f"world/paths/{name}", rr.LineStrips3D([pos], colors=[COLOURS[name]], radii=radius), static=True)
 
     # ---- flight time series (colours fixed: the view titles name them, no legend)
-    def series(entity: str, values: np.ndarray, names: list[str], colours: list[tuple]) -> None:
+    def series(entity: str, values: np.ndarray, names: list[str], colours: list[tuple], width: float = 1.5) -> None:
         v = np.asarray(values, dtype=np.float64)
         rec.send_columns(entity, indexes=[tc], columns=rr.Scalars.columns(scalars=v))
-        rec.log(entity, rr.SeriesLines(names=names, colors=colours), static=True)
+        rec.log(entity, rr.SeriesLines(names=names, colors=colours, widths=[width] * len(names)), static=True)
 
     xyz = [COLOURS["x"], COLOURS["y"], COLOURS["z"]]
     series("flight/errors/payload", traj.payload_error, ["payload e_x", "payload e_y", "payload e_z"], xyz)
     series("flight/errors/payload_norm", np.linalg.norm(traj.payload_error, axis=1), ["|payload e|"],
-           [COLOURS["payload"]])
+           [COLOURS["payload"]], 4.0)  # wider than the quadrotor's, which it mostly lies under
     series("flight/errors/quadrotor", traj.quad_error, ["quad e_x", "quad e_y", "quad e_z"], xyz)
     series("flight/errors/quadrotor_norm", np.linalg.norm(traj.quad_error, axis=1), ["|quad e|"],
            [COLOURS["quadrotor"]])
@@ -225,14 +229,15 @@ def _log_optimiser(rec, result) -> None:
     it = np.arange(k, dtype=np.int64)
     rec.log("optimiser/swarm", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 
-    def iseries(entity: str, values, name: str, colour=None) -> None:
+    def iseries(entity: str, values, name: str, colour=None, width: float | None = None) -> None:
         v = np.asarray(values, dtype=np.float64)
         ok = np.isfinite(v)
         if not ok.any():
             return
         rec.send_columns(entity, indexes=[rr.TimeColumn("iteration", sequence=it[ok])],
                          columns=rr.Scalars.columns(scalars=v[ok]))
-        rec.log(entity, rr.SeriesLines(names=[name], **({"colors": [colour]} if colour else {})), static=True)
+        style = {**({"colors": [colour]} if colour else {}), **({"widths": [width]} if width else {})}
+        rec.log(entity, rr.SeriesLines(names=[name], **style), static=True)
 
     def log10(values) -> np.ndarray:
         v = np.asarray(values, dtype=np.float64)
@@ -241,7 +246,7 @@ def _log_optimiser(rec, result) -> None:
     for key, values, name in (("gbest", result.gbest, "gbest"), ("mean", result.mean_fitness, "mean fitness"),
                               ("iteration_best", result.best_fitness_iter, "iteration best")):
         iseries(f"optimiser/fitness/{key}", values, name)
-        iseries(f"optimiser/log10_fitness/{key}", log10(values), f"log10 {name} J", COLOURS[key])
+        iseries(f"optimiser/log10_fitness/{key}", log10(values), f"log10 {name} J", COLOURS[key], 2.5)
     iseries("optimiser/coefficients/w", result.w, "w", COLOURS["x"])
     iseries("optimiser/coefficients/c1", result.c1, "c1", COLOURS["y"])
     iseries("optimiser/coefficients/c2", result.c2, "c2", COLOURS["z"])

@@ -104,14 +104,19 @@ def optimiser_blueprint(points=None):
     coordinates (camera outside the cloud of ``points``, every particle of every iteration)."""
     import rerun.blueprint as rrb
 
-    eye = {}
+    eye, axis = {}, {}
     if points is not None:
+        z = np.asarray(points, dtype=np.float64).reshape(-1, 3)[:, 2]
+        z = z[np.isfinite(z)]
+        if z.size:  # every plotted log10 J lies in the cloud's: a margin keeps the best off the plot's edge
+            pad = max(0.08 * float(z.max() - z.min()), 0.05)
+            axis = {"axis_y": rrb.ScalarAxis(range=(float(z.min()) - pad, float(z.max()) + pad))}
         pos, look = framing(points, up=(0.0, 0.0, 1.0), side=(1.0, -1.0, 0.0), elevation_deg=25.0)
         eye = {"eye_controls": rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=pos, look_target=look,
                                                  eye_up=(0.0, 0.0, 1.0))}
     layout = rrb.Horizontal(
         rrb.Vertical(
-            rrb.TimeSeriesView(origin="optimiser/log10_fitness", plot_legend=_legend_off(),
+            rrb.TimeSeriesView(origin="optimiser/log10_fitness", plot_legend=_legend_off(), **axis,
                                name="log10 J: global best red, mean grey, iteration best green"),
             rrb.TimeSeriesView(origin="optimiser/coefficients", plot_legend=_legend_off(),
                                name="w red, c1 green, c2 blue"),
