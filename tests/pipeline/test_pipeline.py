@@ -122,7 +122,7 @@ def test_recording_of_a_job(sweep):
     for e in ("/world/quadrotor", "/world/cable", "/world/payload", "/world/leader", "/flight/errors/payload"):
         assert ents[e]["rows"] == rows
     assert ents["/optimiser/fitness/gbest"]["rows"] == read_summary(job).iterations
-    assert info["blueprints"] == 1
+    assert info["blueprints"] == 2  # the flight's and the optimiser's (pipeline/recording.py)
 
 
 def test_runs_table(sweep, tmp_path):
