@@ -29,6 +29,7 @@ from ..sim.attitude_control import SCALINGS, AttitudeControlParams
 from ..sim.cost import COST_KINDS, CostConfig
 from ..sim.layouts import LAYOUTS, LayoutParams
 from ..sim.leader import FEEDBACK, LeaderParams
+from ..sim.shaper import SHAPERS
 from ..sim.plant import VehicleParams
 from ..sim.position_control import PositionControlParams
 from ..sim.scenario_draws import AGGREGATES, DISTRIBUTIONS, ScenarioConfig
@@ -62,6 +63,7 @@ CostKind = _enum("CostKind", COST_KINDS)
 Distribution = _enum("Distribution", DISTRIBUTIONS)
 Aggregate = _enum("Aggregate", AGGREGATES)
 Feedback = _enum("Feedback", FEEDBACK)
+Shaper = _enum("Shaper", SHAPERS)
 SpaceName = _enum("SpaceName", SPACES)
 
 
@@ -74,7 +76,7 @@ SpaceName = _enum("SpaceName", SPACES)
 
 _CHOICES = {"variant": VariantName, "tviw_schedule": TviwSchedule, "boundary": Boundary,
             "nan_policy": NanPolicy, "scaling": Scaling, "disturbance": Disturbance, "kind": CostKind,
-            "feedback": Feedback, "distribution": Distribution, "aggregate": Aggregate}
+            "feedback": Feedback, "shaper": Shaper, "distribution": Distribution, "aggregate": Aggregate}
 
 
 def _oc_type(t):

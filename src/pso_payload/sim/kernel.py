@@ -71,6 +71,14 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     lead[1] = start[1]
     lead[2] = start[2]
     F = np.zeros(3)
+    # the planner options' work arrays (issue 20): CBF constraint rows, the ZV shaper's history
+    work = np.zeros((obs.shape[0] * (1 + 2 * n) if lp.cbf else 0, 4))
+    hist = np.zeros((int(math.floor(math.pi / (veh.swing_omega * dt))) + 2 if lp.shaper == 1 else 0, 9))
+    ref0 = np.zeros(9)
+    ref0[0] = start[0]
+    ref0[1] = start[1]
+    ref0[2] = start[2]
+    ref = np.zeros(9)
     integ = np.zeros(3)
     ws = plant_work(n)
     e0 = math.sqrt((target[0] - start[0]) ** 2 + (target[1] - start[1]) ** 2 + (target[2] - start[2]) ** 2)
@@ -140,8 +148,8 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         if status != REACHED or k == steps:
             break
         # ---- leader, control, recording
-        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt, s,
-                                                                   veh.cable_length)
+        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k,
+                                                                   work, hist, ref0, ref)
         di = k if k < ndist else ndist - 1
         f, tx, ty, tz, phi_d, theta_d = control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, p.position,
                                                      p.attitude, veh, integ, dt)

@@ -23,10 +23,12 @@ import numpy as np
 from numba import njit
 
 from .obstacles import distances, lower_bound, signed_distance
-from .records import I8, KernelRecord, choice_code, kernel_field
+from .records import B1, I8, KernelRecord, choice_code, kernel_field
+from .shaper import SHAPERS
 
 N_EXPONENTS = (0.0, 0.5, 1.0, 2.0)
 FEEDBACK = ("leader", "vehicle")
+CBF_GAMMA_MAX = 50.0  # [1/s] = 1 / sim.DT_MAX: 1 - gamma dt >= 0 at every allowed step
 
 
 @dataclass(frozen=True)
@@ -45,8 +47,26 @@ class LeaderParams(KernelRecord):
     # field at the payload estimated from the vehicle (r_q + L e3), or at the leader (paper_literal); the record
     # holds its index in FEEDBACK (0 the leader, 1 the vehicle)
     feedback: str = kernel_field("vehicle", I8, convert=choice_code(FEEDBACK))
+    # planner options beyond the paper (issue 20, docs/model.md §16), all off by default:
+    whole_body: bool = kernel_field(False, B1)  # repulsion from the most critical of quadrotor, cable and payload
+    cbf: bool = kernel_field(False, B1)  # CBF safety filter on the leader's velocity (sim/cbf.py)
+    cbf_gamma: float = kernel_field(1.0)  # CBF rate gamma [1/s]: dh/dt >= -gamma (h - margin)
+    cbf_margin: float = kernel_field(0.8)  # CBF margin [m] on the body clearance h (sim.collision_margin + tracking)
+    # ZV input shaper on the leader's reference at the cable's first mode (sim/shaper.py); index in SHAPERS
+    shaper: str = kernel_field("none", I8, convert=choice_code(SHAPERS))
 
     def __post_init__(self) -> None:
+        if self.shaper not in SHAPERS:
+            raise ValueError(f"planner.shaper must be one of {SHAPERS}, got {self.shaper!r}")
+        for name in ("whole_body", "cbf"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"planner.{name} must be true or false, got {getattr(self, name)!r}")
+        g = self.cbf_gamma
+        if isinstance(g, bool) or not isinstance(g, (int, float)) or not (0 < g <= CBF_GAMMA_MAX):
+            raise ValueError(f"planner.cbf_gamma must be a number in (0, {CBF_GAMMA_MAX:g}] 1/s, got {g!r}")
+        m = self.cbf_margin
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not (math.isfinite(m) and m >= 0):
+            raise ValueError(f"planner.cbf_margin must be a finite number >= 0 [m], got {m!r}")
         if self.feedback not in FEEDBACK:
             raise ValueError(f"planner.feedback must be one of {FEEDBACK}, got {self.feedback!r}")
         if self.n_exp not in N_EXPONENTS:
@@ -104,7 +124,7 @@ def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
 
 
 @njit(cache=True)
-def _clip_norm(x, y, z, limit):
+def clip_norm(x, y, z, limit):
     """The vector scaled down to norm ``limit`` if it is longer."""
     n = math.sqrt(x * x + y * y + z * z)
     if n > limit:
@@ -122,8 +142,8 @@ def leader_step(lead, F, lp, dt):
     c = lp.damping
     vmax = lp.v_max
     amax = lp.a_max
-    ax, ay, az = _clip_norm(F[0] - c * lead[3], F[1] - c * lead[4], F[2] - c * lead[5], amax)
-    vx, vy, vz = _clip_norm(lead[3] + ax * dt, lead[4] + ay * dt, lead[5] + az * dt, vmax)
+    ax, ay, az = clip_norm(F[0] - c * lead[3], F[1] - c * lead[4], F[2] - c * lead[5], amax)
+    vx, vy, vz = clip_norm(lead[3] + ax * dt, lead[4] + ay * dt, lead[5] + az * dt, vmax)
     eax = (vx - lead[3]) / dt
     eay = (vy - lead[4]) / dt
     eaz = (vz - lead[5]) / dt

@@ -38,7 +38,7 @@ G = 9.81  # m/s^2
 class VehicleParams(KernelRecord):
     """Quadrotor and cable parameters (paper §IV defaults), SI units."""
 
-    KERNEL_DERIVED = (("n", I8), ("total_mass", F8), ("cable_length", F8), ("f_max", F8))
+    KERNEL_DERIVED = (("n", I8), ("total_mass", F8), ("cable_length", F8), ("f_max", F8), ("swing_omega", F8))
 
     m_q: float = kernel_field(0.775)  # quadrotor mass [kg]
     inertia: tuple[float, float, float] = kernel_field((0.577e-2, 0.577e-2, 1.05e-2), shape=(3,))  # diag J [kg m^2]
@@ -96,6 +96,13 @@ class VehicleParams(KernelRecord):
         for li in self.link_lengths:
             length += li
         return length
+
+    @property
+    def swing_omega(self) -> float:
+        """The cable's first pendulum mode [rad/s], quadrotor free horizontally (shaper.pendulum_mode)."""
+        from .shaper import pendulum_mode
+
+        return pendulum_mode(self)
 
     @property
     def f_max(self) -> float:

@@ -13,8 +13,8 @@ import math
 
 from numba import njit
 
-from .leader import iapf_force, leader_step
 from .obstacles import lower_bound, segment_distance, signed_distance
+from .planner import field, reference, step
 
 BARRIER_FLOOR = 1e-6  # smallest (clearance - margin) / band the barrier uses
 
@@ -134,25 +134,31 @@ def below_ground(s, veh, tolerance):
 
 
 @njit(cache=True)
-def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, cable_length):
-    """IAPF force (eqs 14-18), then one leader step (eq 19 with damping and limits).
+def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist, init, ref):
+    """IAPF force (eqs 14-18), then one leader step (eq 19 with damping and limits); the planner options
+    of issue 20 (planner.py) where they are on.
 
     The field is evaluated at the leader (``lp.feedback`` = 0) or at the payload position estimated
     from the vehicle, r_q + L e3 (1, the paper's r_l with the sign for e3 down). Returns the leader
     state at the start of the step and its effective acceleration (the controller's reference and
-    feed-forward).
+    feed-forward; ZV-shaped with ``lp.shaper`` = zv: ``hist`` the shaper's history, ``init`` the
+    reference at rest, ``ref`` (9,) scratch). ``work``: the CBF filter's constraint rows.
     """
     if lp.feedback == 1:
-        qx, qy, qz = s[0], s[1], s[2] + cable_length
+        qx, qy, qz = s[0], s[1], s[2] + veh.cable_length
     else:
         qx, qy, qz = lead[0], lead[1], lead[2]
-    Fx, Fy, Fz = iapf_force(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp)
+    Fx, Fy, Fz = field(qx, qy, qz, target, gains, obs, t, lp, s, veh)
     lx, ly, lz, lvx, lvy, lvz = lead[0], lead[1], lead[2], lead[3], lead[4], lead[5]
     F[0] = Fx
     F[1] = Fy
     F[2] = Fz
-    lax, lay, laz = leader_step(lead, F, lp, dt)
-    return lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
+    lax, lay, laz = step(lead, F, lp, dt, obs, t, veh, work)
+    if lp.shaper == 0:
+        return lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
+    ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], ref[6], ref[7], ref[8] = lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
+    reference(ref, hist, init, k, lp, veh, dt)
+    return ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], ref[6], ref[7], ref[8]
 
 
 @njit(cache=True)

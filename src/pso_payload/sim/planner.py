@@ -1,0 +1,57 @@
+"""The planner options of issue 20 around the paper's leader (docs/model.md §16): the field
+(paper's point or whole body), the leader step (with or without the CBF filter) and the reference
+(unshaped or ZV-shaped). Each one the paper's own code path when its option is off (bitwise).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .cbf import cbf_filter
+from .leader import clip_norm, iapf_force, leader_step
+from .shaper import shape
+from .whole_body import whole_body_force
+
+
+@njit(cache=True)
+def field(qx, qy, qz, target, gains, obs, t, lp, s, veh):
+    """IAPF force [m/s^2] at the evaluation point q: eqs (14)-(18) at q, or with whole-body repulsion
+    (``lp.whole_body``: the vehicle's bodies from its state with ``lp.feedback`` = vehicle, else the
+    chain hanging to q)."""
+    if lp.whole_body:
+        return whole_body_force(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp, s, veh,
+                                lp.feedback == 1)
+    return iapf_force(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp)
+
+
+@njit(cache=True)
+def step(lead, F, lp, dt, obs, t, veh, work):
+    """One leader step: leader.leader_step, or (``lp.cbf``) the same with the commanded velocity passed
+    through the CBF filter (cbf.cbf_filter) before the position update. Returns the effective acceleration."""
+    if not lp.cbf:
+        return leader_step(lead, F, lp, dt)
+    ax, ay, az = clip_norm(F[0] - lp.damping * lead[3], F[1] - lp.damping * lead[4], F[2] - lp.damping * lead[5],
+                           lp.a_max)
+    vx, vy, vz = clip_norm(lead[3] + ax * dt, lead[4] + ay * dt, lead[5] + az * dt, lp.v_max)
+    vx, vy, vz = cbf_filter(vx, vy, vz, lead[0], lead[1], lead[2], obs, t, veh, lp, work)
+    eax = (vx - lead[3]) / dt
+    eay = (vy - lead[4]) / dt
+    eaz = (vz - lead[5]) / dt
+    lead[3] = vx
+    lead[4] = vy
+    lead[5] = vz
+    lead[0] += vx * dt
+    lead[1] += vy * dt
+    lead[2] += vz * dt
+    return eax, eay, eaz
+
+
+@njit(cache=True)
+def reference(ref, hist, init, k, lp, veh, dt):
+    """The controller's reference (position, velocity, acceleration in ``ref`` (9,)): as it is, or ZV-shaped
+    at the vehicle's first pendulum mode (``lp.shaper`` = zv: delay pi / swing_omega)."""
+    if lp.shaper == 1:
+        shape(hist, k, ref, init, math.pi / (veh.swing_omega * dt))
+    return ref

@@ -1,0 +1,67 @@
+"""Whole-body clearance in the IAPF field (issue 20, ``planner.whole_body``; docs/model.md §16).
+
+The repulsion of eqs (15)-(18) with rho, per obstacle k, the **most critical** body clearance instead
+of the payload point's distance:
+
+    rho_k = min_i (d_k(p_i) - r_i),   grad rho_k = grad d_k at the minimising point p_i
+
+over the body points p_i with radii r_i (body_points.py: quadrotor, cable midpoints and link ends,
+payload). The bodies translate with the evaluation point, so d rho_k / d r = grad d_k(p_i). The
+goal-distance factor rho_g = |r - r_t| and the attraction stay at the evaluation point r (the payload).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .body_points import hanging_point, n_body_points, point_radius, vehicle_point
+from .obstacles import lower_bound, signed_distance
+
+
+@njit(cache=True)
+def critical_clearance(obs, k, t, s, veh, rx, ry, rz, on_vehicle):
+    """(rho [m], grad) of obstacle k: the smallest d - r over the body points (the vehicle's state s if
+    ``on_vehicle``, else the chain hanging to the payload point (rx, ry, rz))."""
+    best, bx, by, bz = math.inf, 0.0, 0.0, 0.0
+    for i in range(n_body_points(veh.n)):
+        if on_vehicle:
+            px, py, pz = vehicle_point(i, s, veh)
+        else:
+            px, py, pz = hanging_point(i, rx, ry, rz, veh)
+        d, gx, gy, gz = signed_distance(obs, k, t, px, py, pz)
+        d -= point_radius(i, veh)
+        if d < best:
+            best, bx, by, bz = d, gx, gy, gz
+    return best, bx, by, bz
+
+
+@njit(cache=True)
+def whole_body_force(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, on_vehicle):
+    """IAPF force [m/s^2] at the evaluation point (px, py, pz) with whole-body repulsion (module docstring)."""
+    rho0 = lp.rho0
+    n = lp.n_exp
+    ex = px - tx
+    ey = py - ty
+    ez = pz - tz
+    rg = math.sqrt(ex * ex + ey * ey + ez * ez)
+    reach = rho0 + veh.cable_length + veh.body_radius  # no body point is farther than this from the cull centre
+    cx, cy = (s[0], s[1]) if on_vehicle else (px, py)
+    rx = 0.0
+    ry = 0.0
+    rz = 0.0
+    for k in range(obs.shape[0]):
+        if lower_bound(obs, k, t, cx, cy) > reach:
+            continue
+        d, gx, gy, gz = critical_clearance(obs, k, t, s, veh, px, py, pz, on_vehicle)
+        if d > rho0:
+            continue
+        rho = d if d > lp.rho_min else lp.rho_min
+        a = 1.0 / rho - 1.0 / rho0
+        c1 = a / (rho * rho) * (rg**n if n != 0.0 else 1.0)
+        c2 = 0.5 * n * a * a * rg ** (n - 2.0) if (n != 0.0 and rg > 1e-9) else 0.0
+        rx += c1 * gx - c2 * ex
+        ry += c1 * gy - c2 * ey
+        rz += c1 * gz - c2 * ez
+    return gains[0] * rx - gains[3] * ex, gains[1] * ry - gains[4] * ey, gains[2] * rz - gains[5] * ez
