@@ -1,0 +1,114 @@
+"""Planners report: ``python -m pso_payload.report.planners SWEEP_DIR ... --out reports/planners``.
+
+Reads the jobs' ``summary.json`` and held-out evaluations (planners/collect.py), computes per family and
+planner delivery, collision, swing failures and delivery time with the paired test against the paper's
+leader (planners/numbers.py), and writes into ``--out`` (atomically): ``README.md`` (Findings first, generated
+from the numbers), the table ``planners`` (Markdown, CSV, LaTeX), ``not_used``, ``fields.png/.pdf`` (one
+held-out field per family, the paper's and the best planner's flights, re-flown) and ``tradeoff.png/.pdf``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pandas as pd
+
+from ..core import cli
+from ..core.jobs import ReportInputError
+from ..core.lines import fit_sentences, wrap_markdown
+from ..core.output import atomic_dir
+from ..core.tables import fmt, pct, rate, write_table
+from ..core.templates import render
+from .collect import find_flights
+from .figures import fields_figure, tradeoff_figure
+from .numbers import best_planner, table
+
+TARGET = (0.95, 0.01)  # issue 20: delivery >= 95 %, collision <= 1 %, no swing failure
+
+
+def findings(rows: pd.DataFrame) -> list[str]:
+    """Plain sentences from the numbers: per family the paper's leader, the best planner, the target."""
+    out = []
+    for layout in sorted(rows.layout.unique()):
+        fam = rows[rows.layout == layout].set_index("planner")
+        parts = []
+        for planner, r in fam.iterrows():
+            parts.append(f"{planner} delivers {pct(r.delivered_rate)} and collides in {pct(r.collisions_rate)} "
+                         f"({int(r.swing)} swing failures, n = {int(r.n)})")
+        out += fit_sentences(parts, head=f"On held-out `{layout}` fields ")
+        best = best_planner(rows, layout)
+        r = fam.loc[best]
+        met = r.delivered_rate >= TARGET[0] and r.collisions_rate <= TARGET[1] and r.swing == 0
+        verdict = "meets" if met else "misses"
+        test = ""
+        if best != "paper" and not math.isnan(r.p):
+            test = (f"; against the paper's leader on the same scenarios it delivers where the paper's does not in "
+                    f"{int(r.b)} and the reverse in {int(r.c)} (McNemar exact p = {r.p:.3g}, Holm {r.p_holm:.3g})")
+        out.append(f"The best planner on `{layout}` is {best}; it {verdict} the issue's target (delivery >= 95 %, "
+                   f"collision <= 1 %, no swing failure){test}.")
+    return out
+
+
+def shown(rows: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({
+        "family": rows.layout, "planner": rows.planner, "seeds": rows.seeds,
+        "delivered [95 % CI]": [rate(r.delivered, r.n, r.delivered_lo, r.delivered_hi) for r in rows.itertuples()],
+        "collision [95 % CI]": [rate(r.collisions, r.n, r.collisions_lo, r.collisions_hi) for r in rows.itertuples()],
+        "swing failures [95 % CI]": [rate(r.swing, r.n, r.swing_lo, r.swing_hi) for r in rows.itertuples()],
+        "delivery time median [s]": [fmt(x, ".1f") for x in rows.delivery_time_median_s],
+        "vs paper b / c": [("–" if r.planner == "paper" else f"{int(r.b)} / {int(r.c)}") for r in rows.itertuples()],
+        "McNemar p (Holm)": [("–" if math.isnan(r.p) else f"{r.p:.3g} ({r.p_holm:.3g})") for r in rows.itertuples()],
+    })
+
+
+def build_planners_report(dirs, out, figures: bool = True) -> dict:
+    flights, not_used = find_flights(dirs)
+    if not len(flights):
+        raise ReportInputError(f"no evaluated job under {', '.join(map(str, dirs))}")
+    rows = table(flights)
+    picks = {}
+    for layout in sorted(rows.layout.unique()):
+        fam = flights[flights.layout == layout]
+        seed = int(fam.seed.min())
+        chosen = ["paper", best_planner(rows, layout)]
+        picks[layout] = [(p, fam[(fam.planner == p) & (fam.seed == seed)].path.iloc[0])
+                         for p in dict.fromkeys(chosen) if len(fam[(fam.planner == p) & (fam.seed == seed)])]
+    with atomic_dir(out) as tmp:
+        md = write_table(tmp, "planners", rows, shown(rows), "Held-out outcome per family and planner")
+        nu = pd.DataFrame(not_used)
+        nu.to_csv(tmp / "not_used.csv", index=False)
+        field_lines = fields_figure(tmp, {k: [(p, _abs(d, dirs)) for p, d in v] for k, v in picks.items()}) \
+            if figures else []
+        tradeoff_figure(tmp, rows)
+        text = render(__file__, "README.md.j2", findings=findings(rows), table=md, n_flights=len(flights),
+                      n_jobs=flights.path.nunique(), n_not_used=len(not_used), fields=field_lines,
+                      held_out=int(flights.groupby("path").size().min()))
+        (tmp / "README.md").write_text(wrap_markdown(text))
+    return {"rows": len(rows), "jobs": int(flights.path.nunique()), "not_used": len(not_used)}
+
+
+def _abs(rel: str, dirs):
+    """A job directory from its report path (core.jobs.rel_path: relative to the cwd when below it)."""
+    from pathlib import Path
+
+    p = Path(rel)
+    return p if p.is_absolute() else Path.cwd() / p
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m pso_payload.report.planners", description=__doc__.split("\n\n")[0])
+    ap.add_argument("dirs", nargs="+", help="sweep or job directories (summary.json found recursively)")
+    ap.add_argument("--out", required=True, help="report directory, e.g. reports/planners")
+    a = ap.parse_args(argv)
+
+    def build() -> str:
+        info = build_planners_report(a.dirs, a.out)
+        return f"planners report {a.out}: {info['jobs']} jobs, {info['not_used']} not used, {info['rows']} rows"
+
+    return cli.run(ap.prog, build)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,78 @@
+"""Planners report, collect: jobs, their planner and their held-out evaluation, from the job files only.
+
+A job is used when it is complete (core/jobs.py's policy) and its ``evaluation.json`` / ``evaluation.parquet``
+(``python -m pso_payload.evaluate``) exist and match it (the table's SHA-256, the config hash); else it is
+listed as not used with the reason. The planner's name comes from the job's resolved config
+(``planner.whole_body``, ``planner.cbf``, ``planner.shaper``): ``paper`` with every option off,
+``all`` with all three, else the options on joined by ``+``. The counted status is ``status_fine_step``
+(the flight at dt = 1 ms) where present, else ``status``; a flight is delivered when it is ``reached``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ...pipeline.evaluate import EVALUATION, EVALUATION_SUMMARY
+from ..core.jobs import NotUsed, ReportInputError, newest, read_parquet, rel_path, scan
+
+ORDER = ("paper", "whole_body", "cbf", "zv", "all")  # the ablation's planners, paper's first
+NOT_USED_COLUMNS = ["kind", "layout", "variant", "seed", "path", "reason"]
+
+
+def planner_name(planner: dict) -> str:
+    """The planner's name from its config keys (module docstring)."""
+    on = [name for name, value in (("whole_body", planner.get("whole_body")), ("cbf", planner.get("cbf")),
+                                   ("zv", planner.get("shaper") == "zv")) if value]
+    return "paper" if not on else "all" if len(on) == 3 else "+".join(on)
+
+
+def _evaluation(d: Path, s: dict):
+    ej, ep = d / EVALUATION_SUMMARY, d / EVALUATION
+    if not ej.is_file() or not ep.is_file():
+        return None, "no held-out evaluation (run python -m pso_payload.evaluate)"
+    try:
+        ev = json.loads(ej.read_text())
+    except (OSError, ValueError) as exc:
+        raise ReportInputError(f"{ej}: unreadable evaluation summary ({exc})") from None
+    if hashlib.sha256(ep.read_bytes()).hexdigest() != ev.get("evaluation_sha256"):
+        return None, "stale evaluation (SHA-256 of evaluation.parquet)"
+    if ev.get("config_hash") not in (None, s.get("config_hash")):
+        return None, "stale evaluation: another config hash than the job's"
+    return read_parquet(ep), ""
+
+
+def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
+    """(every tuned held-out flight of the used jobs with layout, planner, seed, path; the not-used rows)."""
+    found = scan(roots)
+    not_used, jobs = list(found.not_used), []
+    for d, s in found.jobs:
+        flights, why = _evaluation(d, s)
+        if flights is None:
+            not_used.append(NotUsed("not evaluated", d, s, why))
+            continue
+        planner = planner_name(((s.get("config") or {}).get("planner")) or {})
+        jobs.append(_Job(d, s, planner, flights))
+    best, dup = newest(jobs, lambda j: (j.summary["layout"], j.planner, int(j.summary["seed"])),
+                       "layout, planner and seed")
+    parts = []
+    for j in best.values():
+        f = j.flights[j.flights.gains == "tuned"].copy()
+        fine = f["status_fine_step"].astype(str) if "status_fine_step" in f else None
+        f["status_used"] = np.where(fine.str.len() > 0, fine, f.status.astype(str)) if fine is not None else f.status
+        f.insert(0, "seed", int(j.summary["seed"]))
+        f.insert(0, "planner", j.planner)
+        f.insert(0, "layout", str(j.summary["layout"]))
+        f["path"] = rel_path(j.dir)
+        parts.append(f)
+    frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    return frame, [n.row(NOT_USED_COLUMNS) for n in not_used + dup]
+
+
+class _Job:
+    def __init__(self, d, summary, planner, flights):
+        self.dir, self.summary, self.planner, self.flights = d, summary, planner, flights

@@ -1,0 +1,71 @@
+"""Planners report, numbers: per family and planner the held-out delivery rate, collision probability, swing
+failures (95 % Wilson intervals, core/stats.py) and delivery time; each planner against the paper's leader on
+the same (seed, scenario) pairs: McNemar's exact test on delivery (description of these gain vectors: the
+M flights of a seed share its gains), Holm over the tests of one family."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ..core.stats import holm, mcnemar_exact, wilson
+from .collect import ORDER
+
+DELIVERED, COLLISION, SWING = "reached", "collision", "swing"
+
+
+def order(planners) -> list[str]:
+    """The planners in the ablation's order (unknown combinations after it, sorted)."""
+    known = [p for p in ORDER if p in set(planners)]
+    return known + sorted(set(planners) - set(known))
+
+
+def table(flights: pd.DataFrame) -> pd.DataFrame:
+    """One row per (layout, planner): n, counts, rates with Wilson intervals, delivery time, test vs paper."""
+    rows = []
+    for layout in sorted(flights.layout.unique()):
+        fam = flights[flights.layout == layout]
+        for planner in order(fam.planner.unique()):
+            f = fam[fam.planner == planner]
+            st = f.status_used.astype(str).to_numpy()
+            n = len(st)
+            row = {"layout": layout, "planner": planner, "seeds": f.seed.nunique(), "n": n}
+            for what, code in (("delivered", DELIVERED), ("collisions", COLLISION), ("swing", SWING)):
+                k = int(np.sum(st == code))
+                lo, hi = wilson(k, n)
+                row.update({what: k, f"{what}_rate": k / n if n else np.nan, f"{what}_lo": lo, f"{what}_hi": hi})
+            times = f.loc[st == DELIVERED, "settling_time_s"].to_numpy(float)
+            row["delivery_time_median_s"] = float(np.median(times)) if times.size else np.nan
+            row.update(_against_paper(fam, planner))
+            rows.append(row)
+    out = pd.DataFrame(rows)
+    if len(out):
+        out["p_holm"] = np.nan
+        for layout in out.layout.unique():
+            m = (out.layout == layout) & out.p.notna()
+            if m.any():
+                out.loc[m, "p_holm"] = holm(out.loc[m, "p"].to_numpy(float))
+    return out
+
+
+def _against_paper(fam: pd.DataFrame, planner: str) -> dict:
+    """Discordant delivery pairs against the paper's leader on the same (seed, scenario): b = only this planner
+    delivers, c = only the paper's; McNemar's exact p."""
+    if planner == "paper" or "paper" not in set(fam.planner):
+        return {"pairs": 0, "b": 0, "c": 0, "p": np.nan, "p_min": np.nan}
+    key = ["seed", "scenario_seed"]
+    a = fam[fam.planner == planner].set_index(key).status_used.astype(str)
+    p = fam[fam.planner == "paper"].set_index(key).status_used.astype(str)
+    both = a.index.intersection(p.index)
+    da, dp = (a.loc[both] == DELIVERED).to_numpy(), (p.loc[both] == DELIVERED).to_numpy()
+    b, c = int(np.sum(da & ~dp)), int(np.sum(~da & dp))
+    pv, pmin = mcnemar_exact(b, c)
+    return {"pairs": len(both), "b": b, "c": c, "p": pv, "p_min": pmin}
+
+
+def best_planner(rows: pd.DataFrame, layout: str) -> str | None:
+    """The planner of ``layout`` with the most deliveries, fewest collisions on ties (None without rows)."""
+    fam = rows[rows.layout == layout]
+    if not len(fam):
+        return None
+    return str(fam.sort_values(["delivered", "collisions"], ascending=[False, True]).iloc[0].planner)
