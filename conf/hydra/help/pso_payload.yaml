@@ -56,6 +56,10 @@ template: |
   planner.v_max, planner.a_max        leader speed [m/s] and acceleration [m/s^2] limits
   planner.rho0                obstacle influence distance [m]
   planner.feedback            vehicle (field at the payload estimated from the vehicle) | leader
+  planner=paper|whole_body|cbf|zv|all  the paper's leader or the options of issue 20 (docs/model.md §16), off by default:
+  planner.whole_body          repulsion from the most critical of quadrotor, cable and payload (true/false)
+  planner.cbf, planner.cbf_gamma, planner.cbf_margin   CBF filter on the leader (true/false), rate [1/s], margin [m]
+  planner.shaper              none | zv (ZV input shaper at the cable's first pendulum mode)
   job.resume, job.record, job.progress   skip complete jobs, write recording.rrd, progress bar (true/false)
   job.threads                 numba threads per job (null = from the environment)
   hydra.sweep.dir, hydra.run.dir      where the jobs go (default multirun/DATE/TIME, outputs/DATE/TIME)
