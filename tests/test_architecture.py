@@ -126,7 +126,7 @@ def test_stages_depend_only_downstream():
 
 
 REPORT = PKG / "report"
-REPORT_STUDIES = ("paper", "budget", "generalise", "reference", "leader_limits")
+REPORT_STUDIES = ("paper", "budget", "generalise", "reference", "leader_limits", "planners")
 
 
 def test_the_report_is_a_framework_and_one_folder_per_study():

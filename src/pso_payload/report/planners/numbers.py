@@ -35,7 +35,9 @@ def table(flights: pd.DataFrame) -> pd.DataFrame:
                 lo, hi = wilson(k, n)
                 row.update({what: k, f"{what}_rate": k / n if n else np.nan, f"{what}_lo": lo, f"{what}_hi": hi})
             times = f.loc[st == DELIVERED, "settling_time_s"].to_numpy(float)
+            times = times[np.isfinite(times)]  # the 10 ms flight's settling time; none where it did not settle
             row["delivery_time_median_s"] = float(np.median(times)) if times.size else np.nan
+            row["delivery_time_n"] = int(times.size)
             row.update(_against_paper(fam, planner))
             rows.append(row)
     out = pd.DataFrame(rows)
