@@ -15,6 +15,11 @@ Two implementations of the same Euler-Lagrange dynamics exist:
   show that both give the same accelerations for random states. Kernels read the vehicle from a
   named record (``VehicleParams.record()``, records.py).
 
+The plant's kernels compile with numba's ``error_model="numpy"``: a float division by zero gives
+inf / nan (a diverged flight) instead of raising ZeroDivisionError, so no zero test guards each
+division; for every nonzero divisor the arithmetic, hence every result, is bitwise the same
+(docs/model.md §15).
+
 State vector layout (float64, size 18 + 6n), see :func:`state_size`::
 
     [x (3), v (3), q_1..q_n (3n), omega_1..omega_n (3n), R row-major (9), Omega (3)]
@@ -158,7 +163,7 @@ def plant_work(n):
                      np.zeros(3 * n))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(s, f, tx, ty, tz, fdx, fdy, fdz, veh, ds, tens, work):
     """ds/dt of the state for thrust f [N], body torque (tx,ty,tz) [N m] incl. tau_dis and
     quadrotor force disturbance F_dis [N]; ``veh`` a VehicleParams record. ``tens`` and ``work`` are scratch arrays of size >= 3n.
@@ -276,7 +281,7 @@ def derivative(s, f, tx, ty, tz, fdx, fdy, fdz, veh, ds, tens, work):
     ds[iO + 2] = (tz - (Ox * Jy * Oy - Oy * Jx * Ox)) / Jz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def project(s, n):
     """Project onto the manifold: |q_i| = 1, omega_i . q_i = 0, R in SO(3) (Gram-Schmidt)."""
     iq = 6
@@ -327,7 +332,7 @@ def project(s, n):
     s[iR + 8] = c0x * c1y - c0y * c1x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_step(s, f, tx, ty, tz, fdx, fdy, fdz, veh, dt, ws):
     """One classical RK4 step of length dt [s] with inputs held (zero-order hold), then project.
 
