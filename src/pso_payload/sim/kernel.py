@@ -7,6 +7,10 @@ swing, pruned, settled). Every flight is independent and flies its own horizon T
 (records.kernel_params: ``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``,
 ``p.cost``); per-flight results go into a record of :data:`FLIGHT_DTYPE`, recorded steps into
 records of :func:`record_dtype`.
+
+Every kernel of the flight (here, steps, plant, leader, obstacles, the controllers) compiles with numba's
+``error_model="numpy"``: no zero test guards each division (a zero divisor would give inf / nan instead of
+raising ZeroDivisionError); for every nonzero divisor the results are bitwise the same (docs/model.md §15).
 """
 
 from __future__ import annotations
@@ -53,7 +57,7 @@ def record_dtype(n: int) -> np.dtype:
 # --------------------------------------------------------------------------- one flight
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     """One closed-loop flight of ``gains`` [k_mx, k_my, k_mz, k_tx, k_ty, k_tz] with parameters ``p``
     (records.kernel_params) from the plant state ``init`` with the payload nominally at ``start``, for
@@ -199,7 +203,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     out.swing_cost = swing_cost
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def fly_batch(gains, params, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out):
     """Scenarios x particles in one parallel loop: flight (j, i) flies ``gains[i]`` on scenario j.
 

@@ -63,7 +63,7 @@ class LeaderParams(KernelRecord):
             raise ValueError(f"planner.rho_min ({self.rho_min}) must be < planner.rho0 ({self.rho0})")
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
     """Total IAPF force per unit mass at the leader position [m/s^2], eqs (14)-(18).
 
@@ -103,7 +103,7 @@ def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
     return Fx, Fy, Fz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clip_norm(x, y, z, limit):
     """The vector scaled down to norm ``limit`` if it is longer."""
     n = math.sqrt(x * x + y * y + z * z)
@@ -113,7 +113,7 @@ def _clip_norm(x, y, z, limit):
     return x, y, z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def leader_step(lead, F, lp, dt):
     """Advance the leader state lead = [x, y, z, vx, vy, vz] in place by dt (semi-implicit Euler).
 

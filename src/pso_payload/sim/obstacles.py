@@ -123,7 +123,7 @@ class Obstacles:
         return Obstacles(np.array([CYLINDER]), [center], [[0.0, 0.0]], [radius], [z], [velocity])
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy")
 def _sdf2(qa, qb):
     """Signed distance and gradient for a 2-D 'rectangle' given q = |p - c| - h per axis."""
     if qa > 0.0 or qb > 0.0:
@@ -136,12 +136,12 @@ def _sdf2(qa, qb):
     return qb, 0.0, 1.0
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy")
 def _sgn(x):
     return 1.0 if x >= 0.0 else -1.0
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy")
 def signed_distance(packed, k, t, px, py, pz):
     """Signed distance [m] from (px, py, pz) to obstacle k (record ``packed[k]``) at time t [s], and its unit gradient.
 
@@ -176,7 +176,7 @@ def signed_distance(packed, k, t, px, py, pz):
     return d, gr * ux, gr * uy, gz * sz
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy")
 def lower_bound(packed, k, t, px, py):
     """Cheap lower bound [m] on the distance from any point above (px, py) to obstacle k at t.
 
@@ -192,12 +192,12 @@ def lower_bound(packed, k, t, px, py):
     return np.sqrt(dx * dx + dy * dy) - rb
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy")
 def _sd(packed, k, t, ax, ay, az, bx, by, bz, s):
     return signed_distance(packed, k, t, ax + s * (bx - ax), ay + s * (by - ay), az + s * (bz - az))[0]
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy")
 def segment_distance(packed, k, t, ax, ay, az, bx, by, bz):
     """Minimum signed distance [m] from segment a-b to obstacle k at time t [s].
 
@@ -229,7 +229,7 @@ def segment_distance(packed, k, t, ax, ay, az, bx, by, bz):
     return min(best, fc, fe)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy")
 def min_distance(packed, t, px, py, pz):
     """Smallest signed distance [m] over all obstacles at time t and its index (inf, -1 if K = 0)."""
     best = np.inf

@@ -155,7 +155,7 @@ class PlantWork(NamedTuple):
     work: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_work(n):
     """A PlantWork for n links (also callable from other kernels)."""
     m = 18 + 6 * n

@@ -49,12 +49,12 @@ class PositionControlParams(KernelRecord):
             raise ValueError(f"control.position.max_tilt must be in (0, pi/2) rad, got {self.max_tilt}")
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sat(x):
     return -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def smc_force(ex, ey, ez, evx, evy, evz, apx, apy, apz, cp, MT, g):
     """Desired thrust vector U = -f R e3 [N] from eq (31, corrected); cp = a PositionControlParams record."""
     lam, K, phi = cp.lam, cp.k_switch, cp.phi
@@ -67,7 +67,7 @@ def smc_force(ex, ey, ez, evx, evy, evz, apx, apy, apz, cp, MT, g):
     return ux, uy, uz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def thrust_and_attitude(ux, uy, uz, psi, max_tilt, f_max, b3x, b3y, b3z):
     """From U = -f R e3 to (f, phi_d, theta_d) with psi_d = 0 (ZYX Euler angles).
 

@@ -19,7 +19,7 @@ from .obstacles import lower_bound, segment_distance, signed_distance
 BARRIER_FLOOR = 1e-6  # smallest (clearance - margin) / band the barrier uses
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def payload_position(s, veh):
     """Payload (last link mass) position x + sum_i l_i q_i [m]."""
     x = s[0]
@@ -34,7 +34,7 @@ def payload_position(s, veh):
     return x, y, z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def payload_speed(s, veh):
     """|v + sum_i l_i omega_i x q_i| [m/s] from the plant velocities."""
     n = veh.n
@@ -52,7 +52,7 @@ def payload_speed(s, veh):
     return math.sqrt(vx_ * vx_ + vy_ * vy_ + vz_ * vz_)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def swing_and_tilt(s, px, py, pz, iR):
     """Swing (quadrotor->payload from the vertical) and tilt (body z from the vertical) [rad]."""
     dx = px - s[0]
@@ -63,7 +63,7 @@ def swing_and_tilt(s, px, py, pz, iR):
     return sw, tl
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def clearance(obs, t, s, veh, cutoff, broad):
     """Clearance [m] of the vehicle now, up to ``cutoff``: min(cutoff, quadrotor sphere, payload sphere,
     every cable segment) over the obstacles.
@@ -103,7 +103,7 @@ def clearance(obs, t, s, veh, cutoff, broad):
     return clear
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def barrier(d, margin, band):
     """Clearance barrier [-]: with u = (d - margin) / band, b = (1 - u)^2 / u for 0 < u < 1, 0 for u >= 1.
 
@@ -118,7 +118,7 @@ def barrier(d, margin, band):
     return (1.0 - u) * (1.0 - u) / u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def below_ground(s, veh, tolerance):
     """True if the quadrotor sphere or a link mass is deeper than ``tolerance`` below the ground z = 0
     (z down; the cable between two points above the ground is above it)."""
@@ -133,7 +133,7 @@ def below_ground(s, veh, tolerance):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, cable_length):
     """IAPF force (eqs 14-18), then one leader step (eq 19 with damping and limits).
 
@@ -155,7 +155,7 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, cable_length):
     return lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def record_step(r, t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear):
     """Write one recorded row (record_dtype)."""
     r.t = t
@@ -180,7 +180,7 @@ def record_step(r, t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_
     r.clearance = clear
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def diverged(s, sim, iR, cos_tilt):
     """Non-finite state, |x| beyond the position limit, or tilt beyond the tilt limit."""
     for j in range(s.shape[0]):
@@ -190,7 +190,7 @@ def diverged(s, sim, iR, cos_tilt):
     return abs(s[0]) > lim or abs(s[1]) > lim or abs(s[2]) > lim or s[iR + 8] < cos_tilt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stuck_timer(lead, target, lp, slow, dt):
     """Time [s] the leader has been slower than stuck_speed while farther than stuck_radius from the target."""
     lsp = math.sqrt(lead[3] ** 2 + lead[4] ** 2 + lead[5] ** 2)
@@ -200,7 +200,7 @@ def stuck_timer(lead, target, lp, slow, dt):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def trapezoid(J, dt, t, prev_e, e):
     """Eq (24) by the trapezoidal rule: J + int_{t-dt}^{t} t' |e| dt'."""
     return J + 0.5 * dt * ((t - dt) * prev_e + t * e)
