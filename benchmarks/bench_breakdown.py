@@ -51,7 +51,7 @@ def capture(setup: Setup):
     rec = np.zeros((n, cap.sim.steps // cap.sim.record_stride + 2), dtype=record_dtype(cap.vehicle.n))
     out = np.zeros((1, n), dtype=FLIGHT_DTYPE)
     fly_batch(GAINS, cap.params(), packed.obstacles, packed.n_obstacles, packed.start, packed.target, packed.init,
-              packed.dist, np.full((1, n), np.inf), np.arange(n).reshape(1, n), rec, out)
+              packed.dist, packed.horizon, np.full((1, n), np.inf), np.arange(n).reshape(1, n), rec, out)
     rows = np.concatenate([rec[i, : out["n_rec"][0, i]] for i in range(n)])
     P = np.concatenate([np.full(out["n_rec"][0, i], i) for i in range(n)])
     U = np.column_stack([rows["thrust"], rows["torque"]])
