@@ -25,7 +25,7 @@ from .plant import plant_work, rk4_step
 from .cost import DELIVERY, SAFE
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
 from .steps import (
-    advance_leader, barrier, below_ground, clearance, diverged, payload_position, payload_speed, record_step,
+    advance_leader_culled, barrier, below_ground, clearance_culled, diverged, payload_position, payload_speed, record_step,
     stuck_timer, swing_and_tilt, trapezoid,
 )
 
@@ -104,6 +104,19 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     prev_px, prev_py, prev_pz = start[0], start[1], start[2]
     t = 0.0
     ndist = dist.shape[0]
+    # the obstacle cull (obstacles.cull_key): per obstacle its speed bound and the keys of the clearance's point
+    # (the quadrotor) and the field's point, with the L1 path length of each point
+    K = obs.shape[0]
+    spd = np.empty(K)
+    for j in range(K):
+        spd[j] = abs(obs[j].vx) + abs(obs[j].vy)
+    key_q = np.full(K, -np.inf)
+    key_f = np.full(K, -np.inf)
+    travel_q = 0.0
+    travel_f = 0.0
+    pqx, pqy = s[0], s[1]
+    fb = lp.feedback == 1
+    pfx, pfy = (s[0], s[1]) if fb else (lead[0], lead[1])
     for k in range(steps + 1):
         t = k * dt
         # ---- fitness (eqs 24-25), safety barrier and flight metrics on the current state
@@ -123,7 +136,9 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         grew = k == 0 or sw > swing  # the peak-swing term changes only when the running maximum does
         swing = sw if sw > swing else swing
         tilt_max = tl if tl > tilt_max else tilt_max
-        d = clearance(obs, t, s, veh, max(clear, reach), broad)
+        travel_q += abs(s[0] - pqx) + abs(s[1] - pqy)
+        pqx, pqy = s[0], s[1]
+        d = clearance_culled(obs, t, s, veh, max(clear, reach), broad, key_q, spd, travel_q)
         clear = min(clear, d)
         if safe:
             b = barrier(d, margin, cost.band)
@@ -144,8 +159,11 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         if status != REACHED or k == steps:
             break
         # ---- leader, control, recording
-        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt, s,
-                                                                   veh.cable_length)
+        fx_, fy_ = (s[0], s[1]) if fb else (lead[0], lead[1])
+        travel_f += abs(fx_ - pfx) + abs(fy_ - pfy)
+        pfx, pfy = fx_, fy_
+        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader_culled(lead, F, gains, obs, t, target, lp, dt, s,
+                                                                          veh.cable_length, key_f, spd, travel_f)
         di = k if k < ndist else ndist - 1
         f, tx, ty, tz, phi_d, theta_d = control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, p.position,
                                                      p.attitude, veh, integ, dt)

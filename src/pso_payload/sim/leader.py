@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .obstacles import distances, lower_bound, signed_distance
+from .obstacles import cull_key, distances, lower_bound, signed_distance
 from .records import I8, KernelRecord, choice_code, kernel_field
 
 N_EXPONENTS = (0.0, 0.5, 1.0, 2.0)
@@ -82,6 +82,48 @@ def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
     rz = 0.0
     for k in range(obs.shape[0]):
         if lower_bound(obs, k, t, px, py) > rho0:
+            continue
+        d, gx, gy, gz = signed_distance(obs, k, t, px, py, pz)
+        if d > rho0:
+            continue
+        rho = d if d > rho_min else rho_min
+        a = 1.0 / rho - 1.0 / rho0
+        if n == 0.0:
+            c1 = a / (rho * rho)
+            c2 = 0.0
+        else:
+            c1 = a / (rho * rho) * rg**n
+            c2 = 0.5 * n * a * a * rg ** (n - 2.0) if rg > 1e-9 else 0.0
+        rx += c1 * gx - c2 * ex
+        ry += c1 * gy - c2 * ey
+        rz += c1 * gz - c2 * ez
+    Fx = gains[0] * rx - gains[3] * ex
+    Fy = gains[1] * ry - gains[4] * ey
+    Fz = gains[2] * rz - gains[5] * ez
+    return Fx, Fy, Fz
+
+
+@njit(cache=True, error_model="numpy")
+def iapf_force_culled(px, py, pz, tx, ty, tz, gains, obs, t, lp, key, spd, travel):
+    """:func:`iapf_force` (the same force, bitwise) with the obstacle cull (obstacles.cull_key): obstacle k is
+    skipped without computing its lower bound while ``key[k] - spd[k] t - travel`` > rho_0; else its lower
+    bound is computed as there and its key refreshed."""
+    rho0 = lp.rho0
+    n = lp.n_exp
+    rho_min = lp.rho_min
+    ex = px - tx
+    ey = py - ty
+    ez = pz - tz
+    rg = math.sqrt(ex * ex + ey * ey + ez * ez)
+    rx = 0.0
+    ry = 0.0
+    rz = 0.0
+    for k in range(obs.shape[0]):
+        if key[k] - spd[k] * t - travel > rho0:
+            continue
+        lb = lower_bound(obs, k, t, px, py)
+        key[k] = cull_key(obs, k, t, px, py, lb, spd[k], travel)
+        if lb > rho0:
             continue
         d, gx, gy, gz = signed_distance(obs, k, t, px, py, pz)
         if d > rho0:

@@ -25,6 +25,7 @@ PACKED_COLUMNS = ("kind", "cx", "cy", "hx", "hy", "r", "z_lo", "z_hi", "vx", "vy
 OBSTACLE_DTYPE = np.dtype([("kind", np.int64)] + [(c, np.float64) for c in PACKED_COLUMNS[1:]])
 SEGMENT_TOL = 1e-5  # [m]: collisions and clearances need no better (lead: 1e-7 cost ~35 calls per segment)
 _INVPHI = 0.6180339887498949  # 1 / golden ratio
+CULL_EPS = 1e-9  # relative safety margin of the obstacle cull's bounds (cull_key; ~1e5 x the rounding it covers)
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -190,6 +191,22 @@ def lower_bound(packed, k, t, px, py):
     else:
         rb = o.r
     return np.sqrt(dx * dx + dy * dy) - rb
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def cull_key(obs, j, t, px, py, lb, spd, travel):
+    """The cull key of obstacle j from its exact ``lower_bound`` ``lb`` at (px, py) and time t (docs/model.md §15).
+
+    Until the key is refreshed, ``key - spd t - travel`` (``spd`` = |v_x| + |v_y| of the obstacle, ``travel`` =
+    the L1 path length of the point so far) stays at or below the lower_bound the kernel would compute at any
+    later point and time: |p_xy - c(t)| is 1-Lipschitz in p and moves by at most |v| per second, and the
+    margin (CULL_EPS times the magnitudes involved, ~1e5 times their rounding errors) covers the rounding of
+    both lower_bound evaluations and of this bookkeeping. Every skip test is monotone in the bound, so a test
+    the bound passes the exact lower_bound passes too: a culled obstacle is one the exact loop skips.
+    """
+    o = obs[j]
+    mag = abs(px) + abs(py) + abs(o.cx) + abs(o.cy) + spd * t + abs(o.hx) + abs(o.hy) + o.r + abs(lb)
+    return lb - CULL_EPS * (1.0 + 2.0 * mag + travel + spd * t) + travel + spd * t
 
 
 @njit(cache=True, fastmath=False, error_model="numpy")

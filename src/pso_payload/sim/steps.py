@@ -13,8 +13,8 @@ import math
 
 from numba import njit
 
-from .leader import iapf_force, leader_step
-from .obstacles import lower_bound, segment_distance, signed_distance
+from .leader import iapf_force, iapf_force_culled, leader_step
+from .obstacles import cull_key, lower_bound, segment_distance, signed_distance
 
 BARRIER_FLOOR = 1e-6  # smallest (clearance - margin) / band the barrier uses
 
@@ -104,6 +104,45 @@ def clearance(obs, t, s, veh, cutoff, broad):
 
 
 @njit(cache=True, error_model="numpy")
+def clearance_culled(obs, t, s, veh, cutoff, broad, key, spd, travel):
+    """:func:`clearance` (the same value, bitwise) with the obstacle cull: obstacle j is skipped without
+    computing its lower bound while its bound ``key[j] - spd[j] t - travel`` (cull_key) passes the skip test
+    of :func:`clearance`; else its lower bound is computed as there and its key refreshed."""
+    n = veh.n
+    body_r = veh.body_radius
+    pay_r = veh.payload_radius
+    lengths = veh.link_lengths
+    clear = cutoff
+    for j in range(obs.shape[0]):
+        bnd = key[j] - spd[j] * t - travel
+        if bnd - body_r >= clear and bnd >= broad:
+            continue
+        lb = lower_bound(obs, j, t, s[0], s[1])
+        key[j] = cull_key(obs, j, t, s[0], s[1], lb, spd[j], travel)
+        if lb - body_r >= clear and lb >= broad:
+            continue
+        dq, _, _, _ = signed_distance(obs, j, t, s[0], s[1], s[2])
+        if dq - body_r < clear:
+            clear = dq - body_r
+        if dq < broad:
+            ax_, ay_, az_, da = s[0], s[1], s[2], dq
+            for i in range(n):
+                li = lengths[i]
+                bx_ = ax_ + li * s[6 + 3 * i]
+                by_ = ay_ + li * s[7 + 3 * i]
+                bz_ = az_ + li * s[8 + 3 * i]
+                db, _, _, _ = signed_distance(obs, j, t, bx_, by_, bz_)
+                if i == n - 1 and db - pay_r < clear:
+                    clear = db - pay_r
+                if min(da, db) - 0.5 * li < clear:
+                    dseg = segment_distance(obs, j, t, ax_, ay_, az_, bx_, by_, bz_)
+                    if dseg < clear:
+                        clear = dseg
+                ax_, ay_, az_, da = bx_, by_, bz_, db
+    return clear
+
+
+@njit(cache=True, error_model="numpy")
 def barrier(d, margin, band):
     """Clearance barrier [-]: with u = (d - margin) / band, b = (1 - u)^2 / u for 0 < u < 1, 0 for u >= 1.
 
@@ -147,6 +186,23 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, cable_length):
     else:
         qx, qy, qz = lead[0], lead[1], lead[2]
     Fx, Fy, Fz = iapf_force(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp)
+    lx, ly, lz, lvx, lvy, lvz = lead[0], lead[1], lead[2], lead[3], lead[4], lead[5]
+    F[0] = Fx
+    F[1] = Fy
+    F[2] = Fz
+    lax, lay, laz = leader_step(lead, F, lp, dt)
+    return lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
+
+
+@njit(cache=True, error_model="numpy")
+def advance_leader_culled(lead, F, gains, obs, t, target, lp, dt, s, cable_length, key, spd, travel):
+    """:func:`advance_leader` (the same values, bitwise) with the obstacle cull of the field
+    (leader.iapf_force_culled; ``travel``: the L1 path length of the field's point, obstacles.cull_key)."""
+    if lp.feedback == 1:
+        qx, qy, qz = s[0], s[1], s[2] + cable_length
+    else:
+        qx, qy, qz = lead[0], lead[1], lead[2]
+    Fx, Fy, Fz = iapf_force_culled(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp, key, spd, travel)
     lx, ly, lz, lvx, lvy, lvz = lead[0], lead[1], lead[2], lead[3], lead[4], lead[5]
     F[0] = Fx
     F[1] = Fy
