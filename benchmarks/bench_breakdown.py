@@ -11,7 +11,8 @@ norm, path length, early-stop and termination tests, and fly_batch's parallel lo
 by difference. All take turns in each of 9 rounds (medians), so that a change in the machine's
 load affects them alike. A step timed alone is not exactly what it costs inside the kernel, where
 LLVM inlines and schedules the steps together: the shares are a guide to where the time goes (the
-rest can come out slightly negative), the total is the measurement.
+rest can come out slightly negative), the total is the measurement. The field and the clearance run with
+kernel.fly's obstacle cull (obstacles.cull_key), its keys carried along each flight's captured states.
 """
 
 from __future__ import annotations
@@ -29,11 +30,11 @@ from pso_payload.sim.closed_loop import Setup, pack, simulate
 from pso_payload.sim.control import control_step
 from pso_payload.sim.kernel import FLIGHT_DTYPE, fly_batch, record_dtype
 from pso_payload.sim.layouts import make_layout
-from pso_payload.sim.leader import iapf_force
+from pso_payload.sim.leader import iapf_force, iapf_force_culled
 from pso_payload.sim.plant import plant_work, rk4_step
 from pso_payload.sim.steps import (
-    advance_leader, barrier, below_ground, clearance, diverged, payload_position, record_step, stuck_timer,
-    swing_and_tilt, trapezoid,
+    advance_leader_culled, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
+    stuck_timer, swing_and_tilt, trapezoid,
 )
 
 SCENARIO = make_layout("paper")
@@ -75,28 +76,51 @@ def rk4_loop(S, U, p, reps, step):
 
 
 @njit
+def _cull_state(obs):
+    """The obstacle cull's per-flight state as kernel.fly holds it: speed bounds and keys (obstacles.cull_key)."""
+    K = obs.shape[0]
+    spd = np.empty(K)
+    for j in range(K):
+        spd[j] = abs(obs[j].vx) + abs(obs[j].vy)
+    return spd, np.full(K, -np.inf)
+
+
+@njit
 def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
-    """Leader: advance_leader (IAPF field + leader step), or the field alone (iapf_force at the same point)."""
+    """Leader: advance_leader_culled (IAPF field + leader step), or the field alone (iapf_force_culled at the same
+    point). The cull's keys start afresh with each flight's captured states and the field point's L1 path over
+    them (every 5th step: the cull skips a little less than in the kernel)."""
     lp = p.leader
     cable = p.vehicle.cable_length
     lead = np.empty(6)
     F = np.zeros(3)
     A = np.empty((S.shape[0], 3))
+    spd, key = _cull_state(obs)
     acc = 0.0
     for _ in range(reps):
+        travel = 0.0
+        px = py = 0.0
         for i in range(S.shape[0]):
             s = S[i]
+            qx, qy = (s[0], s[1]) if lp.feedback == 1 else (L[i, 0], L[i, 1])
+            if i == 0 or P[i] != P[i - 1]:
+                key[:] = -np.inf
+                travel = 0.0
+            else:
+                travel += abs(qx - px) + abs(qy - py)
+            px, py = qx, qy
             if field_only:
                 if lp.feedback == 1:
-                    fx, fy, fz = iapf_force(s[0], s[1], s[2] + cable, target[0], target[1], target[2], gains[P[i]],
-                                            obs, T[i], lp)
+                    fx, fy, fz = iapf_force_culled(s[0], s[1], s[2] + cable, target[0], target[1], target[2],
+                                                   gains[P[i]], obs, T[i], lp, key, spd, travel)
                 else:
-                    fx, fy, fz = iapf_force(L[i, 0], L[i, 1], L[i, 2], target[0], target[1], target[2], gains[P[i]],
-                                            obs, T[i], lp)
+                    fx, fy, fz = iapf_force_culled(L[i, 0], L[i, 1], L[i, 2], target[0], target[1], target[2],
+                                                   gains[P[i]], obs, T[i], lp, key, spd, travel)
                 acc += fx + fy + fz
             else:
                 lead[:] = L[i]
-                r = advance_leader(lead, F, gains[P[i]], obs, T[i], target, lp, p.sim.dt, s, cable)
+                r = advance_leader_culled(lead, F, gains[P[i]], obs, T[i], target, lp, p.sim.dt, s, cable, key, spd,
+                                          travel)
                 A[i, 0], A[i, 1], A[i, 2] = r[6], r[7], r[8]
                 acc += r[6]
     return acc, A
@@ -117,24 +141,34 @@ def control_loop(S, L, A, p, reps):
 
 
 @njit
-def collision_loop(S, T, C, SW, obs, p, reps):
-    """Collision and clearance: clearance (cut off as in kernel.fly), the barriers, below_ground."""
+def collision_loop(S, T, C, SW, P, obs, p, reps):
+    """Collision and clearance: clearance_culled (cut off as in kernel.fly; the cull's keys as in leader_loop),
+    the barriers, below_ground."""
     veh, sim, cost = p.vehicle, p.sim, p.cost
     margin = sim.collision_margin
-    safe = cost.kind == 1
+    safe = cost.kind >= 1  # safe and delivery: the clearance barrier
+    swing_int = cost.kind == 1 and sim.swing_limit < np.inf
     reach = margin + cost.band if safe else -np.inf
     broad = veh.cable_length + veh.body_radius + margin + 0.5
     if safe:
         broad = max(broad, veh.cable_length + reach)
+    spd, key = _cull_state(obs)
     acc = 0.0
     for _ in range(reps):
+        travel = 0.0
         for i in range(S.shape[0]):
-            d = clearance(obs, T[i], S[i], veh, max(C[i], reach), broad)
+            s = S[i]
+            if i == 0 or P[i] != P[i - 1]:
+                key[:] = -np.inf
+                travel = 0.0
+            else:
+                travel += abs(s[0] - S[i - 1, 0]) + abs(s[1] - S[i - 1, 1])
+            d = clearance_culled(obs, T[i], s, veh, max(C[i], reach), broad, key, spd, travel)
             if safe:
                 d += barrier(d, margin, cost.band)
-                if sim.swing_limit < np.inf:
+                if swing_int:
                     d += barrier(sim.swing_limit - SW[i], 0.0, cost.swing_band)
-            if sim.ground and below_ground(S[i], veh, sim.ground_tolerance):
+            if sim.ground and below_ground(s, veh, sim.ground_tolerance):
                 d += 1.0
             acc += d
     return acc
@@ -189,10 +223,10 @@ def interleaved(runs: dict, rounds: int = ROUNDS) -> dict[str, float]:
     return {name: float(np.median(t)) for name, t in times.items()}
 
 
-RK4, LEADER, FIELD = "plant RK4 (plant.rk4_step)", "IAPF field + leader step (steps.advance_leader)", \
-    "  of which the obstacle field (leader.iapf_force)"
+RK4, LEADER, FIELD = "plant RK4 (plant.rk4_step)", "IAPF field + leader step (steps.advance_leader_culled)", \
+    "  of which the obstacle field (leader.iapf_force_culled)"
 CONTROL = "position + attitude control (control.control_step)"
-COLLISION = "collision and clearance (clearance, barrier, below_ground)"
+COLLISION = "collision and clearance (clearance_culled, barrier, below_ground)"
 BOOKKEEPING = "bookkeeping (payload_position, trapezoid, swing_and_tilt, diverged, stuck_timer)"
 REST = "rest of kernel.fly: loop, branches, inline arithmetic (by difference)"
 TOTAL = "total: one closed-loop step (simulate -> kernel.fly_batch)"
@@ -218,7 +252,7 @@ def breakdown(setup: Setup, reps: int = 2) -> tuple[dict[str, float], int, float
         LEADER: lambda: leader_loop(S, L, T, P, GAINS, obs, target, p, reps, False),
         FIELD: lambda: leader_loop(S, L, T, P, GAINS, obs, target, p, reps, True),
         CONTROL: lambda: control_loop(S, L, A, p, reps),
-        COLLISION: lambda: collision_loop(S, T, C, SW, obs, p, reps),
+        COLLISION: lambda: collision_loop(S, T, C, SW, P, obs, p, reps),
         BOOKKEEPING: lambda: bookkeeping_loop(S, L, T, target, p, reps),
         RECORD: lambda: record_loop(rec, S, L, U, T, C, reps),
     })
