@@ -30,7 +30,7 @@ from pso_payload.sim.closed_loop import Setup, pack, simulate
 from pso_payload.sim.control import control_step
 from pso_payload.sim.kernel import FLIGHT_DTYPE, fly_batch, record_dtype
 from pso_payload.sim.layouts import make_layout
-from pso_payload.sim.leader import iapf_force, iapf_force_culled
+from pso_payload.sim.leader import iapf_force_culled
 from pso_payload.sim.plant import plant_work, rk4_step
 from pso_payload.sim.steps import (
     advance_leader_culled, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
