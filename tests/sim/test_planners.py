@@ -43,9 +43,15 @@ TARGET = np.array([10.0, 0.0, -2.0])
 GAINS = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
 
 
+def _nocull(obs: np.ndarray):
+    """planner.field's obstacle-cull arguments that cull nothing (every key -inf: the exact field)."""
+    return np.full(obs.shape[0], -np.inf), np.zeros(obs.shape[0]), 0.0
+
+
 def _field(lp: LeaderParams, s: np.ndarray) -> np.ndarray:
     q = LEADER if lp.feedback == "leader" else s[:3] + np.array([0.0, 0.0, VEH.cable_length])
-    return np.array(field(q[0], q[1], q[2], TARGET, GAINS, OVERHANG.packed(), 0.0, lp.record(), s, VEH.record()))
+    obs = OVERHANG.packed()
+    return np.array(field(q[0], q[1], q[2], TARGET, GAINS, obs, 0.0, lp.record(), s, VEH.record(), *_nocull(obs)))
 
 
 @pytest.mark.parametrize("feedback", ["leader", "vehicle"])
@@ -73,8 +79,9 @@ def test_whole_body_equals_the_point_field_for_a_point_vehicle_far_below_overhan
     tiny = VehicleParams(body_radius=1e-9, payload_radius=1e-9)
     s = hanging_state(tiny, LEADER - np.array([0.0, 0.0, tiny.cable_length]))
     f_body = field(*LEADER, TARGET, GAINS, tall.packed(), 0.0, LeaderParams(rho0=5.0, feedback="leader",
-                                                                            whole_body=True).record(), s, tiny.record())
-    f_point = field(*LEADER, TARGET, GAINS, tall.packed(), 0.0, lp.record(), s, tiny.record())
+                                                                            whole_body=True).record(), s, tiny.record(),
+                   *_nocull(tall.packed()))
+    f_point = field(*LEADER, TARGET, GAINS, tall.packed(), 0.0, lp.record(), s, tiny.record(), *_nocull(tall.packed()))
     np.testing.assert_allclose(f_body, f_point, rtol=1e-6)  # a tall prism: every body point at the same distance
 
 

@@ -14,20 +14,20 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def n_body_points(n):
     """Number of body points of a vehicle with n links: the quadrotor, each link's midpoint and end."""
     return 1 + 2 * n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _link_and_fraction(i):
     """Body point i >= 1 -> (link index j, fraction along link j: 0.5 midpoint, 1.0 lower end)."""
     j = (i - 1) // 2
     return j, 0.5 if (i - 1) % 2 == 0 else 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def point_radius(i, veh):
     """Radius [m] of body point i: quadrotor sphere, payload sphere, 0 along the cable."""
     if i == 0:
@@ -38,7 +38,7 @@ def point_radius(i, veh):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def vehicle_point(i, s, veh):
     """Body point i [m] of the vehicle's state s (plant.slices layout)."""
     x, y, z = s[0], s[1], s[2]
@@ -54,7 +54,7 @@ def vehicle_point(i, s, veh):
     return x + lf * s[6 + 3 * j], y + lf * s[7 + 3 * j], z + lf * s[8 + 3 * j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hanging_point(i, px, py, pz, veh):
     """Body point i [m] of the chain hanging straight down to the payload point (px, py, pz)."""
     top = pz - veh.cable_length

@@ -31,7 +31,7 @@ from .obstacles import lower_bound, signed_distance
 CBF_PASSES = 4  # cyclic projection passes over the active constraints
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def collect_constraints(work, px, py, pz, obs, t, veh, lp):
     """Fill work[c] = (g_x, g_y, g_z, b) for every constraint g . v >= b that any velocity within v_max
     could violate; returns their number."""
@@ -58,7 +58,7 @@ def collect_constraints(work, px, py, pz, obs, t, veh, lp):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cbf_filter(vx, vy, vz, px, py, pz, obs, t, veh, lp, work):
     """The commanded leader velocity (vx, vy, vz) [m/s] at the leader point (px, py, pz) projected onto
     the CBF constraints (module docstring), then limited to v_max."""

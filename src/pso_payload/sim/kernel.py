@@ -7,6 +7,10 @@ swing, pruned, settled). Every flight is independent and flies its own horizon T
 (records.kernel_params: ``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``,
 ``p.cost``); per-flight results go into a record of :data:`FLIGHT_DTYPE`, recorded steps into
 records of :func:`record_dtype`.
+
+Every kernel of the flight (here, steps, plant, leader, obstacles, the controllers) compiles with numba's
+``error_model="numpy"``: no zero test guards each division (a zero divisor would give inf / nan instead of
+raising ZeroDivisionError); for every nonzero divisor the results are bitwise the same (docs/model.md §15).
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from .plant import plant_work, rk4_step
 from .cost import DELIVERY, SAFE
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
 from .steps import (
-    advance_leader, barrier, below_ground, clearance, diverged, payload_position, payload_speed, record_step,
+    advance_leader, barrier, below_ground, clearance_culled, diverged, payload_position, payload_speed, record_step,
     stuck_timer, swing_and_tilt, trapezoid,
 )
 
@@ -53,7 +57,7 @@ def record_dtype(n: int) -> np.dtype:
 # --------------------------------------------------------------------------- one flight
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     """One closed-loop flight of ``gains`` [k_mx, k_my, k_mz, k_tx, k_ty, k_tz] with parameters ``p``
     (records.kernel_params) from the plant state ``init`` with the payload nominally at ``start``, for
@@ -108,6 +112,19 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     prev_px, prev_py, prev_pz = start[0], start[1], start[2]
     t = 0.0
     ndist = dist.shape[0]
+    # the obstacle cull (obstacles.cull_key): per obstacle its speed bound and the keys of the clearance's point
+    # (the quadrotor) and the field's point, with the L1 path length of each point
+    K = obs.shape[0]
+    spd = np.empty(K)
+    for j in range(K):
+        spd[j] = abs(obs[j].vx) + abs(obs[j].vy)
+    key_q = np.full(K, -np.inf)
+    key_f = np.full(K, -np.inf)
+    travel_q = 0.0
+    travel_f = 0.0
+    pqx, pqy = s[0], s[1]
+    fb = lp.feedback == 1
+    pfx, pfy = (s[0], s[1]) if fb else (lead[0], lead[1])
     for k in range(steps + 1):
         t = k * dt
         # ---- fitness (eqs 24-25), safety barrier and flight metrics on the current state
@@ -127,7 +144,9 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         grew = k == 0 or sw > swing  # the peak-swing term changes only when the running maximum does
         swing = sw if sw > swing else swing
         tilt_max = tl if tl > tilt_max else tilt_max
-        d = clearance(obs, t, s, veh, max(clear, reach), broad)
+        travel_q += abs(s[0] - pqx) + abs(s[1] - pqy)
+        pqx, pqy = s[0], s[1]
+        d = clearance_culled(obs, t, s, veh, max(clear, reach), broad, key_q, spd, travel_q)
         clear = min(clear, d)
         if safe:
             b = barrier(d, margin, cost.band)
@@ -148,8 +167,11 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         if status != REACHED or k == steps:
             break
         # ---- leader, control, recording
+        fx_, fy_ = (s[0], s[1]) if fb else (lead[0], lead[1])
+        travel_f += abs(fx_ - pfx) + abs(fy_ - pfy)
+        pfx, pfy = fx_, fy_
         lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k,
-                                                                   work, hist, ref0, ref)
+                                                                   work, hist, ref0, ref, key_f, spd, travel_f)
         di = k if k < ndist else ndist - 1
         f, tx, ty, tz, phi_d, theta_d = control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, p.position,
                                                      p.attitude, veh, integ, dt)
@@ -207,7 +229,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     out.swing_cost = swing_cost
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def fly_batch(gains, params, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out):
     """Scenarios x particles in one parallel loop: flight (j, i) flies ``gains[i]`` on scenario j.
 

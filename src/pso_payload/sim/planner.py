@@ -10,23 +10,24 @@ import math
 from numba import njit
 
 from .cbf import cbf_filter
-from .leader import clip_norm, iapf_force, leader_step
+from .leader import clip_norm, iapf_force_culled, leader_step
 from .shaper import shape
 from .whole_body import whole_body_force
 
 
-@njit(cache=True)
-def field(qx, qy, qz, target, gains, obs, t, lp, s, veh):
+@njit(cache=True, error_model="numpy")
+def field(qx, qy, qz, target, gains, obs, t, lp, s, veh, key, spd, travel):
     """IAPF force [m/s^2] at the evaluation point q: eqs (14)-(18) at q, or with whole-body repulsion
     (``lp.whole_body``: the vehicle's bodies from its state with ``lp.feedback`` = vehicle, else the
-    chain hanging to q)."""
+    chain hanging to q). The paper's field runs with the obstacle cull (key, spd, travel:
+    leader.iapf_force_culled, bitwise iapf_force)."""
     if lp.whole_body:
         return whole_body_force(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp, s, veh,
                                 lp.feedback == 1)
-    return iapf_force(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp)
+    return iapf_force_culled(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp, key, spd, travel)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step(lead, F, lp, dt, obs, t, veh, work):
     """One leader step: leader.leader_step, or (``lp.cbf``) the same with the commanded velocity passed
     through the CBF filter (cbf.cbf_filter) before the position update. Returns the effective acceleration."""
@@ -48,7 +49,7 @@ def step(lead, F, lp, dt, obs, t, veh, work):
     return eax, eay, eaz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reference(ref, hist, init, k, lp, veh, dt):
     """The controller's reference (position, velocity, acceleration in ``ref`` (9,)): as it is, or ZV-shaped
     at the vehicle's first pendulum mode (``lp.shaper`` = zv: delay pi / swing_omega)."""

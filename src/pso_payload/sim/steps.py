@@ -13,13 +13,13 @@ import math
 
 from numba import njit
 
-from .obstacles import lower_bound, segment_distance, signed_distance
+from .obstacles import cull_key, lower_bound, segment_distance, signed_distance
 from .planner import field, reference, step
 
 BARRIER_FLOOR = 1e-6  # smallest (clearance - margin) / band the barrier uses
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def payload_position(s, veh):
     """Payload (last link mass) position x + sum_i l_i q_i [m]."""
     x = s[0]
@@ -34,7 +34,7 @@ def payload_position(s, veh):
     return x, y, z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def payload_speed(s, veh):
     """|v + sum_i l_i omega_i x q_i| [m/s] from the plant velocities."""
     n = veh.n
@@ -52,7 +52,7 @@ def payload_speed(s, veh):
     return math.sqrt(vx_ * vx_ + vy_ * vy_ + vz_ * vz_)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def swing_and_tilt(s, px, py, pz, iR):
     """Swing (quadrotor->payload from the vertical) and tilt (body z from the vertical) [rad]."""
     dx = px - s[0]
@@ -63,7 +63,7 @@ def swing_and_tilt(s, px, py, pz, iR):
     return sw, tl
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def clearance(obs, t, s, veh, cutoff, broad):
     """Clearance [m] of the vehicle now, up to ``cutoff``: min(cutoff, quadrotor sphere, payload sphere,
     every cable segment) over the obstacles.
@@ -103,7 +103,46 @@ def clearance(obs, t, s, veh, cutoff, broad):
     return clear
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def clearance_culled(obs, t, s, veh, cutoff, broad, key, spd, travel):
+    """:func:`clearance` (the same value, bitwise) with the obstacle cull: obstacle j is skipped without
+    computing its lower bound while its bound ``key[j] - spd[j] t - travel`` (cull_key) passes the skip test
+    of :func:`clearance`; else its lower bound is computed as there and its key refreshed."""
+    n = veh.n
+    body_r = veh.body_radius
+    pay_r = veh.payload_radius
+    lengths = veh.link_lengths
+    clear = cutoff
+    for j in range(obs.shape[0]):
+        bnd = key[j] - spd[j] * t - travel
+        if bnd - body_r >= clear and bnd >= broad:
+            continue
+        lb = lower_bound(obs, j, t, s[0], s[1])
+        key[j] = cull_key(obs, j, t, s[0], s[1], lb, spd[j], travel)
+        if lb - body_r >= clear and lb >= broad:
+            continue
+        dq, _, _, _ = signed_distance(obs, j, t, s[0], s[1], s[2])
+        if dq - body_r < clear:
+            clear = dq - body_r
+        if dq < broad:
+            ax_, ay_, az_, da = s[0], s[1], s[2], dq
+            for i in range(n):
+                li = lengths[i]
+                bx_ = ax_ + li * s[6 + 3 * i]
+                by_ = ay_ + li * s[7 + 3 * i]
+                bz_ = az_ + li * s[8 + 3 * i]
+                db, _, _, _ = signed_distance(obs, j, t, bx_, by_, bz_)
+                if i == n - 1 and db - pay_r < clear:
+                    clear = db - pay_r
+                if min(da, db) - 0.5 * li < clear:
+                    dseg = segment_distance(obs, j, t, ax_, ay_, az_, bx_, by_, bz_)
+                    if dseg < clear:
+                        clear = dseg
+                ax_, ay_, az_, da = bx_, by_, bz_, db
+    return clear
+
+
+@njit(cache=True, error_model="numpy")
 def barrier(d, margin, band):
     """Clearance barrier [-]: with u = (d - margin) / band, b = (1 - u)^2 / u for 0 < u < 1, 0 for u >= 1.
 
@@ -118,7 +157,7 @@ def barrier(d, margin, band):
     return (1.0 - u) * (1.0 - u) / u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def below_ground(s, veh, tolerance):
     """True if the quadrotor sphere or a link mass is deeper than ``tolerance`` below the ground z = 0
     (z down; the cable between two points above the ground is above it)."""
@@ -133,8 +172,8 @@ def below_ground(s, veh, tolerance):
     return False
 
 
-@njit(cache=True)
-def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist, init, ref):
+@njit(cache=True, error_model="numpy")
+def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist, init, ref, key, spd, travel):
     """IAPF force (eqs 14-18), then one leader step (eq 19 with damping and limits); the planner options
     of issue 20 (planner.py) where they are on.
 
@@ -142,13 +181,14 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist
     from the vehicle, r_q + L e3 (1, the paper's r_l with the sign for e3 down). Returns the leader
     state at the start of the step and its effective acceleration (the controller's reference and
     feed-forward; ZV-shaped with ``lp.shaper`` = zv: ``hist`` the shaper's history, ``init`` the
-    reference at rest, ``ref`` (9,) scratch). ``work``: the CBF filter's constraint rows.
+    reference at rest, ``ref`` (9,) scratch). ``work``: the CBF filter's constraint rows. ``key``, ``spd``,
+    ``travel``: the obstacle cull of the paper's field (leader.iapf_force_culled, obstacles.cull_key).
     """
     if lp.feedback == 1:
         qx, qy, qz = s[0], s[1], s[2] + veh.cable_length
     else:
         qx, qy, qz = lead[0], lead[1], lead[2]
-    Fx, Fy, Fz = field(qx, qy, qz, target, gains, obs, t, lp, s, veh)
+    Fx, Fy, Fz = field(qx, qy, qz, target, gains, obs, t, lp, s, veh, key, spd, travel)
     lx, ly, lz, lvx, lvy, lvz = lead[0], lead[1], lead[2], lead[3], lead[4], lead[5]
     F[0] = Fx
     F[1] = Fy
@@ -161,7 +201,7 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist
     return ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], ref[6], ref[7], ref[8]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def record_step(r, t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear):
     """Write one recorded row (record_dtype)."""
     r.t = t
@@ -186,7 +226,7 @@ def record_step(r, t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_
     r.clearance = clear
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def diverged(s, sim, iR, cos_tilt):
     """Non-finite state, |x| beyond the position limit, or tilt beyond the tilt limit."""
     for j in range(s.shape[0]):
@@ -196,7 +236,7 @@ def diverged(s, sim, iR, cos_tilt):
     return abs(s[0]) > lim or abs(s[1]) > lim or abs(s[2]) > lim or s[iR + 8] < cos_tilt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stuck_timer(lead, target, lp, slow, dt):
     """Time [s] the leader has been slower than stuck_speed while farther than stuck_radius from the target."""
     lsp = math.sqrt(lead[3] ** 2 + lead[4] ** 2 + lead[5] ** 2)
@@ -206,7 +246,7 @@ def stuck_timer(lead, target, lp, slow, dt):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def trapezoid(J, dt, t, prev_e, e):
     """Eq (24) by the trapezoidal rule: J + int_{t-dt}^{t} t' |e| dt'."""
     return J + 0.5 * dt * ((t - dt) * prev_e + t * e)

@@ -20,7 +20,7 @@ from .body_points import hanging_point, n_body_points, point_radius, vehicle_poi
 from .obstacles import lower_bound, signed_distance
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def critical_clearance(obs, k, t, s, veh, rx, ry, rz, on_vehicle):
     """(rho [m], grad) of obstacle k: the smallest d - r over the body points (the vehicle's state s if
     ``on_vehicle``, else the chain hanging to the payload point (rx, ry, rz))."""
@@ -37,7 +37,7 @@ def critical_clearance(obs, k, t, s, veh, rx, ry, rz, on_vehicle):
     return best, bx, by, bz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def whole_body_force(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, on_vehicle):
     """IAPF force [m/s^2] at the evaluation point (px, py, pz) with whole-body repulsion (module docstring)."""
     rho0 = lp.rho0
