@@ -172,7 +172,7 @@ def build(cfg: DictConfig) -> JobSpec:
     sim = _make("sim", SimConfig, _tuples(c["sim"]))
     cost = _make("cost", CostConfig, dict(c["cost"]))
     scenario_config = _make("scenario", ScenarioConfig, dict(c["scenario"]))
-    space = build_space(c.get("optim"))
+    space = build_space(c.get("optim"), planner)
     lay = dict(c["layout"])
     name, layout_seed = lay.pop("name"), lay.pop("seed")
     overrides = {k: val for k, val in _tuples(lay).items() if val is not None}
@@ -198,9 +198,10 @@ def build(cfg: DictConfig) -> JobSpec:
     return spec
 
 
-def build_space(node: dict | None) -> SearchSpace:
-    """optim.* -> SearchSpace over the six gains. A config without the node (a job directory written before
-    issue 19) searched the gains themselves on the paper's box: linear on [0.001, 1]."""
+def build_space(node: dict | None, planner: LeaderParams | None = None) -> SearchSpace:
+    """optim.* -> SearchSpace over the six gains, then the planner's tuned parameters (``planner.tune``, their
+    boxes ``planner.<name>_bounds``, the same ``optim.space``). A config without the node (a job directory
+    written before issue 19) searched the six gains themselves on the paper's box: linear on [0.001, 1]."""
     from ..sim.gains import GAIN_BOUNDS, GAIN_NAMES
 
     if node is None:
@@ -208,9 +209,16 @@ def build_space(node: dict | None) -> SearchSpace:
     node = dict(node)
     kind = node.pop("space", SearchSpace.kind)
     try:
-        return SearchSpace(kind, dims=len(GAIN_NAMES), **node)
+        space = SearchSpace(kind, dims=len(GAIN_NAMES), **node)
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"optim.{exc}") from exc
+    if planner is None or not planner.tune:
+        return space
+    lo, hi = planner.tune_bounds
+    try:
+        return SearchSpace(kind, space.lower + lo, space.upper + hi, dims=len(GAIN_NAMES) + len(lo))
+    except ValueError as exc:
+        raise ConfigError(f"planner.tune: the box of {list(planner.tune)} (planner.<name>_bounds): {exc}") from exc
 
 
 # --------------------------------------------------------------------------- checks across groups

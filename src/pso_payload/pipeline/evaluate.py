@@ -205,6 +205,7 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     from ..sim.scenario_draws import held_out
     from ..sim.gains import GAIN_BOUNDS, GAIN_NAMES
     from ..sim.statuses import STATUS
+    from ..sim.tuned import gain_names
 
     t0 = time.perf_counter()
     rec = read_job(job)
@@ -212,16 +213,22 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
         raise ValueError(f"{job}: {rec.state}: {rec.reason}")
     summary = rec.summary
     spec = job_spec(job, summary)
-    gains = np.array([summary.gains[g] for g in GAIN_NAMES], dtype=np.float64)
+    names = gain_names(spec.planner.tune)  # the six gains, then the tuned planner parameters (flown with them)
+    if tuple(summary.names) != names:
+        raise ValueError(f"{job}: summary gain_names {list(summary.names)} differ from its config's {list(names)}")
+    gains = np.array(summary.gain_vector(), dtype=np.float64)
     cfg = dataclasses.replace(spec.scenario_config, distribution=distribution)
     m = int(m or cfg.held_out)
     if not force and (old := is_current(job, summary, m, distribution, record)) is not None:
         return {**old, "skipped": True}
     scenarios = held_out(spec.layout, cfg, spec.vehicle, m, spec.layout_seed, spec.layout_overrides)
     who = ("tuned", "hand_set", "paper_sapso")
-    G = np.array([gains, HAND_SET, PAPER_SAPSO], dtype=np.float64)
+    preset = [float(getattr(spec.planner, n)) for n in names[len(GAIN_NAMES):]]  # the references fly the preset's
+    G = np.array([gains, [*HAND_SET, *preset], [*PAPER_SAPSO, *preset]], dtype=np.float64)
     lo, hi = spec.space.gain_bounds  # the tuned gains lie in the job's box, the references in the paper's
-    box = (np.minimum(lo, GAIN_BOUNDS[0]), np.maximum(hi, GAIN_BOUNDS[1]))
+    n6 = len(GAIN_NAMES)
+    box = (np.minimum(lo, np.concatenate([np.full(n6, GAIN_BOUNDS[0]), preset])),
+           np.maximum(hi, np.concatenate([np.full(n6, GAIN_BOUNDS[1]), preset])))
     res = simulate(scenarios, G, setup=spec.setup(), record=[0] if record else (), gain_bounds=box)
     # the 1 ms status is the one counted
     fine = simulate(scenarios, G, setup=fine_step_setup(spec.setup()), gain_bounds=box)

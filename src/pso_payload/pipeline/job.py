@@ -240,8 +240,8 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     from ..sim.assess import assess
     from ..sim.closed_loop import simulate
     from ..sim.fitness import make_fitness
-    from ..sim.gains import GAIN_NAMES
     from ..sim.statuses import STATUS
+    from ..sim.tuned import gain_names
 
     scenarios = spec.training_scenarios()
     scenario = scenarios[0]  # recorded and described below; the objective is over all of them
@@ -283,7 +283,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     t0 = time.perf_counter()
     jf.write_table(out_dir / TRAJECTORY, jf.trajectory_table(traj, meta))
     jf.write_table(out_dir / CONVERGENCE, jf.convergence_table(result, spec.variant, spec.seed, spec.layout))
-    jf.write_table(out_dir / PARTICLES, jf.particles_table(result))
+    jf.write_table(out_dir / PARTICLES, jf.particles_table(result, gain_names(spec.planner.tune)))
     jf.write_table(out_dir / OBSTACLES, jf.obstacles_table(scenario.obstacles, float(final.horizon[0]),
                                                            float(final.t_end[0])))
     t_parquet = time.perf_counter() - t0
@@ -298,8 +298,9 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         (out_dir / RECORDING).unlink(missing_ok=True)
 
     status = STATUS[int(final.status[0])]
+    names = gain_names(spec.planner.tune)
     summary = dataclasses.replace(
-        summary, gains=dict(zip(GAIN_NAMES, map(float, best))), J=float(final.J[0]), status=status,
+        summary, gains=dict(zip(names, map(float, best))), gain_names=list(names), J=float(final.J[0]), status=status,
         settling_time_s=float(final.settling_time[0]), min_clearance_m=float(final.min_clearance[0]),
         max_swing_rad=float(final.max_swing[0]), final_error_m=float(final.final_error[0]),
         path_length_m=float(final.path_length[0]), fitness_time_s=float(result.fitness_time),

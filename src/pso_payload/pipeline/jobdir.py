@@ -66,7 +66,8 @@ class JobSummary:
     seed: int | None = None  # optimiser seed
     layout: str | None = None  # layout family (layout.name)
     # the recorded re-flight of the best gains
-    gains: dict[str, float] | None = None  # {k_mx, k_my, k_mz, k_tx, k_ty, k_tz}: the best gains found [-]
+    gains: dict[str, float] | None = None  # {k_mx, .., k_tz[, planner.tune's]}: the best gains found [gain units]
+    gain_names: list[str] | None = None  # the gain vector's columns (sim/tuned.py); None: written before (the six)
     J: float | None = None  # cost of that flight on the first training scenario [m s^2 + barrier]
     status: str | None = None  # reached / timeout / collision / diverged / stuck / swing; failed; locked; busy
     settling_time_s: float | None = None  # last time the payload error exceeded sim.settle_radius [s]
@@ -126,7 +127,7 @@ class JobSummary:
     train_seeds: list[int] | None = None
     # the coordinates the optimiser searched (optim.*, docs/model.md §13); gains and tables are in gain units anyway
     search_space: str | None = None  # log (log10 of the gain) | linear; None: written before issue 19 (linear)
-    gain_lower: list[float] | None = None  # the gain box searched, per gain in GAIN_NAMES order [gain units]
+    gain_lower: list[float] | None = None  # the gain box searched, per gain in gain_names order [gain units]
     gain_upper: list[float] | None = None
     extra: dict[str, Any] = field(default_factory=dict)  # keys this version does not know (kept, written back)
     version: int = SUMMARY_VERSION  # the version it was read from (to_dict always writes SUMMARY_VERSION)
@@ -154,6 +155,17 @@ class JobSummary:
         if s.complete and not (isinstance(s.gains, dict) and all(_is_number(v) for v in s.gains.values())):
             raise ValueError(f"{SUMMARY}: complete, but 'gains' is not an object of numbers")
         return s
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The gain vector's columns: ``gain_names``, or the six of the paper for a job written before it."""
+        from ..sim.gains import GAIN_NAMES
+
+        return tuple(self.gain_names) if self.gain_names else GAIN_NAMES
+
+    def gain_vector(self) -> list[float]:
+        """The best gains in :attr:`names` order [gain units]."""
+        return [float(self.gains[g]) for g in self.names]
 
     def to_dict(self) -> dict[str, Any]:
         """The ``summary.json`` object (this version; non-finite numbers are written as null by jobfiles.write_json)."""

@@ -223,16 +223,17 @@ def convergence_table(result, variant: str, seed: int, layout: str) -> pa.Table:
     return _table(cols)
 
 
-def particles_table(result) -> pa.Table:
-    """Every evaluated particle at every iteration: iteration, particle, the six gains, fitness, pruned
-    (True: the flight stopped once its running J passed the optimiser's bound; fitness is a lower bound)."""
+def particles_table(result, names=GAIN_NAMES) -> pa.Table:
+    """Every evaluated particle at every iteration: iteration, particle, one column per gain of ``names`` (the six,
+    then planner.tune's: tuned.gain_names), fitness, pruned (True: the flight stopped once its running J passed the
+    optimiser's bound; fitness is a lower bound)."""
     pos = np.asarray(result.positions, dtype=np.float64)  # (K, N, D)
     k, n, d = pos.shape
     cols: dict[str, np.ndarray] = {
         "iteration": np.repeat(np.arange(k, dtype=np.int64), n),
         "particle": np.tile(np.arange(n, dtype=np.int64), k),
     }
-    for j, name in enumerate(GAIN_NAMES[:d]):
+    for j, name in enumerate(tuple(names)[:d]):
         cols[name] = pos[:, :, j].reshape(-1)
     cols["fitness"] = np.asarray(result.fitness, dtype=np.float64).reshape(-1)
     cols["pruned"] = ~np.asarray(result.exact, dtype=bool).reshape(-1)

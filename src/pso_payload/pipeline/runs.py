@@ -7,7 +7,8 @@ process holds the job's lock), ``incomplete`` (no summary, or no manifest: kille
 running on another host), ``damaged`` (a file does not match the manifest, summary.json is not a
 summary, or it contradicts convergence.parquet: ``error`` names every problem). Jobs whose directory could not
 take their summary (read-only, full) are read from the sweep's ``failed_jobs.jsonl``. Failed jobs
-keep their error message. Gains become the columns k_mx .. k_tz.
+keep their error message. Gains become the columns k_mx .. k_tz (and a job's tuned planner parameters,
+summary ``gain_names``, e.g. cbf_gamma).
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ def _row(rec: JobRecord) -> dict:
     row.pop("version")
     gains = row.pop("gains")
     gains = gains if isinstance(gains, dict) else {}
-    for name in GAIN_NAMES:
+    for name in dict.fromkeys(GAIN_NAMES + tuple(gains)):
         row[name] = gains.get(name)
     for key, value in list(row.items()):  # lists and dicts (start, target, overrides, config, ...) as JSON text
         if isinstance(value, (list, dict)):

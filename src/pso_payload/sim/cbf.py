@@ -32,11 +32,9 @@ CBF_PASSES = 4  # cyclic projection passes over the active constraints
 
 
 @njit(cache=True)
-def collect_constraints(work, px, py, pz, obs, t, veh, lp):
+def collect_constraints(work, px, py, pz, obs, t, veh, lp, gamma, m):
     """Fill work[c] = (g_x, g_y, g_z, b) for every constraint g . v >= b that any velocity within v_max
-    could violate; returns their number."""
-    gamma = lp.cbf_gamma
-    m = lp.cbf_margin
+    could violate (rate ``gamma`` [1/s], margin ``m`` [m]); returns their number."""
     c = 0
     for k in range(obs.shape[0]):
         o = obs[k]
@@ -61,8 +59,16 @@ def collect_constraints(work, px, py, pz, obs, t, veh, lp):
 @njit(cache=True)
 def cbf_filter(vx, vy, vz, px, py, pz, obs, t, veh, lp, work):
     """The commanded leader velocity (vx, vy, vz) [m/s] at the leader point (px, py, pz) projected onto
-    the CBF constraints (module docstring), then limited to v_max."""
-    nc = collect_constraints(work, px, py, pz, obs, t, veh, lp)
+    the CBF constraints (module docstring) with the record's ``lp.cbf_gamma`` and ``lp.cbf_margin``,
+    then limited to v_max."""
+    return cbf_filter_with(vx, vy, vz, px, py, pz, obs, t, veh, lp, work, lp.cbf_gamma, lp.cbf_margin)
+
+
+@njit(cache=True)
+def cbf_filter_with(vx, vy, vz, px, py, pz, obs, t, veh, lp, work, gamma, m):
+    """:func:`cbf_filter` with the rate ``gamma`` [1/s] and margin ``m`` [m] given (a tuned particle's,
+    tuned.cbf_gamma / tuned.cbf_margin)."""
+    nc = collect_constraints(work, px, py, pz, obs, t, veh, lp, gamma, m)
     for _ in range(CBF_PASSES):
         changed = False
         for c in range(nc):

@@ -22,6 +22,7 @@ from .leader import LeaderParams
 from .obstacles import OBSTACLE_DTYPE, Obstacles
 from .plant import VehicleParams, hanging_state
 from .gains import GAIN_BOUNDS, GAIN_NAMES
+from .tuned import gain_names
 from .records import kernel_params
 from .scenario import Scenario
 from .sim_config import SimConfig, disturbance_series
@@ -188,20 +189,31 @@ class BatchResult:
         return [STATUS[int(s)] for s in np.ravel(self.status)]
 
 
-def check_gains(gains, bounds=GAIN_BOUNDS) -> np.ndarray:
-    """Validate a (N, 6) gain array [k_mx, k_my, k_mz, k_tx, k_ty, k_tz]."""
+def check_gains(gains, bounds=GAIN_BOUNDS, planner: LeaderParams | None = None) -> np.ndarray:
+    """Validate a (N, 6 + m) gain array: [k_mx, k_my, k_mz, k_tx, k_ty, k_tz], then the m parameters of
+    ``planner.tune`` (tuned.py; m = 0 without ``planner``). ``bounds`` (lower, upper): scalars (the six
+    gains; the tuned parameters then lie in the planner's ``*_bounds``) or one value per column."""
+    tune = planner.tune if planner is not None else ()
+    names = gain_names(tune)
     g = np.asarray(gains, dtype=np.float64)
     if g.ndim == 1:
         g = g[None, :]
-    if g.ndim != 2 or g.shape[1] != 6:
-        raise ValueError(f"gains must have shape (N, 6) for {GAIN_NAMES}, got {np.shape(gains)}")
+    if g.ndim != 2 or g.shape[1] != len(names):
+        raise ValueError(f"gains must have shape (N, {len(names)}) for {names}, got {np.shape(gains)}")
     if g.shape[0] == 0:
         raise ValueError("gains must hold at least one particle (N >= 1)")
     if not np.all(np.isfinite(g)):
         raise ValueError("gains must be finite")
-    lo, hi = bounds
-    if np.any(g < lo) or np.any(g > hi):
-        raise ValueError(f"gains must lie in [{lo}, {hi}] (paper §IV), got min {g.min():g}, max {g.max():g}")
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
+    if lo.ndim == 0 and hi.ndim == 0:
+        t_lo, t_hi = planner.tune_bounds if tune else ((), ())
+        lo = np.concatenate([np.full(len(GAIN_NAMES), float(lo)), t_lo])
+        hi = np.concatenate([np.full(len(GAIN_NAMES), float(hi)), t_hi])
+    bad = (g < lo) | (g > hi)
+    if np.any(bad):
+        k = int(np.argmax(bad.any(axis=0)))
+        raise ValueError(f"gains must lie in their box; {names[k]} must be in [{lo[k]:g}, {hi[k]:g}], got min "
+                         f"{g[:, k].min():g}, max {g[:, k].max():g}")
     return np.ascontiguousarray(g)
 
 
@@ -209,7 +221,7 @@ def simulate(scenario, gains, vehicle: VehicleParams | None = None, control: Con
              planner: LeaderParams | None = None, sim: SimConfig | None = None, record=(),
              gain_bounds=GAIN_BOUNDS, cost: CostConfig | None = None, bound=None, setup: Setup | None = None,
              packed: Packed | None = None) -> BatchResult:
-    """Fly every gain vector of ``gains`` (N, 6) on ``scenario`` (one Scenario: results of shape (N,);
+    """Fly every gain vector of ``gains`` (N, 6 + m: the six gains, then planner.tune's m) on ``scenario`` (one Scenario: results of shape (N,);
     a sequence of S: shape (S, N)); record the particles in ``record`` (on every scenario).
 
     ``bound``: per-flight pruning bounds, broadcast to (S, N) (None = inf, never pruned). ``setup``
@@ -219,7 +231,7 @@ def simulate(scenario, gains, vehicle: VehicleParams | None = None, control: Con
                            sim or SimConfig(), cost or CostConfig())
     packed = packed or pack(scenario, setup)
     single = isinstance(scenario, Scenario) or scenario is None and packed.size == 1
-    g = check_gains(gains, gain_bounds)
+    g = check_gains(gains, gain_bounds, setup.planner)
     N, S = g.shape[0], packed.size
     record = list(dict.fromkeys(int(i) for i in record))
     for i in record:

@@ -25,6 +25,7 @@ from numba import njit
 from .obstacles import distances, lower_bound, signed_distance
 from .records import B1, I8, KernelRecord, choice_code, kernel_field
 from .shaper import SHAPERS
+from .tuned import TUNABLE, column_of
 
 N_EXPONENTS = (0.0, 0.5, 1.0, 2.0)
 FEEDBACK = ("leader", "vehicle")
@@ -54,8 +55,32 @@ class LeaderParams(KernelRecord):
     cbf_margin: float = kernel_field(0.8)  # CBF margin [m] on the body clearance h (sim.collision_margin + tracking)
     # ZV input shaper on the leader's reference at the cable's first mode (sim/shaper.py); index in SHAPERS
     shaper: str = kernel_field("none", I8, convert=choice_code(SHAPERS))
+    # planner parameters the optimisers tune beside the six gains (issue 20 item 2, sim/tuned.py): names out of
+    # tuned.TUNABLE, gain-vector columns 6, 7, ... in this order; empty = the six-gain problem (bitwise)
+    tune: tuple[str, ...] = ()
+    cbf_gamma_bounds: tuple[float, float] = TUNABLE["cbf_gamma"][1]  # its search box when tuned [1/s]
+    cbf_margin_bounds: tuple[float, float] = TUNABLE["cbf_margin"][1]  # its search box when tuned [m]
+
+    KERNEL_DERIVED = (("tune_cbf_gamma", I8), ("tune_cbf_margin", I8))
+
+    @property
+    def tune_cbf_gamma(self) -> int:
+        """Gain-vector column of cbf_gamma, -1 = not tuned (the record's cbf_gamma is flown)."""
+        return column_of(self.tune, "cbf_gamma")
+
+    @property
+    def tune_cbf_margin(self) -> int:
+        """Gain-vector column of cbf_margin, -1 = not tuned (the record's cbf_margin is flown)."""
+        return column_of(self.tune, "cbf_margin")
+
+    @property
+    def tune_bounds(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(lower, upper) of the tuned parameters, in ``tune`` order (their units)."""
+        b = [getattr(self, f"{name}_bounds") for name in self.tune]
+        return tuple(x[0] for x in b), tuple(x[1] for x in b)
 
     def __post_init__(self) -> None:
+        self._check_tune()
         if self.shaper not in SHAPERS:
             raise ValueError(f"planner.shaper must be one of {SHAPERS}, got {self.shaper!r}")
         for name in ("whole_body", "cbf"):
@@ -81,6 +106,35 @@ class LeaderParams(KernelRecord):
                 raise ValueError(f"planner.{name} must be a finite number >= 0, got {v!r}")
         if self.rho_min >= self.rho0:
             raise ValueError(f"planner.rho_min ({self.rho_min}) must be < planner.rho0 ({self.rho0})")
+
+    def _check_tune(self) -> None:
+        """planner.tune: known names, each once, its option on; the bounds a valid box of valid values."""
+        tune = self.tune
+        if isinstance(tune, str) or not isinstance(tune, (tuple, list)):
+            raise ValueError(f"planner.tune must be a list of names out of {list(TUNABLE)}, got {tune!r}")
+        object.__setattr__(self, "tune", tuple(tune))
+        for name in self.tune:
+            if name not in TUNABLE:
+                raise ValueError(f"planner.tune: unknown parameter {name!r}; allowed: {list(TUNABLE)} "
+                                 "(a list, empty = the six gains only)")
+            option = TUNABLE[name][0]
+            if not getattr(self, option):
+                raise ValueError(f"planner.tune names {name!r} but planner.{option} is false; allowed with "
+                                 f"planner.{option}=false: the parameters of the options that are on "
+                                 f"(out of {list(TUNABLE)})")
+        if len(set(self.tune)) != len(self.tune):
+            raise ValueError(f"planner.tune names a parameter twice: {list(self.tune)}; allowed: each of "
+                             f"{list(TUNABLE)} at most once")
+        for name, (_, _, unit) in TUNABLE.items():
+            key = f"{name}_bounds"
+            b = getattr(self, key)
+            ok = isinstance(b, (tuple, list)) and len(b) == 2 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in b)
+            if not ok or not 0 < b[0] < b[1] or (name == "cbf_gamma" and b[1] > CBF_GAMMA_MAX):
+                top = f"{CBF_GAMMA_MAX:g}" if name == "cbf_gamma" else "inf"
+                raise ValueError(f"planner.{key} must be [lower, upper] with 0 < lower < upper <= {top} [{unit}] "
+                                 f"(lower > 0: searched in log10 under optim.space=log), got {b!r}")
+            object.__setattr__(self, key, tuple(float(x) for x in b))
 
 
 @njit(cache=True)

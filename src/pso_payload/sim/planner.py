@@ -9,7 +9,7 @@ import math
 
 from numba import njit
 
-from .cbf import cbf_filter
+from .cbf import cbf_filter_with
 from .leader import clip_norm, iapf_force, leader_step
 from .shaper import shape
 from .whole_body import whole_body_force
@@ -30,12 +30,19 @@ def field(qx, qy, qz, target, gains, obs, t, lp, s, veh):
 def step(lead, F, lp, dt, obs, t, veh, work):
     """One leader step: leader.leader_step, or (``lp.cbf``) the same with the commanded velocity passed
     through the CBF filter (cbf.cbf_filter) before the position update. Returns the effective acceleration."""
+    return step_with(lead, F, lp, dt, obs, t, veh, work, lp.cbf_gamma, lp.cbf_margin)
+
+
+@njit(cache=True)
+def step_with(lead, F, lp, dt, obs, t, veh, work, gamma, margin):
+    """:func:`step` with the CBF rate ``gamma`` [1/s] and margin ``margin`` [m] given (the flight's own,
+    tuned.cbf_gamma / tuned.cbf_margin: a tuned particle's or the record's)."""
     if not lp.cbf:
         return leader_step(lead, F, lp, dt)
     ax, ay, az = clip_norm(F[0] - lp.damping * lead[3], F[1] - lp.damping * lead[4], F[2] - lp.damping * lead[5],
                            lp.a_max)
     vx, vy, vz = clip_norm(lead[3] + ax * dt, lead[4] + ay * dt, lead[5] + az * dt, lp.v_max)
-    vx, vy, vz = cbf_filter(vx, vy, vz, lead[0], lead[1], lead[2], obs, t, veh, lp, work)
+    vx, vy, vz = cbf_filter_with(vx, vy, vz, lead[0], lead[1], lead[2], obs, t, veh, lp, work, gamma, margin)
     eax = (vx - lead[3]) / dt
     eay = (vy - lead[4]) / dt
     eaz = (vz - lead[5]) / dt

@@ -14,7 +14,8 @@ import math
 from numba import njit
 
 from .obstacles import lower_bound, segment_distance, signed_distance
-from .planner import field, reference, step
+from .planner import field, reference, step_with
+from .tuned import cbf_gamma, cbf_margin
 
 BARRIER_FLOOR = 1e-6  # smallest (clearance - margin) / band the barrier uses
 
@@ -142,7 +143,8 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist
     from the vehicle, r_q + L e3 (1, the paper's r_l with the sign for e3 down). Returns the leader
     state at the start of the step and its effective acceleration (the controller's reference and
     feed-forward; ZV-shaped with ``lp.shaper`` = zv: ``hist`` the shaper's history, ``init`` the
-    reference at rest, ``ref`` (9,) scratch). ``work``: the CBF filter's constraint rows.
+    reference at rest, ``ref`` (9,) scratch). ``work``: the CBF filter's constraint rows. ``gains`` (6 + m,):
+    the six gains, then the tuned planner parameters (tuned.py).
     """
     if lp.feedback == 1:
         qx, qy, qz = s[0], s[1], s[2] + veh.cable_length
@@ -153,7 +155,7 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist
     F[0] = Fx
     F[1] = Fy
     F[2] = Fz
-    lax, lay, laz = step(lead, F, lp, dt, obs, t, veh, work)
+    lax, lay, laz = step_with(lead, F, lp, dt, obs, t, veh, work, cbf_gamma(gains, lp), cbf_margin(gains, lp))
     if lp.shaper == 0:
         return lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
     ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], ref[6], ref[7], ref[8] = lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
