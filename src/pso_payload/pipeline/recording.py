@@ -104,16 +104,17 @@ def _flight_points(scenario, traj) -> np.ndarray:
 
 def _swarm_coordinates(result) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Particles as (mean log10 k_m, mean log10 k_t, log10 J): (K, N, 3), log10 J (K, N), the best point (3,), the
-    worst finite log10 J (stands in for non-finite or non-positive J). Gains are in gain units (> 0)."""
-    pos = np.log10(np.clip(np.asarray(result.positions, dtype=np.float64), 1e-300, None))  # (K, N, 6)
+    worst finite log10 J (stands in for non-finite or non-positive J). Gains are in gain units (> 0); only the six
+    gains k_mx .. k_tz are drawn (columns 0-5: tuned planner parameters, columns 6.., are not gains of the field)."""
+    pos = np.log10(np.clip(np.asarray(result.positions, dtype=np.float64), 1e-300, None))  # (K, N, 6 + m)
     fit = np.asarray(result.fitness, dtype=np.float64)
     finite = np.isfinite(fit) & (fit > 0)
     worst = float(np.log10(fit[finite].max())) if finite.any() else 0.0
     logj = np.where(finite, np.log10(np.where(finite, fit, 1.0)), worst)
-    pts = np.stack([pos[:, :, :3].mean(axis=2), pos[:, :, 3:].mean(axis=2), logj], axis=2)
+    pts = np.stack([pos[:, :, :3].mean(axis=2), pos[:, :, 3:6].mean(axis=2), logj], axis=2)
     b = np.log10(np.clip(np.asarray(result.best_position, dtype=np.float64), 1e-300, None))
     bj = float(np.log10(result.best_fitness)) if np.isfinite(result.best_fitness) and result.best_fitness > 0 else worst
-    return pts, logj, np.array([b[:3].mean(), b[3:].mean(), bj]), worst
+    return pts, logj, np.array([b[:3].mean(), b[3:6].mean(), bj]), worst
 
 
 def _swarm_points(result) -> np.ndarray:

@@ -239,13 +239,27 @@ def ngopt_filter(jobs: list[dict[str, str]], fixed: tuple[str, ...]) -> tuple[li
     for j in jobs:
         if j.get("variant") == "ngopt":
             p, k, _ = job_budget(j, fixed)
-            choice, reason = choice_for(len(GAIN_NAMES), Budget(p, k))
+            choice, reason = choice_for(len(GAIN_NAMES) + len(tuned_of(j)), Budget(p, k))
             if reason:
                 notes.append(f"ngopt left out at {p * k} evaluations: NGOpt chooses {choice!r}, which fails with "
                              "this nevergrad/numpy (docs/model.md §7)")
                 continue
         keep.append(j)
     return keep, notes
+
+
+def tuned_of(job: dict[str, str]) -> list:
+    """The planner parameters a planned job tunes beside the six gains: ``planner.tune`` of its planner preset
+    (conf/planner/<name>.yaml), or its own ``planner.tune`` override."""
+    from omegaconf import OmegaConf
+
+    from ..schema import CONF_DIR
+
+    if "planner.tune" in job:
+        return list(OmegaConf.create(f"t: {job['planner.tune']}")["t"] or [])
+    path = CONF_DIR / "planner" / f"{job.get('planner', 'default')}.yaml"
+    node = OmegaConf.load(path) if path.is_file() else {}
+    return list(node.get("tune", []) or [])
 
 
 def job_budget(job: dict[str, str], fixed: tuple[str, ...]) -> tuple[int, int, int]:

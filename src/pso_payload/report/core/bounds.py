@@ -1,20 +1,23 @@
 """Final gains on the bounds of the searched box (issue 19 item 1).
 
 A job searched its gains in ``search_space`` (``log``: log10 of the gain, or ``linear``) on the box
-[``gain_lower``, ``gain_upper``] in gain units (summary.json; a scalar for every gain, a list of six or a
-{gain: value} object). Jobs written before those fields existed searched ``linear`` on [0.001, 1]
+[``gain_lower``, ``gain_upper``] in gain units (summary.json; a scalar for every gain, a list of one value per
+gain of its ``gain_names`` (the six, then the tuned planner parameters: core/gain_columns.py) or a {gain: value}
+object). Jobs written before those fields existed searched ``linear`` on [0.001, 1]
 (:data:`OLD_SPACE`, :data:`OLD_BOX`). A final gain is **on a bound** when it lies within :data:`NEAR` (1 %)
 of the box width from that bound, measured in the search coordinates (log10 for the log space).
 """
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pandas as pd
 
 from ...sim.gains import GAIN_BOUNDS, GAIN_NAMES
+from .gain_columns import columns_of, names_of
 
 NEAR = 0.01  # share of the box width (search coordinates)
 OLD_SPACE = "linear"
@@ -22,28 +25,33 @@ OLD_BOX = GAIN_BOUNDS  # (0.001, 1.0): the box of every job written before optim
 SPACES = ("log", "linear")
 
 
-def _per_gain(v, default: float, key: str) -> list[float]:
-    """A box bound as six floats, from a scalar, a list of six or a {gain: value} mapping (None: the default)."""
+def _per_gain(v, default: float, key: str, names=GAIN_NAMES) -> list[float]:
+    """A box bound as one float per gain of ``names``, from a scalar, a list of as many or a {gain: value} mapping
+    (None: the default)."""
     if v is None or (isinstance(v, float) and math.isnan(v)):
-        return [float(default)] * len(GAIN_NAMES)
+        return [float(default)] * len(names)
+    if isinstance(v, str):  # JSON text (runs table)
+        v = json.loads(v)
     if isinstance(v, dict):
-        return [float(v.get(g, default)) for g in GAIN_NAMES]
+        return [float(v.get(g, default)) for g in names]
     if isinstance(v, (list, tuple, np.ndarray)):
-        if len(v) != len(GAIN_NAMES):
-            raise ValueError(f"{key}: {len(v)} values, the gains are {len(GAIN_NAMES)} ({', '.join(GAIN_NAMES)})")
+        if len(v) != len(names):
+            raise ValueError(f"{key}: {len(v)} values, the gains are {len(names)} ({', '.join(names)})")
         return [float(x) for x in v]
-    return [float(v)] * len(GAIN_NAMES)
+    return [float(v)] * len(names)
 
 
 def box_of(row) -> tuple[str, np.ndarray, np.ndarray]:
-    """(space, lower (6,), upper (6,)) of one job (a jobs-frame row or summary dict); the old default without fields."""
+    """(space, lower (D,), upper (D,)) of one job (a jobs-frame row or summary dict), D = its gains
+    (gain_columns.names_of); the old default without fields."""
     get = row.get if hasattr(row, "get") else (lambda k, d=None: getattr(row, k, d))
     space = get("search_space", None)
     space = OLD_SPACE if space is None or (isinstance(space, float) and math.isnan(space)) else str(space)
     if space not in SPACES:
         raise ValueError(f"search_space: {space!r}, allowed: {', '.join(SPACES)}")
-    lo = np.array(_per_gain(get("gain_lower", None), OLD_BOX[0], "gain_lower"))
-    hi = np.array(_per_gain(get("gain_upper", None), OLD_BOX[1], "gain_upper"))
+    names = names_of(row)
+    lo = np.array(_per_gain(get("gain_lower", None), OLD_BOX[0], "gain_lower", names))
+    hi = np.array(_per_gain(get("gain_upper", None), OLD_BOX[1], "gain_upper", names))
     if not np.all(hi > lo) or (space == "log" and not np.all(lo > 0)):
         raise ValueError(f"gain box [{lo.tolist()}, {hi.tolist()}] is not a box for the {space} space")
     return space, lo, hi
@@ -60,9 +68,10 @@ def on_bounds(df: pd.DataFrame, near: float = NEAR) -> pd.DataFrame:
     rows = []
     for r in df.to_dict("records"):
         space, lo, hi = box_of(r)
-        u, ulo, uhi = coordinates([r[g] for g in GAIN_NAMES], lo, hi, space)
+        names = names_of(r)
+        u, ulo, uhi = coordinates([r[g] for g in names], lo, hi, space)
         width = uhi - ulo
-        for k, g in enumerate(GAIN_NAMES):
+        for k, g in enumerate(names):
             rows.append({"layout": r["layout"], "variant": r["variant"], "seed": r["seed"], "gain": g, "space": space,
                          "lower": lo[k], "upper": hi[k], "value": r[g], "at_lower": bool(u[k] - ulo[k] <= near * width[k]),
                          "at_upper": bool(uhi[k] - u[k] <= near * width[k])})
@@ -74,8 +83,9 @@ def bounds_table(df: pd.DataFrame, layouts, near: float = NEAR) -> pd.DataFrame:
     within ``near`` of the lower and of the upper bound, and the count."""
     per = on_bounds(df, near)
     rows = []
+    names = columns_of(pd.DataFrame(columns=list(per.gain.unique()) if len(per) else []))
     for lay in layouts:
-        for g in GAIN_NAMES:
+        for g in names:
             s = per[(per.layout == lay) & (per.gain == g)]
             if s.empty:
                 continue

@@ -59,6 +59,7 @@ from ..core.lines import MAX_LINE, wrap_markdown
 from ..core.jobs import rel_path
 from ..core.output import atomic_dir
 from ..core.settings import settings, settings_across_cells
+from ..core.gain_columns import columns_of
 from ..core.style import GAINS, IN_PAPER, LABEL, layouts_of, variants_of
 from ..core.tables import fmt, markdown, write_table
 from ..core.templates import render
@@ -221,7 +222,8 @@ def write(inp: Inputs, out: Path, reference: dict | None = None, file: str | Non
                    *narrative_stats(stats)]
         (out / SUMMARY_FILE).write_text(wrap_markdown(summary_md(layouts, res, lays, stats, f3s, command, df, found,
                                                                  found_table)))
-    jobs_num = df[[c for c in JOB_COLUMNS if c in df]] if len(df) else df
+    cols = [*JOB_COLUMNS[:-1], *(c for c in columns_of(df) if c not in JOB_COLUMNS), JOB_COLUMNS[-1]]  # + tuned
+    jobs_num = df[[c for c in cols if c in df]] if len(df) else df
     jobs_shown = jobs_num.copy()
     for c in jobs_shown.columns:
         if jobs_shown[c].dtype.kind == "f":

@@ -14,6 +14,7 @@ import pandas as pd
 from ...pipeline.jobdir import CONVERGENCE, OBSTACLES, TRAJECTORY
 from ..core.jobs import NEEDED, NotUsed, ReportInputError, read_parquet, rel_path, scan, seed_of, newest
 from ..core.settings import check_cells
+from ..core.gain_columns import columns_of, names_of
 from ..core.style import GAINS, variant_rank
 
 OPTIONAL_TRAJECTORY = ("quad_z_m", "payload_z_m", "clearance_m")
@@ -115,11 +116,12 @@ def jobs_frame(inp: Inputs) -> pd.DataFrame:
     for j in inp.jobs:
         s = j.summary
         row = {c: s.get(FROM_SUMMARY.get(c, c)) for c in SUMMARY_COLUMNS}
-        row.update({g: (s.get("gains") or {}).get(g) for g in GAINS})
+        row.update({g: (s.get("gains") or {}).get(g) for g in dict.fromkeys(GAINS + names_of(s))})
+        row["gain_names"] = list(names_of(s))
         row["path"] = rel_path(j.dir)
         rows.append(row)
     df = pd.DataFrame(rows)
-    for c in (*FLOAT_COLUMNS, *GAINS):
+    for c in (*FLOAT_COLUMNS, *columns_of(df)):
         if c in df:
             df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
     return df

@@ -11,6 +11,7 @@ from ...pipeline.console import STATUS_MEANING
 from ..core import best_known as ref
 from ..core import delivery as dl
 from ..core import stats as rs
+from ..core.gain_columns import columns_of
 from ..core.style import GAINS, layouts_of, variants_of
 
 # how a final flight ended, in the results table (sim.statuses.STATUS without "pruned": a recorded
@@ -133,10 +134,10 @@ def gains_table(df: pd.DataFrame) -> pd.DataFrame:
         for var in variants_of(df[df.layout == lay]):
             g = df[(df.layout == lay) & (df.variant == var)]
             row = {"layout": lay, "variant": var, "n": len(g)}
-            for k, name in enumerate(GAINS):
+            for k, name in enumerate(columns_of(df)):  # the six, then tuned planner parameters (no paper value)
                 row[f"{name}_mean"] = float(g[name].mean())
                 row[f"{name}_std"] = float(g[name].std(ddof=1)) if len(g) > 1 else math.nan
-                row[f"{name}_paper"] = PAPER_GAINS[var][k] if var in PAPER_GAINS else math.nan
+                row[f"{name}_paper"] = PAPER_GAINS[var][k] if var in PAPER_GAINS and k < len(GAINS) else math.nan
             rows.append(row)
     return pd.DataFrame(rows)
 

@@ -63,8 +63,12 @@ def show_bounds(t: pd.DataFrame) -> pd.DataFrame:
     box = lambda a, b: f"[{fmt(a, '.4g') if isinstance(a, float) else a}, {fmt(b, '.4g') if isinstance(b, float) else b}]"  # noqa: E731
     rows = []
     for lay, g in t.groupby("layout", sort=False):
-        boxes = sorted({f"{s} {box(a, b)}" for s, a, b in zip(g.space, g.lower, g.upper)})
-        rows.append({"layout": lay, "n": int(g.n.max()), "searched box": "; ".join(boxes),
+        boxes: dict[str, list] = {}  # box -> the gains searched in it (tuned planner parameters have their own)
+        for s, a, b, k in zip(g.space, g.lower, g.upper, g.gain):
+            boxes.setdefault(f"{s} {box(a, b)}", []).append(k)
+        text = "; ".join(b if len(boxes) == 1 else f"{b} ({', '.join(ks) if len(ks) < 6 else 'k_mx .. k_tz'})"
+                         for b, ks in boxes.items())
+        rows.append({"layout": lay, "n": int(g.n.max()), "searched box": text,
                      **{r.gain: f"{pct(r.share_at_lower)} / {pct(r.share_at_upper)}" for r in g.itertuples()}})
     return pd.DataFrame(rows)
 
@@ -76,15 +80,16 @@ def show_wall_times(t: pd.DataFrame) -> pd.DataFrame:
 
 
 def show_gains(t: pd.DataFrame) -> pd.DataFrame:
+    names = [*GAINS, *(c[:-5] for c in t.columns if c.endswith("_mean") and c[:-5] not in GAINS)]  # + tuned ones
     rows = []
     for r in t.to_dict("records"):
         ours = {g: fmt(r[f"{g}_mean"], ".4f") + (f" ± {r[f'{g}_std']:.4f}" if math.isfinite(r[f"{g}_std"]) else "")
-                for g in GAINS}
+                for g in names}
         rows.append({"layout": r["layout"], "variant": label(r["variant"]),
                      "source": f"ours (mean ± std, n = {r['n']})", **ours})
         if r["variant"] in PAPER_GAINS:
             rows.append({"layout": r["layout"], "variant": LABEL[r["variant"]], "source": "paper §IV",
-                         **{g: f"{r[f'{g}_paper']:.4f}" for g in GAINS}})
+                         **{g: f"{r[f'{g}_paper']:.4f}" for g in GAINS}, **{g: "–" for g in names[len(GAINS):]}})
     return pd.DataFrame(rows)
 
 

@@ -33,10 +33,12 @@ def refly(job_dir: Path):
     spec = job_spec(job_dir, summary)
     cfg = dataclasses.replace(spec.scenario_config, distribution="family")
     scenario = held_out(spec.layout, cfg, spec.vehicle, 1, spec.layout_seed, spec.layout_overrides)[0]
-    gains = np.array([summary.gains[g] for g in GAIN_NAMES])
+    gains = np.array(summary.gain_vector())  # the six gains, then the planner parameters the job tuned
     lo, hi = spec.space.gain_bounds
+    six = np.arange(len(gains)) < len(GAIN_NAMES)  # the paper's box widens the six only
     res = simulate(scenario, gains[None, :], setup=spec.setup(), record=[0],
-                   gain_bounds=(np.minimum(lo, GAIN_BOUNDS[0]), np.maximum(hi, GAIN_BOUNDS[1])))
+                   gain_bounds=(np.where(six, np.minimum(lo, GAIN_BOUNDS[0]), lo),
+                                np.where(six, np.maximum(hi, GAIN_BOUNDS[1]), hi)))
     return scenario, res.trajectories[0], res.status_names[0]
 
 

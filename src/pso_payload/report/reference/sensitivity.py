@@ -15,8 +15,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from ...sim.gains import GAIN_NAMES
 from ..core.bounds import box_of
+from ..core.gain_columns import names_of
 from ..core.jobs import ReportInputError
 
 FACTORS = (0.9, 1.1)
@@ -49,20 +49,21 @@ def sensitivity(summary: dict, where: str, factors=FACTORS) -> pd.DataFrame:
     from ...sim.statuses import STATUS
 
     spec = job_spec(summary, where)
-    base = np.array([float(summary["gains"][g]) for g in GAIN_NAMES])
-    rows = [(None, 1.0)] + [(k, f) for k in range(len(GAIN_NAMES)) for f in factors]
+    names = names_of(summary)  # the six gains, then any tuned planner parameters (perturbed alike)
+    base = np.array([float(summary["gains"][g]) for g in names])
+    rows = [(None, 1.0)] + [(k, f) for k in range(len(names)) for f in factors]
     G = np.tile(base, (len(rows), 1))
     for i, (k, f) in enumerate(rows):
         if k is not None:
             G[i, k] *= f
     scenario = spec.training_scenarios()[0]
-    res = simulate(scenario, G, setup=spec.setup(), gain_bounds=(float(G.min()), float(G.max())))
+    res = simulate(scenario, G, setup=spec.setup(), gain_bounds=(G.min(axis=0), G.max(axis=0)))
     space, lo, hi = box_of(summary)
     J0 = float(res.J[0])
     out = []
     for i, (k, f) in enumerate(rows):
         J = float(res.J[i])
-        out.append({"layout": summary.get("layout"), "gain": GAIN_NAMES[k] if k is not None else "(best gains)",
+        out.append({"layout": summary.get("layout"), "gain": names[k] if k is not None else "(best gains)",
                     "factor": f, "value": float(G[i, k]) if k is not None else math.nan, "J": J,
                     "status": STATUS[int(res.status[i])], "J_change": (J - J0) / abs(J0) if J0 else math.nan,
                     "outside_box": bool(k is not None and not lo[k] <= G[i, k] <= hi[k])})
@@ -73,7 +74,7 @@ def depends_on(t: pd.DataFrame, matters: float = MATTERS) -> tuple[list[str], li
     """(gains whose 0.9 or 1.1 change moves J by more than ``matters`` or changes the status, the others)."""
     base = t[t.gain == "(best gains)"].iloc[0]
     yes, no = [], []
-    for g in GAIN_NAMES:
+    for g in [g for g in dict.fromkeys(t.gain) if g != "(best gains)"]:  # the six, then tuned parameters
         s = t[t.gain == g]
         if s.empty:
             continue
