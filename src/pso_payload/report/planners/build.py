@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from ...sim.tuned import TUNABLE
 from ..core import cli
 from ..core.jobs import ReportInputError
 from ..core.lines import fit_sentences, wrap_markdown
@@ -60,7 +61,18 @@ def shown(rows: pd.DataFrame) -> pd.DataFrame:
         "delivery time median [s]": [fmt(x, ".1f") for x in rows.delivery_time_median_s],
         "vs paper b / c": [("–" if r.planner == "paper" else f"{int(r.b)} / {int(r.c)}") for r in rows.itertuples()],
         "McNemar p (Holm)": [("–" if math.isnan(r.p) else f"{r.p:.3g} ({r.p_holm:.3g})") for r in rows.itertuples()],
+        "tuned parameters (median over seeds)": tuned_text(rows),
     })
+
+
+def tuned_text(rows: pd.DataFrame) -> list[str]:
+    """Per row the medians of the planner parameters its jobs tuned (sim/tuned.py units), "–" for none."""
+    cols = [c for c in rows.columns if c.endswith("_median") and c[:-len("_median")] in TUNABLE]
+    out = []
+    for r in rows.to_dict("records"):
+        parts = [f"{c[:-7]} {fmt(r[c], '.3g')} {TUNABLE[c[:-7]][2]}" for c in cols if not math.isnan(r[c])]
+        out.append(", ".join(parts) or "–")
+    return out
 
 
 def build_planners_report(dirs, out, figures: bool = True) -> dict:

@@ -4,7 +4,9 @@ A job is used when it is complete (core/jobs.py's policy) and its ``evaluation.j
 (``python -m pso_payload.evaluate``) exist and match it (the table's SHA-256, the config hash); else it is
 listed as not used with the reason. The planner's name comes from the job's resolved config
 (``planner.whole_body``, ``planner.cbf``, ``planner.shaper``): ``paper`` with every option off,
-``all`` with all three, else the options on joined by ``+``. The counted status is ``status_fine_step``
+``all`` with all three, else the options on joined by ``+``; ``_tuned`` appended when the job tuned planner
+parameters beside the six gains (``planner.tune``: ``cbf_tuned``, ``all_tuned``), whose values (summary ``gains``)
+become the flights' columns ``tuned:<name>``. The counted status is ``status_fine_step``
 (the flight at dt = 1 ms) where present, else ``status``; a flight is delivered when it is ``reached``.
 """
 
@@ -18,9 +20,11 @@ import numpy as np
 import pandas as pd
 
 from ...pipeline.evaluate import EVALUATION, EVALUATION_SUMMARY
+from ..core.gain_columns import names_of, tuned_of
 from ..core.jobs import NotUsed, ReportInputError, newest, read_parquet, rel_path, scan
 
-ORDER = ("paper", "whole_body", "cbf", "zv", "all")  # the ablation's planners, paper's first
+ORDER = ("paper", "whole_body", "cbf", "zv", "all", "cbf_tuned", "all_tuned")  # the ablation's planners, paper's first
+TUNED = "tuned:"  # prefix of the flights' columns holding a job's tuned planner parameters
 NOT_USED_COLUMNS = ["kind", "layout", "variant", "seed", "path", "reason"]
 
 
@@ -28,7 +32,8 @@ def planner_name(planner: dict) -> str:
     """The planner's name from its config keys (module docstring)."""
     on = [name for name, value in (("whole_body", planner.get("whole_body")), ("cbf", planner.get("cbf")),
                                    ("zv", planner.get("shaper") == "zv")) if value]
-    return "paper" if not on else "all" if len(on) == 3 else "+".join(on)
+    name = "paper" if not on else "all" if len(on) == 3 else "+".join(on)
+    return f"{name}_tuned" if planner.get("tune") else name
 
 
 def _evaluation(d: Path, s: dict):
@@ -68,6 +73,8 @@ def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
         f.insert(0, "planner", j.planner)
         f.insert(0, "layout", str(j.summary["layout"]))
         f["path"] = rel_path(j.dir)
+        for name in tuned_of(names_of(j.summary)):
+            f[TUNED + name] = float(j.summary["gains"][name])
         parts.append(f)
     frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
     return frame, [n.row(NOT_USED_COLUMNS) for n in not_used + dup]

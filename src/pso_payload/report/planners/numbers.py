@@ -1,7 +1,8 @@
 """Planners report, numbers: per family and planner the held-out delivery rate, collision probability, swing
 failures (95 % Wilson intervals, core/stats.py) and delivery time; each planner against the paper's leader on
 the same (seed, scenario) pairs: McNemar's exact test on delivery (description of these gain vectors: the
-M flights of a seed share its gains), Holm over the tests of one family."""
+M flights of a seed share its gains), Holm over the tests of one family; a planner with tuned parameters
+(``cbf_tuned``) also gets their median over its seeds (``<name>_median``)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..core.stats import holm, mcnemar_exact, wilson
-from .collect import ORDER
+from .collect import ORDER, TUNED
 
 DELIVERED, COLLISION, SWING = "reached", "collision", "swing"
 
@@ -38,6 +39,8 @@ def table(flights: pd.DataFrame) -> pd.DataFrame:
             times = times[np.isfinite(times)]  # the 10 ms flight's settling time; none where it did not settle
             row["delivery_time_median_s"] = float(np.median(times)) if times.size else np.nan
             row["delivery_time_n"] = int(times.size)
+            for col in [c for c in f.columns if c.startswith(TUNED)]:  # one value per job: the median over seeds
+                row[col[len(TUNED):] + "_median"] = float(f.groupby("path")[col].first().median())
             row.update(_against_paper(fam, planner))
             rows.append(row)
     out = pd.DataFrame(rows)
