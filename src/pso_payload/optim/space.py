@@ -100,6 +100,19 @@ class SearchSpace:
             raise ValueError(f"gains must be > 0 in space 'log', got min {np.min(g):g}")
         return np.log10(g)
 
+    def to_unit(self, g) -> np.ndarray:
+        """Gains (N, D) -> the unit box [0, 1]^D of the search coordinates, per dimension (each with its own bounds;
+        0 = lower, 1 = upper; log: the share of the decades)."""
+        zb = self.box()
+        return (self.to_search(g) - zb[:, 0]) / (zb[:, 1] - zb[:, 0])
+
+    def from_unit(self, u) -> np.ndarray:
+        """The unit box [0, 1]^D -> gains (N, D), the inverse of :meth:`to_unit` (0 and 1 land on the bounds exactly)."""
+        u = np.asarray(u, dtype=np.float64)
+        zb = self.box()
+        z = np.where(u == 0.0, zb[:, 0], np.where(u == 1.0, zb[:, 1], zb[:, 0] + u * (zb[:, 1] - zb[:, 0])))
+        return self.to_gains(z)
+
     def wrap(self, fitness: Fitness) -> "SpaceFitness":
         """``fitness`` of gains as a fitness of search coordinates."""
         return SpaceFitness(self, fitness)
