@@ -214,9 +214,9 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     summary = rec.summary
     spec = job_spec(job, summary)
     names = gain_names(spec.planner.tune)  # the six gains, then the tuned planner parameters (flown with them)
-    if tuple(summary.names) != names:
-        raise ValueError(f"{job}: summary gain_names {list(summary.names)} differ from its config's {list(names)}")
-    gains = np.array(summary.gain_vector(), dtype=np.float64)
+    if tuple(summary.gain_names or GAIN_NAMES) != names:  # a job written before gain_names: the six
+        raise ValueError(f"{job}: summary gain_names {summary.gain_names} differ from its config's {list(names)}")
+    gains = np.array([summary.gains[g] for g in names], dtype=np.float64)
     cfg = dataclasses.replace(spec.scenario_config, distribution=distribution)
     m = int(m or cfg.held_out)
     if not force and (old := is_current(job, summary, m, distribution, record)) is not None:

@@ -156,17 +156,6 @@ class JobSummary:
             raise ValueError(f"{SUMMARY}: complete, but 'gains' is not an object of numbers")
         return s
 
-    @property
-    def names(self) -> tuple[str, ...]:
-        """The gain vector's columns: ``gain_names``, or the six of the paper for a job written before it."""
-        from ..sim.gains import GAIN_NAMES
-
-        return tuple(self.gain_names) if self.gain_names else GAIN_NAMES
-
-    def gain_vector(self) -> list[float]:
-        """The best gains in :attr:`names` order [gain units]."""
-        return [float(self.gains[g]) for g in self.names]
-
     def to_dict(self) -> dict[str, Any]:
         """The ``summary.json`` object (this version; non-finite numbers are written as null by jobfiles.write_json)."""
         out: dict[str, Any] = {"version": SUMMARY_VERSION}

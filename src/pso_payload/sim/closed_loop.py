@@ -212,8 +212,8 @@ def check_gains(gains, bounds=GAIN_BOUNDS, planner: LeaderParams | None = None) 
     bad = (g < lo) | (g > hi)
     if np.any(bad):
         k = int(np.argmax(bad.any(axis=0)))
-        raise ValueError(f"gains must lie in their box; {names[k]} must be in [{lo[k]:g}, {hi[k]:g}], got min "
-                         f"{g[:, k].min():g}, max {g[:, k].max():g}")
+        raise ValueError(f"gains must lie in their box (paper §IV: [0.001, 1]); {names[k]} must be in "
+                         f"[{float(lo[k])}, {float(hi[k])}], got min {g[:, k].min():g}, max {g[:, k].max():g}")
     return np.ascontiguousarray(g)
 
 

@@ -27,13 +27,14 @@ def refly(job_dir: Path):
     from ...pipeline.jobdir import read_summary
     from ...sim.closed_loop import simulate
     from ...sim.gains import GAIN_BOUNDS, GAIN_NAMES
+    from ..core.gain_columns import names_of
     from ...sim.scenario_draws import held_out
 
     summary = read_summary(job_dir)
     spec = job_spec(job_dir, summary)
     cfg = dataclasses.replace(spec.scenario_config, distribution="family")
     scenario = held_out(spec.layout, cfg, spec.vehicle, 1, spec.layout_seed, spec.layout_overrides)[0]
-    gains = np.array(summary.gain_vector())  # the six gains, then the planner parameters the job tuned
+    gains = np.array([summary.gains[g] for g in names_of(summary)])  # the six, then the tuned planner parameters
     lo, hi = spec.space.gain_bounds
     six = np.arange(len(gains)) < len(GAIN_NAMES)  # the paper's box widens the six only
     res = simulate(scenario, gains[None, :], setup=spec.setup(), record=[0],
