@@ -33,7 +33,7 @@ from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.leader import iapf_force_culled
 from pso_payload.sim.plant import plant_work, rk4_step
 from pso_payload.sim.steps import (
-    advance_leader_culled, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
+    advance_leader, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
     stuck_timer, swing_and_tilt, trapezoid,
 )
 
@@ -87,7 +87,7 @@ def _cull_state(obs):
 
 @njit
 def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
-    """Leader: advance_leader_culled (IAPF field + leader step), or the field alone (iapf_force_culled at the same
+    """Leader: steps.advance_leader (IAPF field with the cull + leader step), or the field alone (iapf_force_culled at the same
     point). The cull's keys start afresh with each flight's captured states and the field point's L1 path over
     them (every 5th step: the cull skips a little less than in the kernel)."""
     lp = p.leader
@@ -95,6 +95,10 @@ def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
     lead = np.empty(6)
     F = np.zeros(3)
     A = np.empty((S.shape[0], 3))
+    work = np.zeros((0, 4))  # the paper's leader: no CBF rows, no shaper history
+    hist = np.zeros((0, 9))
+    ref0 = np.zeros(9)
+    ref = np.zeros(9)
     spd, key = _cull_state(obs)
     acc = 0.0
     for _ in range(reps):
@@ -119,8 +123,8 @@ def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
                 acc += fx + fy + fz
             else:
                 lead[:] = L[i]
-                r = advance_leader_culled(lead, F, gains[P[i]], obs, T[i], target, lp, p.sim.dt, s, cable, key, spd,
-                                          travel)
+                r = advance_leader(lead, F, gains[P[i]], obs, T[i], target, lp, p.sim.dt, s, p.vehicle, 0, work,
+                                   hist, ref0, ref, key, spd, travel)
                 A[i, 0], A[i, 1], A[i, 2] = r[6], r[7], r[8]
                 acc += r[6]
     return acc, A
@@ -223,7 +227,7 @@ def interleaved(runs: dict, rounds: int = ROUNDS) -> dict[str, float]:
     return {name: float(np.median(t)) for name, t in times.items()}
 
 
-RK4, LEADER, FIELD = "plant RK4 (plant.rk4_step)", "IAPF field + leader step (steps.advance_leader_culled)", \
+RK4, LEADER, FIELD = "plant RK4 (plant.rk4_step)", "IAPF field + leader step (steps.advance_leader)", \
     "  of which the obstacle field (leader.iapf_force_culled)"
 CONTROL = "position + attitude control (control.control_step)"
 COLLISION = "collision and clearance (clearance_culled, barrier, below_ground)"

@@ -66,7 +66,8 @@ class JobSummary:
     seed: int | None = None  # optimiser seed
     layout: str | None = None  # layout family (layout.name)
     # the recorded re-flight of the best gains
-    gains: dict[str, float] | None = None  # {k_mx, k_my, k_mz, k_tx, k_ty, k_tz}: the best gains found [-]
+    gains: dict[str, float] | None = None  # {k_mx, .., k_tz[, planner.tune's]}: the best gains found [gain units]
+    gain_names: list[str] | None = None  # the gain vector's columns (sim/tuned.py); None: written before (the six)
     J: float | None = None  # cost of that flight on the first training scenario [m s^2 + barrier]
     status: str | None = None  # reached / timeout / collision / diverged / stuck / swing; failed; locked; busy
     settling_time_s: float | None = None  # last time the payload error exceeded sim.settle_radius [s]
@@ -126,7 +127,7 @@ class JobSummary:
     train_seeds: list[int] | None = None
     # the coordinates the optimiser searched (optim.*, docs/model.md §13); gains and tables are in gain units anyway
     search_space: str | None = None  # log (log10 of the gain) | linear; None: written before issue 19 (linear)
-    gain_lower: list[float] | None = None  # the gain box searched, per gain in GAIN_NAMES order [gain units]
+    gain_lower: list[float] | None = None  # the gain box searched, per gain in gain_names order [gain units]
     gain_upper: list[float] | None = None
     extra: dict[str, Any] = field(default_factory=dict)  # keys this version does not know (kept, written back)
     version: int = SUMMARY_VERSION  # the version it was read from (to_dict always writes SUMMARY_VERSION)

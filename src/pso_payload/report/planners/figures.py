@@ -27,16 +27,19 @@ def refly(job_dir: Path):
     from ...pipeline.jobdir import read_summary
     from ...sim.closed_loop import simulate
     from ...sim.gains import GAIN_BOUNDS, GAIN_NAMES
+    from ..core.gain_columns import names_of
     from ...sim.scenario_draws import held_out
 
     summary = read_summary(job_dir)
     spec = job_spec(job_dir, summary)
     cfg = dataclasses.replace(spec.scenario_config, distribution="family")
     scenario = held_out(spec.layout, cfg, spec.vehicle, 1, spec.layout_seed, spec.layout_overrides)[0]
-    gains = np.array([summary.gains[g] for g in GAIN_NAMES])
+    gains = np.array([summary.gains[g] for g in names_of(summary)])  # the six, then the tuned planner parameters
     lo, hi = spec.space.gain_bounds
+    six = np.arange(len(gains)) < len(GAIN_NAMES)  # the paper's box widens the six only
     res = simulate(scenario, gains[None, :], setup=spec.setup(), record=[0],
-                   gain_bounds=(np.minimum(lo, GAIN_BOUNDS[0]), np.maximum(hi, GAIN_BOUNDS[1])))
+                   gain_bounds=(np.where(six, np.minimum(lo, GAIN_BOUNDS[0]), lo),
+                                np.where(six, np.maximum(hi, GAIN_BOUNDS[1]), hi)))
     return scenario, res.trajectories[0], res.status_names[0]
 
 
