@@ -25,7 +25,8 @@ from .plant import plant_work, rk4_step
 from .cost import DELIVERY, SAFE
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
 from .steps import (
-    advance_leader, barrier, below_ground, clearance_culled, diverged, payload_position, payload_speed, record_step,
+    advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
+    payload_speed, record_step,
     stuck_timer, swing_and_tilt, trapezoid,
 )
 
@@ -83,6 +84,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     ref0[1] = start[1]
     ref0[2] = start[2]
     ref = np.zeros(9)
+    paper_leader = not lp.whole_body and not lp.cbf and lp.shaper == 0  # no planner option of issue 20
     integ = np.zeros(3)
     ws = plant_work(n)
     e0 = math.sqrt((target[0] - start[0]) ** 2 + (target[1] - start[1]) ** 2 + (target[2] - start[2]) ** 2)
@@ -170,8 +172,12 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         fx_, fy_ = (s[0], s[1]) if fb else (lead[0], lead[1])
         travel_f += abs(fx_ - pfx) + abs(fy_ - pfy)
         pfx, pfy = fx_, fy_
-        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k,
-                                                                   work, hist, ref0, ref, key_f, spd, travel_f)
+        if paper_leader:  # the same values as advance_leader with every option off, in a smaller loop
+            lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader_paper(lead, F, gains, obs, t, target, lp, dt, s,
+                                                                             veh.cable_length, key_f, spd, travel_f)
+        else:
+            lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh,
+                                                                       k, work, hist, ref0, ref, key_f, spd, travel_f)
         di = k if k < ndist else ndist - 1
         f, tx, ty, tz, phi_d, theta_d = control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, p.position,
                                                      p.attitude, veh, integ, dt)

@@ -14,6 +14,7 @@ import math
 from numba import njit
 
 from .obstacles import cull_key, lower_bound, segment_distance, signed_distance
+from .leader import iapf_force_culled, leader_step
 from .planner import field, reference, step_with
 from .tuned import cbf_gamma, cbf_margin
 
@@ -201,6 +202,24 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist
     ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], ref[6], ref[7], ref[8] = lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
     reference(ref, hist, init, k, lp, veh, dt)
     return ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], ref[6], ref[7], ref[8]
+
+
+@njit(cache=True, error_model="numpy")
+def advance_leader_paper(lead, F, gains, obs, t, target, lp, dt, s, cable_length, key, spd, travel):
+    """:func:`advance_leader` with every planner option off (the paper's leader; the same values, bitwise):
+    the culled IAPF field (leader.iapf_force_culled) and leader.leader_step, without the options' branches and
+    work arrays, so that the default flight loop stays as small as before issue 20."""
+    if lp.feedback == 1:
+        qx, qy, qz = s[0], s[1], s[2] + cable_length
+    else:
+        qx, qy, qz = lead[0], lead[1], lead[2]
+    Fx, Fy, Fz = iapf_force_culled(qx, qy, qz, target[0], target[1], target[2], gains, obs, t, lp, key, spd, travel)
+    lx, ly, lz, lvx, lvy, lvz = lead[0], lead[1], lead[2], lead[3], lead[4], lead[5]
+    F[0] = Fx
+    F[1] = Fy
+    F[2] = Fz
+    lax, lay, laz = leader_step(lead, F, lp, dt)
+    return lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
 
 
 @njit(cache=True, error_model="numpy")
