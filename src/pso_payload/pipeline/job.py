@@ -212,9 +212,10 @@ def _locked_job(cfg: DictConfig, out_dir: Path, overrides, t_start: float, prepa
         spec = build(cfg)  # validation: fails before any simulation
         jf.clean_tmp(out_dir, (MANIFEST, SUMMARY, *outputs(True)))  # under the lock: writers gone
         threads, source = configure_threads(job.get("threads"))
-        log.info("job %s seed=%d layout=%s: %d particles x %d iterations, dt=%g s, horizon=%g s, "
+        horizon = f"{spec.sim.horizon:g} s" if spec.sim.horizon_mode == "fixed" else "per scenario"
+        log.info("job %s seed=%d layout=%s: %d particles x %d iterations, dt=%g s, horizon %s, "
                  "%d numba thread(s) (%s), config %s -> %s", spec.variant, spec.seed, spec.layout,
-                 spec.budget.particles, spec.budget.iterations, spec.sim.dt, spec.sim.horizon, threads, source, chash,
+                 spec.budget.particles, spec.budget.iterations, spec.sim.dt, horizon, threads, source, chash,
                  out_dir)
         summary = _base_summary(cfg, spec, chash)
         summary.config = resolved_config(cfg)
