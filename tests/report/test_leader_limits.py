@@ -45,3 +45,15 @@ def test_the_1ms_status_is_counted(tmp_path):
     text = readme(tmp_path, fine="collision")
     assert "| 3 | 400 | 200 | 0.50 | 28.6 | 0.80 | 30.0 | reached 1, collision 1 | 1/2 [9, 91 %] |" in text
     assert "1/2 at 3 m/s" in text and "The lowest median best J, 400, is at 3 and 4 m/s (tied)" in text
+
+
+def test_the_readme_names_the_jobs_commits_and_flags_a_mix(tmp_path):
+    assert "Jobs from commit(s): `abc` (12)." in readme(tmp_path)  # 8 speed-limit jobs + 4 feedback jobs
+    root = sweep(tmp_path / "mixed")
+    job(root / "v=6,seed=0", 300.0, {"planner": {"v_max": 6.0}}, git_commit="def", J_time=300.0, J_floor=150.0,
+        floor_share=0.5)
+    out = tmp_path / "mixed_report"
+    assert leader_limits([str(root), "--out", str(out), "--command", "x"]) == 0
+    text = (out / "README.md").read_text()
+    assert "Jobs from commit(s): `abc` (12); `def` (1). **Mixed code versions.**" in text
+    assert "git_commit" not in (out / "leader_limits.csv").read_text()  # the numbers only

@@ -90,17 +90,26 @@ def feedback_facts(fb: pd.DataFrame) -> dict:
         med["vehicle"] - med["leader"]) / med["leader"]} if both else None, "feedback_finding": finding}
 
 
+def commits_line(rows: list[dict]) -> str:
+    """Which code made the jobs: each git commit with its number of jobs, flagged when there is more than one."""
+    counts = pd.Series([str(r.get("git_commit")) for r in rows]).value_counts()
+    line = "Jobs from commit(s): " + "; ".join(f"`{c}` ({n})" for c, n in sorted(counts.items())) + "."
+    return line + (" **Mixed code versions.**" if len(counts) > 1 else "")
+
+
 def report(out: Path, data: list[dict], command: str, feedback: list[dict]) -> None:
-    """``out`` replaced by ``leader_limits.csv``, ``planner_feedback.csv`` (if any feedback job) and ``README.md``."""
+    """``out`` replaced by ``leader_limits.csv``, ``planner_feedback.csv`` (if any feedback job) and ``README.md``
+    (which names the jobs' commits; the CSV files hold the numbers only)."""
     df = pd.DataFrame(data)
     fb = {"feedback": [], "median": None, "feedback_finding": None}
     with atomic_dir(out) as tmp:
-        df.to_csv(tmp / "leader_limits.csv", index=False)
+        df.drop(columns="git_commit").to_csv(tmp / "leader_limits.csv", index=False)
         if feedback:
             frame = pd.DataFrame(feedback)
-            frame.to_csv(tmp / "planner_feedback.csv", index=False)
+            frame.drop(columns="git_commit").to_csv(tmp / "planner_feedback.csv", index=False)
             fb = feedback_facts(frame)
-        (tmp / "README.md").write_text(render(__file__, "README.md.j2", command=command, **limits_facts(df), **fb))
+        (tmp / "README.md").write_text(render(__file__, "README.md.j2", command=command, **limits_facts(df), **fb,
+                                              commits=commits_line(data + feedback)))
 
 
 def main(argv=None) -> int:

@@ -32,7 +32,8 @@ def limit_rows(sweep: Path) -> list[dict]:
     out = [{"v_max": float(launched(d, "planner.v_max")), "seed": s["seed"], "J": s["objective"],
             "J_time": s.get("J_time"), "J_floor": s.get("J_floor"), "floor_share": s.get("floor_share"),
             "status": s["status"], "counted_status": counted_status(s), "max_swing_deg": np.degrees(s["max_swing_rad"]),
-            "min_clearance_m": s["min_clearance_m"], "settling_time_s": s["settling_time_s"]}
+            "min_clearance_m": s["min_clearance_m"], "settling_time_s": s["settling_time_s"],
+            "git_commit": s.get("git_commit")}
            for d, s in scan([sweep]).jobs]
     return sorted(out, key=lambda r: (r["v_max"], r["seed"]))
 
@@ -41,5 +42,6 @@ def feedback_rows(sweep: Path) -> list[dict]:
     """Per job of the planner-feedback sweep: feedback (vehicle or leader), seed, J, status, clearance, swing."""
     return [{"feedback": str(launched(d, "planner.feedback")), "seed": s["seed"], "J": s["objective"],
              "status": s["status"], "min_clearance_m": s["min_clearance_m"],
-             "max_swing_deg": np.degrees(s["max_swing_rad"]), "settling_time_s": s["settling_time_s"]}
+             "max_swing_deg": np.degrees(s["max_swing_rad"]), "settling_time_s": s["settling_time_s"],
+             "git_commit": s.get("git_commit")}
             for d, s in scan([sweep]).jobs]
