@@ -42,6 +42,8 @@ template: |
   variant.w_min, variant.w_max        TVIW / SAPSO inertia range [-]
   budget.particles, budget.iterations budget of every optimiser: particles x iterations closed-loop flights (paper: 50 x 100)
   variant.v_max_fraction, variant.boundary   PSO velocity clamp [fraction of each gain range], clip | reflect | random
+  optim.space                 log (default: the optimisers search log10(gain)) | linear (the gain itself; paper_literal)
+  optim.lower, optim.upper    the gains' box in gain units (default [1e-4, 10]; one number or six, k_mx .. k_tz)
   sim.dt                      integration step [s], in (0, 0.02]
   sim.horizon_mode            scenario (default: sim.horizon_factor x straight-line time + sim.horizon_settle [s]) | fixed (sim.horizon [s])
   sim.settle_radius           payload settled within this distance of the target [m]
@@ -56,10 +58,11 @@ template: |
   planner.v_max, planner.a_max        leader speed [m/s] and acceleration [m/s^2] limits
   planner.rho0                obstacle influence distance [m]
   planner.feedback            vehicle (field at the payload estimated from the vehicle) | leader
-  planner=paper|whole_body|cbf|zv|all  the paper's leader or the options of issue 20 (docs/model.md §16), off by default:
+  planner=paper|whole_body|cbf|zv|all|cbf_tuned|all_tuned  the paper's leader or the options of issue 20 (docs/model.md §16), off by default:
   planner.whole_body          repulsion from the most critical of quadrotor, cable and payload (true/false)
   planner.cbf, planner.cbf_gamma, planner.cbf_margin   CBF filter on the leader (true/false), rate [1/s], margin [m]
   planner.shaper              none | zv (ZV input shaper at the cable's first pendulum mode)
+  planner.tune                planner parameters tuned beside the six gains: [] (default) | cbf_gamma, cbf_margin (need planner.cbf)
   job.resume, job.record, job.progress   skip complete jobs, write recording.rrd, progress bar (true/false)
   job.threads                 numba threads per job (null = from the environment)
   hydra.sweep.dir, hydra.run.dir      where the jobs go (default multirun/DATE/TIME, outputs/DATE/TIME)
