@@ -138,6 +138,18 @@ class LeaderParams(KernelRecord):
 
 
 @njit(cache=True, error_model="numpy")
+def repulsion_coefficients(d, rg, lp):
+    """(c1, c2) of one obstacle's repulsion, eqs (16)-(18): F_rep = k_m (c1 grad(rho) - c2 (r_l - r_t)) for the
+    clearance ``d`` [m] (floored at rho_min) and the goal distance ``rg`` [m]; c2 = 0 for n = 0 or rg <= 1e-9 m."""
+    rho = d if d > lp.rho_min else lp.rho_min
+    a = 1.0 / rho - 1.0 / lp.rho0
+    n = lp.n_exp
+    if n == 0.0:
+        return a / (rho * rho), 0.0
+    return a / (rho * rho) * rg**n, 0.5 * n * a * a * rg ** (n - 2.0) if rg > 1e-9 else 0.0
+
+
+@njit(cache=True, error_model="numpy")
 def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
     """Total IAPF force per unit mass at the leader position [m/s^2], eqs (14)-(18).
 
@@ -145,8 +157,6 @@ def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
     lp = a LeaderParams record. Returns (Fx, Fy, Fz).
     """
     rho0 = lp.rho0
-    n = lp.n_exp
-    rho_min = lp.rho_min
     ex = px - tx
     ey = py - ty
     ez = pz - tz
@@ -160,14 +170,7 @@ def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
         d, gx, gy, gz = signed_distance(obs, k, t, px, py, pz)
         if d > rho0:
             continue
-        rho = d if d > rho_min else rho_min
-        a = 1.0 / rho - 1.0 / rho0
-        if n == 0.0:
-            c1 = a / (rho * rho)
-            c2 = 0.0
-        else:
-            c1 = a / (rho * rho) * rg**n
-            c2 = 0.5 * n * a * a * rg ** (n - 2.0) if rg > 1e-9 else 0.0
+        c1, c2 = repulsion_coefficients(d, rg, lp)
         rx += c1 * gx - c2 * ex
         ry += c1 * gy - c2 * ey
         rz += c1 * gz - c2 * ez
@@ -183,8 +186,6 @@ def iapf_force_culled(px, py, pz, tx, ty, tz, gains, obs, t, lp, key, spd, trave
     skipped without computing its lower bound while ``key[k] - spd[k] t - travel`` > rho_0; else its lower
     bound is computed as there and its key refreshed."""
     rho0 = lp.rho0
-    n = lp.n_exp
-    rho_min = lp.rho_min
     ex = px - tx
     ey = py - ty
     ez = pz - tz
@@ -202,14 +203,7 @@ def iapf_force_culled(px, py, pz, tx, ty, tz, gains, obs, t, lp, key, spd, trave
         d, gx, gy, gz = signed_distance(obs, k, t, px, py, pz)
         if d > rho0:
             continue
-        rho = d if d > rho_min else rho_min
-        a = 1.0 / rho - 1.0 / rho0
-        if n == 0.0:
-            c1 = a / (rho * rho)
-            c2 = 0.0
-        else:
-            c1 = a / (rho * rho) * rg**n
-            c2 = 0.5 * n * a * a * rg ** (n - 2.0) if rg > 1e-9 else 0.0
+        c1, c2 = repulsion_coefficients(d, rg, lp)
         rx += c1 * gx - c2 * ex
         ry += c1 * gy - c2 * ey
         rz += c1 * gz - c2 * ez

@@ -17,6 +17,7 @@ import math
 from numba import njit
 
 from .body_points import hanging_point, n_body_points, point_radius, vehicle_point
+from .leader import repulsion_coefficients
 from .obstacles import lower_bound, signed_distance
 
 
@@ -41,7 +42,6 @@ def critical_clearance(obs, k, t, s, veh, rx, ry, rz, on_vehicle):
 def whole_body_force(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, on_vehicle):
     """IAPF force [m/s^2] at the evaluation point (px, py, pz) with whole-body repulsion (module docstring)."""
     rho0 = lp.rho0
-    n = lp.n_exp
     ex = px - tx
     ey = py - ty
     ez = pz - tz
@@ -57,10 +57,7 @@ def whole_body_force(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, on_vehic
         d, gx, gy, gz = critical_clearance(obs, k, t, s, veh, px, py, pz, on_vehicle)
         if d > rho0:
             continue
-        rho = d if d > lp.rho_min else lp.rho_min
-        a = 1.0 / rho - 1.0 / rho0
-        c1 = a / (rho * rho) * (rg**n if n != 0.0 else 1.0)
-        c2 = 0.5 * n * a * a * rg ** (n - 2.0) if (n != 0.0 and rg > 1e-9) else 0.0
+        c1, c2 = repulsion_coefficients(d, rg, lp)
         rx += c1 * gx - c2 * ex
         ry += c1 * gy - c2 * ey
         rz += c1 * gz - c2 * ez
