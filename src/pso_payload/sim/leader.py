@@ -229,11 +229,22 @@ def leader_step(lead, F, lp, dt):
 
     r'' = sat_{a_max}(F - c r'), |r'| <= v_max. Returns the effective acceleration (ax, ay, az).
     """
+    vx, vy, vz = commanded_velocity(lead, F, lp, dt)
+    return move(lead, vx, vy, vz, dt)
+
+
+@njit(cache=True, error_model="numpy")
+def commanded_velocity(lead, F, lp, dt):
+    """The leader's next velocity [m/s] before any filter: r' + dt sat_{a_max}(F - c r'), limited to v_max."""
     c = lp.damping
-    vmax = lp.v_max
-    amax = lp.a_max
-    ax, ay, az = clip_norm(F[0] - c * lead[3], F[1] - c * lead[4], F[2] - c * lead[5], amax)
-    vx, vy, vz = clip_norm(lead[3] + ax * dt, lead[4] + ay * dt, lead[5] + az * dt, vmax)
+    ax, ay, az = clip_norm(F[0] - c * lead[3], F[1] - c * lead[4], F[2] - c * lead[5], lp.a_max)
+    return clip_norm(lead[3] + ax * dt, lead[4] + ay * dt, lead[5] + az * dt, lp.v_max)
+
+
+@njit(cache=True, error_model="numpy")
+def move(lead, vx, vy, vz, dt):
+    """Set the leader's velocity to (vx, vy, vz) [m/s] and advance its position by dt [s]; returns the
+    effective acceleration (the change of velocity over dt) [m/s^2]."""
     eax = (vx - lead[3]) / dt
     eay = (vy - lead[4]) / dt
     eaz = (vz - lead[5]) / dt

@@ -10,7 +10,7 @@ import math
 from numba import njit
 
 from .cbf import cbf_filter_with
-from .leader import clip_norm, iapf_force_culled, leader_step
+from .leader import commanded_velocity, iapf_force_culled, leader_step, move
 from .shaper import shape
 from .whole_body import whole_body_force
 
@@ -40,20 +40,9 @@ def step_with(lead, F, lp, dt, obs, t, veh, work, gamma, margin):
     tuned.cbf_gamma / tuned.cbf_margin: a tuned particle's or the record's)."""
     if not lp.cbf:
         return leader_step(lead, F, lp, dt)
-    ax, ay, az = clip_norm(F[0] - lp.damping * lead[3], F[1] - lp.damping * lead[4], F[2] - lp.damping * lead[5],
-                           lp.a_max)
-    vx, vy, vz = clip_norm(lead[3] + ax * dt, lead[4] + ay * dt, lead[5] + az * dt, lp.v_max)
+    vx, vy, vz = commanded_velocity(lead, F, lp, dt)
     vx, vy, vz = cbf_filter_with(vx, vy, vz, lead[0], lead[1], lead[2], obs, t, veh, lp, work, gamma, margin)
-    eax = (vx - lead[3]) / dt
-    eay = (vy - lead[4]) / dt
-    eaz = (vz - lead[5]) / dt
-    lead[3] = vx
-    lead[4] = vy
-    lead[5] = vz
-    lead[0] += vx * dt
-    lead[1] += vy * dt
-    lead[2] += vz * dt
-    return eax, eay, eaz
+    return move(lead, vx, vy, vz, dt)
 
 
 @njit(cache=True, error_model="numpy")
