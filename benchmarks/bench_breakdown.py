@@ -26,6 +26,7 @@ import numba
 import numpy as np
 from numba import njit
 
+from pso_payload.sim.obstacles import cull_speeds
 from pso_payload.sim.closed_loop import Setup, pack, simulate
 from pso_payload.sim.control import control_step
 from pso_payload.sim.kernel import FLIGHT_DTYPE, fly_batch, record_dtype
@@ -79,9 +80,7 @@ def rk4_loop(S, U, p, reps, step):
 def _cull_state(obs):
     """The obstacle cull's per-flight state as kernel.fly holds it: speed bounds and keys (obstacles.cull_key)."""
     K = obs.shape[0]
-    spd = np.empty(K)
-    for j in range(K):
-        spd[j] = abs(obs[j].vx) + abs(obs[j].vy)
+    spd = cull_speeds(obs)
     return spd, np.full(K, -np.inf)
 
 

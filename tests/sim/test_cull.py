@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from numba import njit
 
+from pso_payload.sim.obstacles import cull_speeds
 from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.leader import LeaderParams, iapf_force, iapf_force_culled
 from pso_payload.sim.plant import VehicleParams, hanging_state
@@ -19,9 +20,7 @@ def _walk(obs, s0, steps, dt, vel, veh, lp, gains, target, cutoff0, broad):
     """Moves the vehicle state s along ``vel`` (steps, 3) and compares culled with exact values each step;
     returns (mismatches, exact lower-bound evaluations, culled ones)."""
     K = obs.shape[0]
-    spd = np.empty(K)
-    for j in range(K):
-        spd[j] = abs(obs[j].vx) + abs(obs[j].vy)
+    spd = cull_speeds(obs)
     kq = np.full(K, -np.inf)
     kf = np.full(K, -np.inf)
     s = s0.copy()

@@ -23,6 +23,7 @@ from numba import njit, prange
 from .control import control_step
 from .plant import plant_work, rk4_step
 from .cost import DELIVERY, SAFE
+from .obstacles import cull_speeds
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
 from .steps import (
     advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
@@ -117,9 +118,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     # the obstacle cull (obstacles.cull_key): per obstacle its speed bound and the keys of the clearance's point
     # (the quadrotor) and the field's point, with the L1 path length of each point
     K = obs.shape[0]
-    spd = np.empty(K)
-    for j in range(K):
-        spd[j] = abs(obs[j].vx) + abs(obs[j].vy)
+    spd = cull_speeds(obs)
     key_q = np.full(K, -np.inf)
     key_f = np.full(K, -np.inf)
     travel_q = 0.0

@@ -193,6 +193,15 @@ def lower_bound(packed, k, t, px, py):
     return np.sqrt(dx * dx + dy * dy) - rb
 
 
+@njit(cache=True, error_model="numpy")
+def cull_speeds(obs):
+    """Per obstacle the bound |v_x| + |v_y| [m/s] on how fast its lower bound can change (cull_key's ``spd``)."""
+    spd = np.empty(obs.shape[0])
+    for j in range(obs.shape[0]):
+        spd[j] = abs(obs[j].vx) + abs(obs[j].vy)
+    return spd
+
+
 @njit(cache=True, fastmath=False, error_model="numpy")
 def cull_key(obs, j, t, px, py, lb, spd, travel):
     """The cull key of obstacle j from its exact ``lower_bound`` ``lb`` at (px, py) and time t (docs/model.md §15).
