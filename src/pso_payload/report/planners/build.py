@@ -24,9 +24,7 @@ from ..core.tables import fmt, pct, rate, write_table
 from ..core.templates import render
 from .collect import find_flights
 from .figures import fields_figure, tradeoff_figure
-from .numbers import best_planner, table
-
-TARGET = (0.95, 0.01)  # issue 20: delivery >= 95 %, collision <= 1 %, no swing failure
+from .numbers import best_planner, meets_target, table
 
 
 def findings(rows: pd.DataFrame) -> list[str]:
@@ -41,8 +39,7 @@ def findings(rows: pd.DataFrame) -> list[str]:
         out += fit_sentences(parts, head=f"On held-out `{layout}` fields ")
         best = best_planner(rows, layout)
         r = fam.loc[best]
-        met = r.delivered_rate >= TARGET[0] and r.collisions_rate <= TARGET[1] and r.swing == 0
-        verdict = "meets" if met else "misses"
+        verdict = "meets" if meets_target(r) else "misses"
         test = ""
         if best != "paper" and not math.isnan(r.p):
             test = (f"; against the paper's leader on the same scenarios it delivers where the paper's does not in "

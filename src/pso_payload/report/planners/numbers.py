@@ -68,9 +68,23 @@ def _against_paper(fam: pd.DataFrame, planner: str) -> dict:
     return {"pairs": len(both), "b": b, "c": c, "p": pv, "p_min": pmin}
 
 
+TARGET = (0.95, 0.01)  # issue 20: delivery >= 95 %, collision <= 1 %, no swing failure
+
+
+def meets_target(row) -> bool:
+    """Whether one (layout, planner) row meets issue 20's target (:data:`TARGET`, no swing failure)."""
+    return bool(row["delivered_rate"] >= TARGET[0] and row["collisions_rate"] <= TARGET[1] and row["swing"] == 0)
+
+
 def best_planner(rows: pd.DataFrame, layout: str) -> str | None:
-    """The planner of ``layout`` with the most deliveries, fewest collisions on ties (None without rows)."""
+    """The best planner of ``layout`` (None without rows): one that meets the target before one that does not,
+    then the highest delivery rate, the lowest collision rate, the lowest swing-failure rate (rates, not counts:
+    planners may have different numbers of evaluated seeds)."""
     fam = rows[rows.layout == layout]
     if not len(fam):
         return None
-    return str(fam.sort_values(["delivered", "collisions"], ascending=[False, True]).iloc[0].planner)
+    key = pd.DataFrame({"met": [meets_target(r) for r in fam.to_dict("records")], "d": fam.delivered_rate.to_numpy(),
+                        "c": fam.collisions_rate.to_numpy(), "s": fam.swing_rate.to_numpy(),
+                        "planner": fam.planner.to_numpy()})
+    return str(key.sort_values(["met", "d", "c", "s"], ascending=[False, False, True, True], kind="stable")
+               .iloc[0].planner)

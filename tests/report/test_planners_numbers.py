@@ -1,0 +1,36 @@
+"""The planners report's ranking: the best planner of a family by rates (not counts, since planners may have
+different numbers of evaluated seeds), one that meets issue 20's target first."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from pso_payload.report.planners.numbers import best_planner, meets_target
+
+
+def _row(planner, n, delivered, collisions, swing, layout="dense"):
+    return {"layout": layout, "planner": planner, "n": n, "delivered": delivered, "collisions": collisions,
+            "swing": swing, "delivered_rate": delivered / n, "collisions_rate": collisions / n,
+            "swing_rate": swing / n}
+
+
+def test_best_by_rate_not_count():
+    # the partial planners study of 2026-12-17: cbf 174/200 delivered, all 97/100 (one seed evaluated)
+    rows = pd.DataFrame([_row("paper", 200, 0, 23, 4), _row("cbf", 200, 174, 0, 25), _row("all", 100, 97, 1, 0)])
+    assert best_planner(rows, "dense") == "all"
+
+
+def test_target_first_then_collisions():
+    rows = pd.DataFrame([_row("a", 100, 99, 2, 0), _row("b", 100, 95, 1, 0), _row("c", 100, 95, 0, 0),
+                         _row("d", 100, 100, 0, 1)])
+    assert [meets_target(r) for r in rows.to_dict("records")] == [False, True, True, False]
+    assert best_planner(rows, "dense") == "c"  # meets it, same delivery as b, fewer collisions
+    assert best_planner(rows.iloc[[0, 3]], "dense") == "d"  # neither meets it: the highest delivery rate
+    assert best_planner(rows, "paper") is None
+
+
+def test_target_edges():
+    assert meets_target(_row("x", 100, 95, 1, 0))  # 95 % and 1 % are inside the target
+    assert not meets_target(_row("x", 100, 94, 0, 0))
+    assert not meets_target(_row("x", 100, 96, 2, 0))
+    assert not meets_target(_row("x", 100, 100, 0, 1))
