@@ -34,3 +34,23 @@ def test_target_edges():
     assert not meets_target(_row("x", 100, 94, 0, 0))
     assert not meets_target(_row("x", 100, 96, 2, 0))
     assert not meets_target(_row("x", 100, 100, 0, 1))
+
+
+def test_shortfalls_name_each_missed_criterion():
+    from pso_payload.report.planners.numbers import shortfalls
+
+    assert shortfalls(_row("x", 100, 95, 1, 0)) == []
+    assert shortfalls(_row("x", 200, 174, 0, 25)) == ["delivery 87.0 % < 95 %", "25 swing failures"]
+    assert shortfalls(_row("x", 200, 82, 51, 1)) == ["delivery 41.0 % < 95 %", "collision 25.5 % > 1 %",
+                                                     "1 swing failure"]
+
+
+def test_table_counts_every_outcome_apart():
+    from pso_payload.report.planners.numbers import table
+
+    st = ["reached"] * 5 + ["collision"] * 2 + ["swing", "timeout", "timeout", "stuck", "diverged"]
+    flights = pd.DataFrame({"layout": "dense", "planner": "cbf", "seed": 0, "path": "j",
+                            "scenario_seed": range(len(st)), "status_used": st, "settling_time_s": 30.0})
+    r = table(flights).iloc[0]
+    assert (r.n, r.delivered, r.collisions, r.swing, r.timeouts, r.stuck, r.diverged) == (12, 5, 2, 1, 2, 1, 1)
+    assert r.delivered + r.collisions + r.swing + r.timeouts + r.stuck + r.diverged == r.n

@@ -24,7 +24,7 @@ from ..core.tables import fmt, pct, rate, write_table
 from ..core.templates import render
 from .collect import find_flights
 from .figures import fields_figure, tradeoff_figure
-from .numbers import best_planner, meets_target, table
+from .numbers import best_planner, shortfalls, table
 
 
 def findings(rows: pd.DataFrame) -> list[str]:
@@ -35,18 +35,30 @@ def findings(rows: pd.DataFrame) -> list[str]:
         parts = []
         for planner, r in fam.iterrows():
             parts.append(f"{planner} delivers {pct(r.delivered_rate)} and collides in {pct(r.collisions_rate)} "
-                         f"({int(r.swing)} swing failures, n = {int(r.n)})")
+                         f"({outcomes(r)}, n = {int(r.n)})")
         out += fit_sentences(parts, head=f"On held-out `{layout}` fields ")
         best = best_planner(rows, layout)
         r = fam.loc[best]
-        verdict = "meets" if meets_target(r) else "misses"
+        short = shortfalls(r)
+        verdict = "meets" if not short else "misses"
         test = ""
         if best != "paper" and not math.isnan(r.p):
             test = (f"; against the paper's leader on the same scenarios it delivers where the paper's does not in "
                     f"{int(r.b)} and the reverse in {int(r.c)} (McNemar exact p = {r.p:.3g}, Holm {r.p_holm:.3g})")
         out.append(f"The best planner on `{layout}` is {best}; it {verdict} the issue's target (delivery >= 95 %, "
-                   f"collision <= 1 %, no swing failure){test}.")
+                   f"collision <= 1 %, no swing failure){': ' + ', '.join(short) if short else ''}{test}.")
     return out
+
+
+def outcomes(r) -> str:
+    """The failures and other outcomes of one row besides collisions, e.g. "25 swing failures, 3 timeouts"."""
+    parts = [f"{int(r.swing)} swing failure{'s' if r.swing != 1 else ''}"]
+    for what, one, many in (("timeouts", "timeout", "timeouts"), ("stuck", "stuck", "stuck"),
+                            ("diverged", "diverged", "diverged")):
+        k = int(getattr(r, what, 0))
+        if k or what == "timeouts":
+            parts.append(f"{k} {one if k == 1 else many}")
+    return ", ".join(parts)
 
 
 def shown(rows: pd.DataFrame) -> pd.DataFrame:
@@ -55,6 +67,8 @@ def shown(rows: pd.DataFrame) -> pd.DataFrame:
         "delivered [95 % CI]": [rate(r.delivered, r.n, r.delivered_lo, r.delivered_hi) for r in rows.itertuples()],
         "collision [95 % CI]": [rate(r.collisions, r.n, r.collisions_lo, r.collisions_hi) for r in rows.itertuples()],
         "swing failures [95 % CI]": [rate(r.swing, r.n, r.swing_lo, r.swing_hi) for r in rows.itertuples()],
+        "timeout / stuck / diverged": [f"{int(r.timeouts)} / {int(r.stuck)} / {int(r.diverged)}"
+                                       for r in rows.itertuples()],
         "delivery time median [s]": [fmt(x, ".1f") for x in rows.delivery_time_median_s],
         "vs paper b / c": [("–" if r.planner == "paper" else f"{int(r.b)} / {int(r.c)}") for r in rows.itertuples()],
         "McNemar p (Holm)": [("–" if math.isnan(r.p) else f"{r.p:.3g} ({r.p_holm:.3g})") for r in rows.itertuples()],

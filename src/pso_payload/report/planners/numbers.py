@@ -13,6 +13,7 @@ from ..core.stats import holm, mcnemar_exact, wilson
 from .collect import ORDER, TUNED
 
 DELIVERED, COLLISION, SWING = "reached", "collision", "swing"
+OTHER = (("timeouts", "timeout"), ("stuck", "stuck"), ("diverged", "diverged"))  # the other outcomes, counted apart
 
 
 def order(planners) -> list[str]:
@@ -35,6 +36,8 @@ def table(flights: pd.DataFrame) -> pd.DataFrame:
                 k = int(np.sum(st == code))
                 lo, hi = wilson(k, n)
                 row.update({what: k, f"{what}_rate": k / n if n else np.nan, f"{what}_lo": lo, f"{what}_hi": hi})
+            for what, code in OTHER:
+                row[what] = int(np.sum(st == code))
             times = f.loc[st == DELIVERED, "settling_time_s"].to_numpy(float)
             times = times[np.isfinite(times)]  # the 10 ms flight's settling time; none where it did not settle
             row["delivery_time_median_s"] = float(np.median(times)) if times.size else np.nan
@@ -74,6 +77,18 @@ TARGET = (0.95, 0.01)  # issue 20: delivery >= 95 %, collision <= 1 %, no swing 
 def meets_target(row) -> bool:
     """Whether one (layout, planner) row meets issue 20's target (:data:`TARGET`, no swing failure)."""
     return bool(row["delivered_rate"] >= TARGET[0] and row["collisions_rate"] <= TARGET[1] and row["swing"] == 0)
+
+
+def shortfalls(row) -> list[str]:
+    """How one (layout, planner) row misses the target, one phrase per criterion it misses (empty: it meets it)."""
+    out = []
+    if not row["delivered_rate"] >= TARGET[0]:
+        out.append(f"delivery {100 * row['delivered_rate']:.1f} % < {100 * TARGET[0]:.0f} %")
+    if not row["collisions_rate"] <= TARGET[1]:
+        out.append(f"collision {100 * row['collisions_rate']:.1f} % > {100 * TARGET[1]:.0f} %")
+    if row["swing"] != 0:
+        out.append(f"{int(row['swing'])} swing failure{'s' if row['swing'] != 1 else ''}")
+    return out
 
 
 def best_planner(rows: pd.DataFrame, layout: str) -> str | None:
