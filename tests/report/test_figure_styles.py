@@ -114,7 +114,7 @@ def every_report(tmp_path_factory):
 
 
 def test_a_variant_has_one_colour_line_style_and_marker_in_every_figure_of_every_report(every_report):
-    assert [len(v) for v in every_report.values()] == [4, 1, 1]  # Figs 3-6; the budget layout; generalise
+    assert [len(v) for v in every_report.values()] == [4, 1, 2]  # Figs 3-6; the budget layout; generalise + tradeoff
     seen: dict[str, set] = {}
     for report, figs in every_report.items():
         for fig in figs:

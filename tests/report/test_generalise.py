@@ -364,3 +364,61 @@ def test_provenance_block_is_last_and_names_the_commits(ten_seeds, tmp_path):
     assert "`abc1234` (20)" in prov and "`def5678-dirty` (1)" in prov and "**(mixed code versions)**" in prov
     assert "50 x 100 (21 jobs)" in prov and "`experiment=paper scenario=robust` (21)" in prov
     assert "abc1234" not in head
+
+
+def _target_line(text: str) -> str:
+    lines = [x for x in text.split("## Findings\n\n", 1)[1].split("\n\n", 1)[0].splitlines()
+             if x.startswith("Issue 19's target")]
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+def test_issue_19_target_met_is_said_with_its_numbers(ten_seeds, tmp_path):
+    """ten_seeds: robust delivers 92-94 % per seed (median 93 %), collides 2-4 % (median 3 %), significantly more
+    deliveries than per-scenario tuning (52-70 %) and the hand-set gains (16 %): met, on 10 of 10 seeds."""
+    line = _target_line(readme(ten_seeds, tmp_path / "rep"))
+    assert line.startswith("Issue 19's target on `paper`, classic PSO robust (K = 8): met: per-seed median delivery "
+                           "93 % (>= 80 %: yes), collision 3 % (<= 5 %: yes)")
+    assert "per-scenario tuning: yes, than the hand-set gains: yes" in line and "10 of 10 seeds" in line
+    t = GS.target_rows(pd.read_csv(tmp_path / "rep" / "seeds.csv"), pd.read_csv(tmp_path / "rep" / "comparisons.csv"))
+    r = t.iloc[0]
+    assert (r.K, r.seeds, r.seeds_meeting, bool(r.met)) == (8, SEEDS, SEEDS, True)
+    assert r.delivery_median == float(np.median(per_seed(ten_seeds, 8, "reached")))
+    assert r.collision_median == float(np.median(per_seed(ten_seeds, 8, "collision")))
+
+
+def test_issue_19_target_missed_names_each_part(tmp_path):
+    """Robust tuning that times out in 15 of 50 and collides in 3-4 (62-64 % delivered, 6-8 % collide): missed on both rates;
+    it still delivers more than the hand-set gains; against per-scenario tuning (the same delivery) not separated."""
+    root = tmp_path / "sweep"
+    m = 50
+    hand = statuses(m, collide=[0, 1], short=range(10, 50))
+    for seed in range(SEEDS):
+        base = np.linspace(3e4, 6e4, m)
+        write_job(root, "static", "classic", 8, seed, coll(m, []), base, ref_status=hand,
+                  tuned_status=statuses(m, collide=range(3 + seed % 2), short=range(20, 35)))
+        write_job(root, "static", "classic", 1, seed, coll(m, []), base, ref_status=hand,
+                  tuned_status=statuses(m, collide=range(3 + (seed + 1) % 2), short=range(20, 35)))
+    line = _target_line(readme(root, tmp_path / "rep"))
+    assert line.startswith("Issue 19's target on `static`, classic PSO robust (K = 8): missed: per-seed median "
+                           "delivery 63 % (>= 80 %: no), collision 7 % (<= 5 %: no)"), line
+    assert "per-scenario tuning: not separated, than the hand-set gains: yes" in line and "0 of 10 seeds" in line
+
+
+def test_tradeoff_figure_and_delivery_times(ten_seeds, tmp_path):
+    G.build_generalise_report([ten_seeds], tmp_path / "rep")
+    assert (tmp_path / "rep" / "tradeoff.png").stat().st_size > 0 and (tmp_path / "rep" / "tradeoff.pdf").is_file()
+    assert "![held-out delivery against collision" in (tmp_path / "rep" / "README.md").read_text()
+    seeds = pd.read_csv(tmp_path / "rep" / "seeds.csv")
+    assert set(seeds.delivery_time_median_s) == {1.0}  # write_job: every settling time is 1 s
+    # a job whose delivered flights settle at known times: the median over the delivered ones only
+    root = tmp_path / "times"
+    d = write_job(root, "paper", "classic", 8, 0, coll(6, [0]), np.full(6, 3e4))
+    t = pd.read_parquet(d / ev.EVALUATION)
+    t.loc[t.gains == "tuned", "settling_time_s"] = [np.nan, 10.0, 20.0, 30.0, 40.0, np.inf]
+    tk.write_table(d / ev.EVALUATION, tk.table({c: t[c].to_numpy() for c in t.columns}, {"job": d.name}, units=True))
+    s = json.loads((d / ev.EVALUATION_SUMMARY).read_text())
+    s["evaluation_sha256"] = hashlib.sha256((d / ev.EVALUATION).read_bytes()).hexdigest()
+    tk.write_json(d / ev.EVALUATION_SUMMARY, s)
+    G.build_generalise_report([root], tmp_path / "rep2")
+    assert pd.read_csv(tmp_path / "rep2" / "seeds.csv").delivery_time_median_s.item() == 25.0

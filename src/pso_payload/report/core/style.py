@@ -21,6 +21,7 @@ UNKNOWN = dict(color="k", ls=":", marker="*")  # a variant the registry does not
 # the scene: not an optimiser, so no variant's colour
 REFERENCE_COLOR = "0.6"  # hand-set and paper gains in the generalisation report
 FIXED = dict(fc="0.7", ec="0.4")
+TARGET_REGION = dict(fc="#fdf2c0", ec="#b7950b", lw=0.8, ls="--")  # an issue's target corner in a trade-off plot
 MOVING_T0 = dict(fc="#f7a8d0", ec="#d0508f")
 MOVING_END = dict(fc="#8e44ad", ec="#5b2c6f")
 GRAZED = dict(fc="none", ec="red", lw=2.0, hatch="///")

@@ -13,6 +13,8 @@ directory and renamed into place):
   the job's K training scenarios) against the job's held-out median J, each layout family named. Every
   variant in its colour and marker (core/style.py); robust tuning (K > 1): hatched boxes, open points in the
   last panel;
+* ``tradeoff.png/.pdf`` (:func:`tradeoff_figure`): per family, one point per tuning seed, held-out delivery against
+  collision (issue 19's robust target shaded) and against the median delivery time;
 * tables ``headline`` (per family, variant and mode: per-seed and pooled delivery and collision),
   ``comparisons`` (the per-seed tests, Holm per family: generalise/numbers.py), ``seeds`` (one row per
   seed), ``generalisation`` (pooled description and the references), ``pooled`` (scenario-level
@@ -33,15 +35,16 @@ from ..core import cli
 from ..core.figures import PRIMARY, pyplot, save_figure
 from ..core.jobs import ReportInputError, rel_path
 from ..core.output import atomic_dir
-from ..core.style import COLOR, LABEL, REFERENCE_COLOR, style
+from ..core.style import COLOR, LABEL, REFERENCE_COLOR, TARGET_REGION, style
 from ..core.tables import fmt, write_table
 from ..core.templates import render
 from .collect import REFERENCE_LABEL, find_jobs, flights_frame, jobs_frame, mode_name
-from .numbers import ALPHA, HAND_LABEL, pooled, reference_rows, seed_table, seed_tests, summary_table
+from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, pooled, reference_rows, seed_table, seed_tests, summary_table
 from .text import (answer_lines, design_lines, findings, gap_lines, pooled_lines, pooled_rate, provenance,
                    reference_lines, seed_rate, status_line, test_lines)
 
 FIGURE = "generalise"
+TRADEOFF = "tradeoff"
 ROBUST_HATCH = "///"  # a robust (K > 1) job's box is hatched, its point open; per-scenario (K = 1) plain and filled
 
 
@@ -133,6 +136,44 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame, seeds: p
     return FIGURE
 
 
+def tradeoff_figure(out: Path, seeds: pd.DataFrame) -> str:
+    """``tradeoff.png/.pdf``: per family, one point per tuning seed: held-out delivery rate against collision rate
+    (top; issue 19's robust target shaded) and against the median delivery time of the delivered flights (bottom);
+    the hand-set gains as a grey cross. Returns the stem."""
+    plt = pyplot()
+    from matplotlib.patches import Rectangle
+
+    layouts = list(dict.fromkeys(seeds.layout))
+    fig, axes = plt.subplots(2, len(layouts), figsize=(4.6 * len(layouts), 8.2), squeeze=False)
+    for col, lay in enumerate(layouts):
+        top, bottom = axes[0, col], axes[1, col]
+        top.add_patch(Rectangle((0, 100 * ROBUST_TARGET[0]), 100 * ROBUST_TARGET[1], 100 * (1 - ROBUST_TARGET[0]),
+                                **TARGET_REGION, label="issue 19's robust target"))
+        sub = seeds[seeds.layout == lay]
+        for (var, K), g in sub.groupby(["variant", "K"], sort=False):
+            lab = f"{short_label(var)}, {mode_name(K)}"
+            top.plot(100 * g.collision_rate, 100 * g.delivery_rate, ms=6, alpha=0.85, gid=PRIMARY.format(var),
+                     label=lab, **mode_marks(var, K))
+            bottom.plot(g.delivery_time_median_s, 100 * g.delivery_rate, ms=6, alpha=0.85, gid=PRIMARY.format(var),
+                        label=lab, **mode_marks(var, K))
+        hand = (100 * sub.hand_set_collision_rate.median(), 100 * sub.hand_set_delivery_rate.median(),
+                sub.hand_set_delivery_time_median_s.median())
+        top.plot(hand[0], hand[1], marker="X", ms=9, color=REFERENCE_COLOR, ls="none", label=HAND_LABEL)
+        bottom.plot(hand[2], hand[1], marker="X", ms=9, color=REFERENCE_COLOR, ls="none", label=HAND_LABEL)
+        top.set(xlabel="held-out collision rate per seed [%]", ylabel="held-out delivery rate per seed [%]",
+                xlim=(-2, 102), ylim=(-3, 103), title=f"'{lay}': delivery against collision, one point per seed")
+        bottom.set(xlabel="median delivery time of the delivered flights [s]",
+                   ylabel="held-out delivery rate per seed [%]", ylim=(-3, 103),
+                   title=f"'{lay}': delivery against delivery time")
+        for ax in (top, bottom):
+            ax.title.set_fontsize(9)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, out, TRADEOFF)
+    return TRADEOFF
+
+
 def seed_panel(ax, seeds: pd.DataFrame) -> None:
     """Per-seed delivery (filled) and collision (open) rates per family, variant and mode; hand-set gains: lines."""
     cells = list(dict.fromkeys(zip(seeds.layout, seeds.variant, seeds.K)))
@@ -219,6 +260,7 @@ def build_generalise_report(roots, out) -> dict:
     out = Path(out)
     with atomic_dir(out) as tmp:
         fig = figure(tmp, jobs, table, per_job, seeds)
+        tradeoff_figure(tmp, seeds)
         nu = pd.DataFrame(not_used, columns=["kind", "layout", "variant", "seed", "K", "path", "reason"])
         tables = {"headline": write_table(tmp, "headline", show_headline(table), show_headline(table),
                                           "Held-out delivery and collision per family, variant and tuning mode: per "

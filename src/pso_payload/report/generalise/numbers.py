@@ -38,6 +38,7 @@ from .collect import COLLISION, DELIVERED, REFERENCE_LABEL, REFERENCES, Evaluate
     same_scenarios
 
 ALPHA = 0.05
+ROBUST_TARGET = (0.80, 0.05)  # issue 19: robust tuning delivers in >= 80 % of the held-out scenarios, collides <= 5 %
 MEASURES = {"delivery": DELIVERED, "collision": COLLISION}  # measure -> the status it counts
 HAND_SET = "hand_set"
 HAND_LABEL = REFERENCE_LABEL[HAND_SET]
@@ -83,6 +84,39 @@ def reference_rows(jobs: list[Evaluated]) -> list[tuple[str, str, Evaluated]]:
     return out
 
 
+def delivery_time(j: Evaluated, who: str = "tuned") -> float:
+    """Median settling time [s] of one gain vector's delivered held-out flights (the 10 ms flight's settling time,
+    finite only where it settled); NaN where none was delivered or the evaluation has no settling times."""
+    r = j.rows(who)
+    if "settling_time_s" not in r.columns:
+        return math.nan
+    t = r.settling_time_s.to_numpy(float)[(r.status_used.to_numpy(str) == DELIVERED)]
+    t = t[np.isfinite(t)]
+    return float(np.median(t)) if t.size else math.nan
+
+
+def target_rows(seeds: pd.DataFrame, tests: pd.DataFrame) -> pd.DataFrame:
+    """Issue 19's target for robust tuning, per family, variant and robust mode (K > 1): the per-seed median
+    delivery rate >= 80 % and collision rate <= 5 % (:data:`ROBUST_TARGET`; a seed is one tuning, flown on all M
+    held-out scenarios), and delivery significantly higher than per-scenario tuning and than the hand-set gains in
+    the per-seed tests (:func:`seed_tests`, Holm). ``met``: all four; ``seeds_meeting``: seeds within both rates."""
+    rows = []
+    for (lay, var, K), g in seeds[seeds.K > 1].groupby(["layout", "variant", "K"], sort=False):
+        d, c = float(np.median(g.delivery_rate)), float(np.median(g.collision_rate))
+        row = {"layout": lay, "variant": var, "K": int(K), "mode": mode_name(K), "seeds": len(g),
+               "delivery_median": d, "collision_median": c,
+               "seeds_meeting": int(np.sum((g.delivery_rate >= ROBUST_TARGET[0]) & (g.collision_rate <= ROBUST_TARGET[1]))),
+               "delivery_ok": d >= ROBUST_TARGET[0], "collision_ok": c <= ROBUST_TARGET[1]}
+        for name, b in (("vs_per_scenario", "per-scenario"), ("vs_hand_set", HAND_LABEL)):
+            t = tests[(tests.layout == lay) & (tests.variant == var) & (tests.K_a == K) & (tests.measure == "delivery")
+                      & tests.b.astype(str).str.startswith(b)] if not tests.empty else tests
+            row[name] = str(t.direction.iloc[0]) if len(t) else "not tested"
+        row["met"] = bool(row["delivery_ok"] and row["collision_ok"] and row["vs_per_scenario"] == "better"
+                          and row["vs_hand_set"] == "better")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def seed_table(jobs: list[Evaluated]) -> pd.DataFrame:
     """One row per job (= tuning seed): its held-out delivery and collision rates, median J, the hand-set rates."""
     rows = []
@@ -92,7 +126,9 @@ def seed_table(jobs: list[Evaluated]) -> pd.DataFrame:
             rows.append({"layout": lay, "variant": var, "K": K, "mode": mode_name(K), "seed": j.seed,
                          "held_out": len(j.rows("tuned")), "delivery_rate": r["delivery"],
                          "collision_rate": r["collision"], "J_median": float(np.median(j.rows("tuned").J)),
-                         "hand_set_delivery_rate": h["delivery"], "hand_set_collision_rate": h["collision"]})
+                         "delivery_time_median_s": delivery_time(j),
+                         "hand_set_delivery_rate": h["delivery"], "hand_set_collision_rate": h["collision"],
+                         "hand_set_delivery_time_median_s": delivery_time(j, HAND_SET)})
     return pd.DataFrame(rows)
 
 

@@ -16,7 +16,7 @@ from ..core.lines import fit_sentences
 from ..core.style import LABEL
 from ..core.tables import fmt
 from .collect import FINE_STATUS, mode_name
-from .numbers import ALPHA, HAND_LABEL, what
+from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, target_rows, what
 
 MAX_FINDINGS = 10
 
@@ -92,6 +92,7 @@ def findings(table: pd.DataFrame, tests: pd.DataFrame, seeds: pd.DataFrame, held
     n = f"{per_cell[0]}" if len(per_cell) == 1 else f"{per_cell[0]}-{per_cell[-1]}"
     out = [f"The tuning seed is the unit: {n} seed{plural(n)} per tuning mode, each flown on the same {held_out} held-out "
            f"scenarios of its family; the tests compare per-seed rates, the pooled flights are description only."]
+    out += target_lines(seeds, tests)
     cells = list(dict.fromkeys(zip(seeds.layout, seeds.variant)))
     for lay, var in cells:
         out += rates_sentence(table, lay, var)
@@ -100,6 +101,24 @@ def findings(table: pd.DataFrame, tests: pd.DataFrame, seeds: pd.DataFrame, held
                 out += tests_sentence(tests, lay, var, m)
     if len(out) > MAX_FINDINGS:
         out = out[:MAX_FINDINGS - 1] + ["Further families and variants: see the Answer section below."]
+    return out
+
+
+def target_lines(seeds: pd.DataFrame, tests: pd.DataFrame) -> list[str]:
+    """One sentence per family, variant and robust mode: issue 19's target for robust tuning (numbers.target_rows),
+    met or missed, with each of its four parts."""
+    out = []
+    d0, c0 = (round(100 * x) for x in ROBUST_TARGET)
+    for r in target_rows(seeds, tests).itertuples():
+        word = lambda ok: "yes" if ok else "no"  # noqa: E731
+        more = {"better": "yes", "worse": "no, fewer"}.get  # else "not separated" / "not tested" as they are
+        parts = [f"{'met' if r.met else 'missed'}: per-seed median delivery {100 * r.delivery_median:.0f} % "
+                 f"(>= {d0} %: {word(r.delivery_ok)}), collision {100 * r.collision_median:.0f} % "
+                 f"(<= {c0} %: {word(r.collision_ok)})",
+                 f"delivers more than per-scenario tuning: {more(r.vs_per_scenario, r.vs_per_scenario)}, than the "
+                 f"{HAND_LABEL}: {more(r.vs_hand_set, r.vs_hand_set)} (per-seed tests, Holm)",
+                 f"{r.seeds_meeting} of {r.seeds} seeds within both rates"]
+        out += fit_sentences(parts, head=f"Issue 19's target on `{r.layout}`, {vlabel(r.variant)} {r.mode}: ")
     return out
 
 

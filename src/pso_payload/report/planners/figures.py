@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..core.figures import pyplot, save_figure
+from ..core.style import TARGET_REGION
 
 PLANNER_COLOR = {"paper": "tab:gray", "whole_body": "tab:blue", "cbf": "tab:green", "zv": "tab:orange",
                  "all": "tab:red"}
@@ -96,7 +97,7 @@ def tradeoff_figure(out: Path, rows: pd.DataFrame) -> None:
     ax.set_ylabel("delivery rate (held-out)")
     ax.set_xlim(-0.03, 1.03)
     ax.set_ylim(-0.03, 1.03)
-    ax.axhspan(0.95, 1.03, xmin=0, xmax=0.04 / 1.06, color="tab:green", alpha=0.15)  # the target
+    ax.axhspan(0.95, 1.03, xmin=0, xmax=0.04 / 1.06, **TARGET_REGION)  # the target
     ax.legend(fontsize=7, ncol=2)
     save_figure(fig, out, "tradeoff")
     plt.close(fig)
