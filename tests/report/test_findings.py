@@ -68,12 +68,32 @@ def test_the_readme_opens_with_findings_and_no_line_is_over_300_characters(study
     assert found[0] == "Delivered the payload (1 ms status reached) in every run on every layout: DE (baseline) (16/16)."
     assert found[1] == "Delivered in some runs: PSO-TVIW paper 3/8, sparse 3/8; SAPSO paper 7/8, sparse 8/8."
     assert found[2] == "Delivered in no run: classic PSO (0/16: 16 timeout)."
-    assert found[3] == ("Highest success rate against J* (within 0.1 %, 1 ms status counted, 95 % Wilson): paper: "
+    assert found[3] == ("Issue 19's target on `paper` (each PSO variant delivers in at least 90 % of its runs, 18 of "
+                        "20): missed by classic PSO, PSO-TVIW and SAPSO: classic PSO 0/8 (needs 8); PSO-TVIW 3/8 "
+                        "(needs 8); SAPSO 7/8 (needs 8).")
+    assert found[4] == ("Highest success rate against J* (within 0.1 %, 1 ms status counted, 95 % Wilson): paper: "
                         "DE (baseline) 8/8 = 100 % [68, 100]; sparse: tied at 8/8 = 100 % [68, 100]: SAPSO and DE "
                         "(baseline).")
     assert any(x.startswith("Flown again at dt = 1 ms, 1 of 16 final flights change status (reached -> swing: 1)")
                for x in found)
+    # classic's 16 flights and SAPSO's swing flight have J errors above 1 %: 17 of the 32 that recorded one
+    assert any(re.search(r"\d+ of \d+ final flights have a J error above 1 % against dt = 1 ms \(issue 19's "
+                         r"target, at most 1 % of them: missed\)", x) for x in found), found
     assert found[-1].startswith("No gain sits on a bound of the searched box in more than 50 %")  # classic's k_mx: 25 %
+
+
+def test_the_delivery_target_counts_the_runs_each_pso_variant_needs():
+    from pso_payload.report.paper.findings import target_sentence
+
+    res = pd.DataFrame({"layout": ["paper"] * 4 + ["sparse"], "variant": ["classic", "tviw", "sapso", "de", "classic"],
+                        "n": [20, 20, 19, 20, 20], "delivered": [18, 20, 17, 0, 0]})
+    assert target_sentence(res) == ("Issue 19's target on `paper` (each PSO variant delivers in at least 90 % of its "
+                                    "runs, 18 of 20): missed by SAPSO: classic PSO 18/20 (needs 18); PSO-TVIW 20/20 "
+                                    "(needs 18); SAPSO 17/19 (needs 18).")  # ceil(0.9 x 19) = 18: one short
+    res.loc[2, "delivered"] = 18
+    assert target_sentence(res).startswith("Issue 19's target on `paper` (each PSO variant delivers in at least 90 % "
+                                           "of its runs, 18 of 20): met: ")  # DE's 0/20 does not count: not a PSO
+    assert target_sentence(res[res.layout == "sparse"]) is None
 
 
 def test_the_findings_table_counts_delivery_and_success_with_wilson_intervals(study):

@@ -8,6 +8,8 @@ error") and the gains-on-bounds table; then one table, optimiser x layout. No se
 
 from __future__ import annotations
 
+import math
+
 import pandas as pd
 
 from ..core.bounds import bounds_sentence
@@ -19,6 +21,8 @@ from .text import PSO, claims_verdict, judge_claims, names, paired_rule, top_suc
 
 MAX_SENTENCES = 10
 FAILURE_WORDS = ("collision", "diverged", "stuck", "swing", "timeout")
+DELIVERY_TARGET = ("paper", 0.9)  # issue 19: on `paper`, each PSO variant delivers in >= 18 of its 20 runs (90 %)
+ERROR_TARGET = 0.01  # issue 19 item 5: at most 1 % of final flights with a J error above 1 %
 
 
 def fit(head: str, items: list[str], tail: str = ".", sep: str = "; ", limit: int = MAX_LINE - 2) -> str:
@@ -63,6 +67,22 @@ def delivery_sentences(res: pd.DataFrame, layouts: list[str]) -> list[str]:
     if none:
         out.append(fit("Delivered in no run: ", [f"{label(v)} (0/{int(per.loc[v, 'n'])}: {why(v)})" for v in none]))
     return out
+
+
+def target_sentence(res: pd.DataFrame) -> str | None:
+    """Issue 19's delivery target on its layout (:data:`DELIVERY_TARGET`): per PSO variant its delivered runs
+    against the ceil(90 %) of its runs it needs, met or missed; None without a PSO run on that layout."""
+    lay, share = DELIVERY_TARGET
+    r = res[(res.layout == lay) & res.variant.isin(PSO)]
+    if not len(r):
+        return None
+    need = {x.variant: math.ceil(share * int(x.n) - 1e-9) for x in r.itertuples()}
+    met = [x.variant for x in r.itertuples() if int(x.delivered) >= need[x.variant]]
+    missed = [x.variant for x in r.itertuples() if x.variant not in met]
+    verdict = "met" if not missed else f"missed by {names(missed)}"
+    return fit(f"Issue 19's target on `{lay}` (each PSO variant delivers in at least {100 * share:.0f} % of its runs, "
+               f"18 of 20): {verdict}: ", [f"{label(x.variant)} {int(x.delivered)}/{int(x.n)} (needs {need[x.variant]})"
+                                            for x in r.itertuples()])
 
 
 def success_sentence(res: pd.DataFrame, layouts: list[str]) -> str:
@@ -118,8 +138,12 @@ def within_sentence(layouts: list[str], stats: pd.DataFrame) -> str:
 
 def honesty_sentence(h: dict) -> str:
     """How many final flights changed status at 1 ms, and how many have a J error above 1 %."""
-    err = (f"{h['large_error']} of {h['error_known']} final flights have a J error above 1 % against dt = 1 ms"
-           if h["error_known"] else "no job recorded J at 1 ms")
+    if h["error_known"]:
+        ok = h["large_error"] <= ERROR_TARGET * h["error_known"]
+        err = (f"{h['large_error']} of {h['error_known']} final flights have a J error above 1 % against dt = 1 ms "
+               f"(issue 19's target, at most {100 * ERROR_TARGET:.0f} % of them: {'met' if ok else 'missed'})")
+    else:
+        err = "no job recorded J at 1 ms"
     if not h["recorded"]:
         return (f"No job recorded its status at dt = 1 ms (written before status_fine_step): the rates count the "
                 f"status at the job's own step; {err}.")
@@ -131,7 +155,8 @@ def honesty_sentence(h: dict) -> str:
 def findings(res: pd.DataFrame, layouts: list[str], stats: pd.DataFrame, f3s: dict, honest: dict,
              bounds: pd.DataFrame) -> list[str]:
     """The Findings sentences, at most :data:`MAX_SENTENCES`."""
-    out = [*delivery_sentences(res, layouts), success_sentence(res, layouts)]
+    target = target_sentence(res)
+    out = [*delivery_sentences(res, layouts), *([target] if target else []), success_sentence(res, layouts)]
     claims = claims_sentence(layouts, stats, f3s)
     out += [claims] if claims else []
     out += [separated_sentence(layouts, stats), within_sentence(layouts, stats), honesty_sentence(honest)]
