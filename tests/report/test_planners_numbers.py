@@ -54,3 +54,25 @@ def test_table_counts_every_outcome_apart():
     r = table(flights).iloc[0]
     assert (r.n, r.delivered, r.collisions, r.swing, r.timeouts, r.stuck, r.diverged) == (12, 5, 2, 1, 2, 1, 1)
     assert r.delivered + r.collisions + r.swing + r.timeouts + r.stuck + r.diverged == r.n
+
+
+def test_per_seed_ranges_and_delivery_time_against_the_paper():
+    from pso_payload.report.planners.build import best_detail
+    from pso_payload.report.planners.numbers import table
+
+    rows = []
+    for seed, (n_ok, n_coll) in enumerate([(97, 0), (97, 1)]):  # all: 97 % on each seed, 0 and 1 collision
+        st = ["reached"] * n_ok + ["collision"] * n_coll + ["timeout"] * (100 - n_ok - n_coll)
+        rows += [{"planner": "all", "seed": seed, "scenario_seed": k, "status_used": s,
+                  "settling_time_s": 30.0 + seed} for k, s in enumerate(st)]
+        rows += [{"planner": "paper", "seed": seed, "scenario_seed": k, "status_used": "stuck" if k else "reached",
+                  "settling_time_s": 40.0} for k in range(100)]
+    flights = pd.DataFrame(rows).assign(layout="dense", path=lambda d: d.planner + d.seed.astype(str))
+    t = table(flights)
+    r = t[t.planner == "all"].iloc[0]
+    assert (r.delivered_seed_min, r.delivered_seed_max, r.collisions_seed_min, r.collisions_seed_max) == \
+        (0.97, 0.97, 0.0, 0.01)
+    line = best_detail(t.set_index("planner"), "all", "dense")
+    assert line == ("Per seed (2 seeds, 100 held-out scenarios each), all on `dense` delivers 97.0 % on every seed "
+                    "and collides in 0 % to 1.00 %; median delivery time 30.5 s (the paper's leader 40.0 s on the "
+                    "flights it delivers).")

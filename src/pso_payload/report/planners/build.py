@@ -47,6 +47,7 @@ def findings(rows: pd.DataFrame) -> list[str]:
                     f"{int(r.b)} and the reverse in {int(r.c)} (McNemar exact p = {r.p:.3g}, Holm {r.p_holm:.3g})")
         out.append(f"The best planner on `{layout}` is {best}; it {verdict} the issue's target (delivery >= 95 %, "
                    f"collision <= 1 %, no swing failure){': ' + ', '.join(short) if short else ''}{test}.")
+        out.append(best_detail(fam, best, layout))
     return out
 
 
@@ -59,6 +60,26 @@ def outcomes(r) -> str:
         if k or what == "timeouts":
             parts.append(f"{k} {one if k == 1 else many}")
     return ", ".join(parts)
+
+
+def best_detail(fam: pd.DataFrame, best: str, layout: str) -> str:
+    """The best planner per seed (its range over the seeds) and its delivery time against the paper's leader's."""
+    r = fam.loc[best]
+    def span(lo: float, hi: float) -> str:
+        return f"{pct(lo)} on every seed" if lo == hi else f"{pct(lo)} to {pct(hi)}"
+
+    seeds = (f"Per seed ({int(r.seeds)} seeds, {int(r.n) // max(int(r.seeds), 1)} held-out scenarios each), {best} on "
+             f"`{layout}` delivers {span(r.delivered_seed_min, r.delivered_seed_max)} and collides in "
+             f"{span(r.collisions_seed_min, r.collisions_seed_max)}")
+    mine = fmt(r.delivery_time_median_s, ".1f")
+    if best == "paper":
+        return seeds + f"; median delivery time {mine} s."
+    if "paper" not in fam.index:
+        return seeds + f"; median delivery time {mine} s (no paper's leader to compare with)."
+    p = fam.loc["paper"]
+    theirs = ("the paper's leader delivers none to compare with" if not math.isfinite(p.delivery_time_median_s)
+              else f"the paper's leader {fmt(p.delivery_time_median_s, '.1f')} s on the flights it delivers")
+    return seeds + f"; median delivery time {mine} s ({theirs})."
 
 
 def shown(rows: pd.DataFrame) -> pd.DataFrame:

@@ -38,6 +38,11 @@ def table(flights: pd.DataFrame) -> pd.DataFrame:
                 row.update({what: k, f"{what}_rate": k / n if n else np.nan, f"{what}_lo": lo, f"{what}_hi": hi})
             for what, code in OTHER:
                 row[what] = int(np.sum(st == code))
+            per_seed = f.groupby("seed").status_used.agg(lambda x: (np.mean(x.astype(str) == DELIVERED),
+                                                                    np.mean(x.astype(str) == COLLISION)))
+            d, c = np.array([v[0] for v in per_seed]), np.array([v[1] for v in per_seed])
+            row.update(delivered_seed_min=float(d.min()), delivered_seed_max=float(d.max()),
+                       collisions_seed_min=float(c.min()), collisions_seed_max=float(c.max()))
             times = f.loc[st == DELIVERED, "settling_time_s"].to_numpy(float)
             times = times[np.isfinite(times)]  # the 10 ms flight's settling time; none where it did not settle
             row["delivery_time_median_s"] = float(np.median(times)) if times.size else np.nan
