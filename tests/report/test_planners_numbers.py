@@ -76,3 +76,16 @@ def test_per_seed_ranges_and_delivery_time_against_the_paper():
     assert line == ("Per seed (2 seeds, 100 held-out scenarios each), all on `dense` delivers 97.0 % on every seed "
                     "and collides in 0 % to 1.00 %; median delivery time 30.5 s (the paper's leader 40.0 s on the "
                     "flights it delivers).")
+
+
+def test_provenance_names_the_jobs_commits_and_flags_mixed_code():
+    from pso_payload.report.planners.build import provenance
+
+    flights = pd.DataFrame({"path": ["a", "a", "b", "c"], "git_commit": ["x1", "x1", "x1", "y2"],
+                            "package_version": "0.1.0", "particles": "20", "iterations": "20", "train_scenarios": "8"})
+    lines = provenance(flights, ["multirun/planners"])
+    assert lines[0].startswith("* built by `python -m pso_payload.report.planners multirun/planners --out ...`")
+    assert lines[1] == "* jobs from commit(s): `x1` (2); `y2` (1) **(mixed code versions)**;"
+    assert lines[3] == "* budget per job: 20 x 20 (3); K = `8` (3)."
+    one = provenance(flights[flights.path != "c"], ["m"])
+    assert one[1] == "* jobs from commit(s): `x1` (2);"

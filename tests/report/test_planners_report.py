@@ -23,7 +23,7 @@ def test_tiny_planners_study_end_to_end(tmp_path):
     text = (out / "README.md").read_text()
     assert text.split("\n## ")[1].startswith("Findings")
     assert "On held-out `paper` fields paper delivers" in text and "The best planner on `paper` is" in text
-    assert "McNemar" in text
+    assert "McNemar" in text and "## Provenance" in text and "jobs from commit(s): `" in text
     for name in ("planners.md", "planners.csv", "planners.tex", "fields.png", "tradeoff.png", "not_used.csv"):
         assert (out / name).is_file(), name
     import pandas as pd

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from ...sim.tuned import TUNABLE
 from ..core import cli
-from ..core.jobs import ReportInputError
+from ..core.jobs import ReportInputError, rel_path
 from ..core.lines import fit_sentences, wrap_markdown
 from ..core.output import atomic_dir
 from ..core.tables import fmt, pct, rate, write_table
@@ -107,6 +108,24 @@ def tuned_text(rows: pd.DataFrame) -> list[str]:
     return out
 
 
+def provenance(flights: pd.DataFrame, dirs) -> list[str]:
+    """The provenance block: the report's command, and per job property (commit, version, budget, K) the job counts."""
+    jobs = flights.groupby("path").first()
+
+    def counts(col: str) -> str:
+        return "; ".join(f"`{v}` ({n})" for v, n in jobs[col].value_counts().sort_index().items())
+
+    commits = jobs.git_commit.unique()
+    mixed = len(commits) > 1 or any(str(c).endswith("-dirty") for c in commits)
+    return [f"* built by `python -m pso_payload.report.planners {' '.join(map(str, dirs))} --out ...`, from the "
+            "jobs' summary.json, evaluation.json and evaluation.parquet only;",
+            "* jobs from commit(s): " + counts("git_commit") + (" **(mixed code versions)**" if mixed else "") + ";",
+            "* package version(s) of the jobs: " + counts("package_version") + ";",
+            "* budget per job: " + "; ".join(f"{p} x {i} ({n})" for (p, i), n in
+                                             jobs.groupby(["particles", "iterations"]).size().items())
+            + "; K = " + counts("train_scenarios") + "."]
+
+
 def build_planners_report(dirs, out, figures: bool = True) -> dict:
     flights, not_used = find_flights(dirs)
     if not len(flights):
@@ -128,7 +147,8 @@ def build_planners_report(dirs, out, figures: bool = True) -> dict:
         tradeoff_figure(tmp, rows)
         text = render(__file__, "README.md.j2", findings=findings(rows), table=md, n_flights=len(flights),
                       n_jobs=flights.path.nunique(), n_not_used=len(not_used), fields=field_lines,
-                      held_out=int(flights.groupby("path").size().min()))
+                      held_out=int(flights.groupby("path").size().min()),
+                      provenance=provenance(flights, [rel_path(Path(d)) for d in dirs]))
         (tmp / "README.md").write_text(wrap_markdown(text))
     return {"rows": len(rows), "jobs": int(flights.path.nunique()), "not_used": len(not_used)}
 

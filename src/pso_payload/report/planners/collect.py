@@ -73,11 +73,16 @@ def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
         f.insert(0, "planner", j.planner)
         f.insert(0, "layout", str(j.summary["layout"]))
         f["path"] = rel_path(j.dir)
+        for key in PROVENANCE:  # per job, for the report's provenance block
+            f[key] = str(j.summary.get(key))
         for name in tuned_of(names_of(j.summary)):
             f[TUNED + name] = float(j.summary["gains"][name])
         parts.append(f)
     frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
     return frame, [n.row(NOT_USED_COLUMNS) for n in not_used + dup]
+
+
+PROVENANCE = ("git_commit", "package_version", "particles", "iterations", "train_scenarios")
 
 
 class _Job:
