@@ -99,6 +99,36 @@ def test_a_corrupt_entry_is_dropped_and_rebuilt_with_one_line(tmp_path, suffix, 
     assert p.returncode == 0 and p.stdout.strip() == "1.5" and not p.stderr, p.stderr
 
 
+TWICE = "from numba import njit\n\n\n@njit(cache=True)\ndef twice(x):\n    return 2 * x\n"
+COMPILE_AND_WAIT = """import sys
+from pso_payload.sim import jit_cache, probe_twice
+with jit_cache.compiling(probe_twice.twice):  # the first call, sealed after it (as fly_batch's in closed_loop)
+    probe_twice.twice(1)
+probe_twice.twice(1.0)  # a second signature: numba rewrites the index, this process lives on
+print("compiled", flush=True)
+sys.stdin.readline()
+"""
+LATER = "from pso_payload.sim import probe_twice\nprint(probe_twice.twice(2.0), sum(probe_twice.twice.stats.cache_hits.values()))"
+
+
+def test_a_signature_compiled_by_a_live_process_is_kept_by_a_process_started_meanwhile(tmp_path):
+    """A process that adds a signature (a test flying another vehicle) rewrites the index; sealed only at its exit,
+    every process started meanwhile dropped the index (one line) and compiled every kernel again."""
+    src = probe_tree(tmp_path)
+    (src / "pso_payload" / "sim" / "probe_twice.py").write_text(TWICE)
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "TMPDIR", "PYTHONPATH")}
+    env.update(PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    first = subprocess.Popen([sys.executable, "-c", COMPILE_AND_WAIT], env=env, stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert first.stdout.readline().strip() == "compiled", first.stderr.read()
+        p = run(src, LATER, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+        assert p.returncode == 0 and not p.stderr, p.stderr  # nothing dropped
+        assert p.stdout.split() == ["4.0", "1"], p.stdout  # twice(float64) loaded from the cache, not compiled
+    finally:
+        first.communicate("\n", timeout=60)
+
+
 def test_a_cold_cache_is_announced_once(tmp_path):
     src = probe_tree(tmp_path)
     code = "from pso_payload.sim import jit_cache, probe\nwith jit_cache.compiling(probe.run):\n    print(probe.run())"

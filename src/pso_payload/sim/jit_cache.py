@@ -16,10 +16,13 @@ before any kernel is decorated, rules out all three:
   caching is off; one line on stderr says so when the first is not used;
 * :class:`KernelLocator`, first in numba's list of cache locators, answers for every function
   of the closure, so numba never falls back to a directory of its own choice;
-* every entry (``.nbi`` index, ``.nbc`` data) gets a SHA-256 sidecar (``<entry>.sha256``) once
-  written (:func:`seal`: after a kernel's first call, see :func:`compiling`, and at exit); before
-  numba can load anything, every entry without a matching sidecar is deleted (:func:`verify`; one
-  line on stderr when a sealed entry no longer matches), so it is compiled again.
+* every entry (``.nbi`` index, ``.nbc`` data) gets a SHA-256 sidecar (``<entry>.sha256``) as soon
+  as numba has written it (:func:`_open_for_write_sealed`; :func:`seal` again after a kernel's first
+  call, see :func:`compiling`, and at exit); before numba can load anything, every entry without a
+  matching sidecar is deleted (:func:`verify`; one line on stderr when a sealed entry no longer
+  matches), so it is compiled again. Sealing at once matters: a process that compiles a new
+  signature rewrites the index; left unsealed until it exits, every process started meanwhile
+  dropped that index and compiled every kernel again (about COMPILE_SECONDS each).
 """
 
 from __future__ import annotations
@@ -176,6 +179,29 @@ def verify(directory: Path) -> list[str]:
     return bad
 
 
+def seal_entry(entry: Path) -> None:
+    """Write the sidecar of one entry as it is now (atomically: a reader sees the old sidecar or the new one)."""
+    with contextlib.suppress(OSError):  # an entry another process removed meanwhile: verify drops it, if needed
+        seal_file = _seal_of(entry)
+        tmp = seal_file.with_name(f"{seal_file.name}.tmp.{os.getpid()}")
+        tmp.write_text(digest(entry) + "\n")
+        os.replace(tmp, seal_file)
+
+
+_NUMBA_OPEN_FOR_WRITE = caching.IndexDataCacheFile._open_for_write
+
+
+@contextlib.contextmanager
+def _open_for_write_sealed(self, filepath):
+    """Numba's write of a cache file (a temporary file renamed into place), then its sidecar at once, when the
+    file is one of this cache's entries."""
+    with _NUMBA_OPEN_FOR_WRITE(self, filepath) as f:
+        yield f
+    path = Path(filepath)
+    if STATE.directory is not None and path.suffix in ENTRY_SUFFIXES and path.is_relative_to(STATE.directory):
+        seal_entry(path)
+
+
 def seal() -> None:
     """Write the sidecar of every entry that has none or an outdated one (numba rewrites an index
     when it adds a signature)."""
@@ -237,6 +263,7 @@ class KernelLocator(caching._CacheLocator):
 
 
 def _install_locator() -> None:
+    caching.IndexDataCacheFile._open_for_write = _open_for_write_sealed
     impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # the older numba name
     if KernelLocator not in impl._locator_classes:
         impl._locator_classes.insert(0, KernelLocator)
