@@ -107,9 +107,9 @@ def target_rows(seeds: pd.DataFrame, tests: pd.DataFrame) -> pd.DataFrame:
                "delivery_median": d, "collision_median": c,
                "seeds_meeting": int(np.sum((g.delivery_rate >= ROBUST_TARGET[0]) & (g.collision_rate <= ROBUST_TARGET[1]))),
                "delivery_ok": d >= ROBUST_TARGET[0], "collision_ok": c <= ROBUST_TARGET[1]}
-        for name, b in (("vs_per_scenario", "per-scenario"), ("vs_hand_set", HAND_LABEL)):
-            t = tests[(tests.layout == lay) & (tests.variant == var) & (tests.K_a == K) & (tests.measure == "delivery")
-                      & tests.b.astype(str).str.startswith(b)] if not tests.empty else tests
+        for name, k_b in (("vs_per_scenario", 1), ("vs_hand_set", 0)):  # seed_tests: K_b = 0 is the hand-set gains
+            t = tests[(tests.layout == lay) & (tests.variant == var) & (tests.K_a == K) & (tests.K_b == k_b)
+                      & (tests.measure == "delivery")] if not tests.empty else tests
             row[name] = str(t.direction.iloc[0]) if len(t) else "not tested"
         row["met"] = bool(row["delivery_ok"] and row["collision_ok"] and row["vs_per_scenario"] == "better"
                           and row["vs_hand_set"] == "better")

@@ -66,6 +66,7 @@ def outcomes(r) -> str:
 def best_detail(fam: pd.DataFrame, best: str, layout: str) -> str:
     """The best planner per seed (its range over the seeds) and its delivery time against the paper's leader's."""
     r = fam.loc[best]
+
     def span(lo: float, hi: float) -> str:
         return f"{pct(lo)} on every seed" if lo == hi else f"{pct(lo)} to {pct(hi)}"
 

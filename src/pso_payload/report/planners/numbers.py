@@ -38,11 +38,10 @@ def table(flights: pd.DataFrame) -> pd.DataFrame:
                 row.update({what: k, f"{what}_rate": k / n if n else np.nan, f"{what}_lo": lo, f"{what}_hi": hi})
             for what, code in OTHER:
                 row[what] = int(np.sum(st == code))
-            per_seed = f.groupby("seed").status_used.agg(lambda x: (np.mean(x.astype(str) == DELIVERED),
-                                                                    np.mean(x.astype(str) == COLLISION)))
-            d, c = np.array([v[0] for v in per_seed]), np.array([v[1] for v in per_seed])
-            row.update(delivered_seed_min=float(d.min()), delivered_seed_max=float(d.max()),
-                       collisions_seed_min=float(c.min()), collisions_seed_max=float(c.max()))
+            per_seed = pd.DataFrame({"seed": f.seed.to_numpy(), "d": st == DELIVERED, "c": st == COLLISION}) \
+                .groupby("seed").mean()  # each seed's delivery and collision rate
+            row.update(delivered_seed_min=float(per_seed.d.min()), delivered_seed_max=float(per_seed.d.max()),
+                       collisions_seed_min=float(per_seed.c.min()), collisions_seed_max=float(per_seed.c.max()))
             times = f.loc[st == DELIVERED, "settling_time_s"].to_numpy(float)
             times = times[np.isfinite(times)]  # the 10 ms flight's settling time; none where it did not settle
             row["delivery_time_median_s"] = float(np.median(times)) if times.size else np.nan
@@ -81,7 +80,7 @@ TARGET = (0.95, 0.01)  # issue 20: delivery >= 95 %, collision <= 1 %, no swing 
 
 def meets_target(row) -> bool:
     """Whether one (layout, planner) row meets issue 20's target (:data:`TARGET`, no swing failure)."""
-    return bool(row["delivered_rate"] >= TARGET[0] and row["collisions_rate"] <= TARGET[1] and row["swing"] == 0)
+    return not shortfalls(row)
 
 
 def shortfalls(row) -> list[str]:
