@@ -218,12 +218,28 @@ def test_a_reference_file_gives_j_star_and_a_run_that_beats_it_is_said(sweep, re
     assert proc.returncode == 2 and "none.json" in proc.stderr and not (tmp_path / "cli").exists()
 
 
-def test_the_report_never_reads_particle_fitness(sweep, tmp_path, monkeypatch):
+RELATIVE = [Path("jobs/sweep"), Path("jobs/failed")]  # job paths in the report are relative to the working directory
+
+
+@pytest.fixture(scope="module")
+def relative_report(sweep, tmp_path_factory):
+    """Copies of the sweep and the failed job under jobs/ and their report, built from the directory above them
+    (the relative paths RELATIVE): (that directory, every file of the report). Read only: tests copy the jobs."""
+    base = tmp_path_factory.mktemp("relative")
+    for d in ("sweep", "failed"):
+        shutil.copytree(sweep / d, base / "jobs" / d)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(base)
+        rp.build_report(RELATIVE, base / "a")
+    return base, _all_files(base / "a")
+
+
+def test_the_report_never_reads_particle_fitness(relative_report, tmp_path, monkeypatch):
     """Pruned flights' J in particles.parquet are lower bounds: no number of the report may come from them."""
+    base, a = relative_report
     src = tmp_path / "jobs"
-    shutil.copytree(sweep / "sweep", src)
+    shutil.copytree(base / "jobs", src)
     monkeypatch.chdir(tmp_path)
-    rp.build_report([Path("jobs")], tmp_path / "a")
     from pso_payload.pipeline.jobfiles import write_manifest
 
     for p in src.rglob("particles.parquet"):  # every fitness replaced (a consistent, resealed job)
@@ -233,8 +249,8 @@ def test_the_report_never_reads_particle_fitness(sweep, tmp_path, monkeypatch):
         parts.to_parquet(p)
         m = json.loads((p.parent / "manifest.json").read_text())
         write_manifest(p.parent, m["files"], m.get("config_hash"))
-    rp.build_report([Path("jobs")], tmp_path / "b")
-    assert _all_files(tmp_path / "a") == _all_files(tmp_path / "b")
+    rp.build_report(RELATIVE, tmp_path / "b")
+    assert _all_files(tmp_path / "b") == a
 
 
 def _copy(sweep: Path, tmp_path: Path) -> Path:
@@ -361,20 +377,19 @@ def _all_files(d: Path) -> dict[str, bytes]:
     return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
 
 
-def test_the_report_is_reproducible_byte_for_byte_apart_from_its_provenance(sweep, tmp_path, monkeypatch):
+def test_the_report_is_reproducible_byte_for_byte_apart_from_its_provenance(relative_report, tmp_path, monkeypatch):
+    base, a = relative_report  # built earlier, in another directory, from the same job files at the same paths
     src = tmp_path / "jobs"
-    for d in ("sweep", "failed"):
-        shutil.copytree(sweep / d, src / d)
-    monkeypatch.chdir(tmp_path)  # job paths in the report are relative to the working directory
-    rp.build_report([Path("jobs/sweep"), Path("jobs/failed")], tmp_path / "a")
-    rp.build_report([Path("jobs/sweep"), Path("jobs/failed")], tmp_path / "b")
-    a, b = _all_files(tmp_path / "a"), _all_files(tmp_path / "b")
+    shutil.copytree(base / "jobs", src)
+    monkeypatch.chdir(tmp_path)
+    rp.build_report(RELATIVE, tmp_path / "b")
+    b = _all_files(tmp_path / "b")
     assert a == b  # same job files, same report: every file, the provenance block included
     for p in src.rglob("summary.json"):  # the same results again, from other code and with other wall times
         s = json.loads(p.read_text())
         s.update(wall_time_s=(s.get("wall_time_s") or 0) * 1.7 + 3.0, git_commit="f" * 40 + "-dirty")
         _rewrite_summary(p, s)
-    rp.build_report([Path("jobs/sweep"), Path("jobs/failed")], tmp_path / "c")
+    rp.build_report(RELATIVE, tmp_path / "c")
     c = _all_files(tmp_path / "c")
     provenance = {"PROVENANCE.md", "provenance.csv"}
     assert set(a) == set(c) and provenance <= set(a)
