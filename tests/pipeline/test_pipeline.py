@@ -198,10 +198,11 @@ def test_single_run_from_any_cwd_and_an_invalid_value_writes_nothing(tmp_path):
 
 def test_killed_sweep_resumes_without_redoing_or_losing_anything(tmp_path):
     d = tmp_path / "sweep"
-    args = ["-m", "seed=0,1,2", *QUICK, "budget.particles=30", "budget.iterations=25", f"hydra.sweep.dir={d}"]
+    # 300 flights a job: long enough to be killed inside the second one (asserted below), short enough to redo
+    args = ["-m", "seed=0,1,2", *QUICK, "budget.particles=30", "budget.iterations=10", f"hydra.sweep.dir={d}"]
     proc = subprocess.Popen([sys.executable, "-m", "pso_payload.run", *args], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    names = [f"budget.iterations=25,budget.particles=30,seed={i}" for i in range(3)]  # Hydra's override_dirname
+    names = [f"budget.iterations=10,budget.particles=30,seed={i}" for i in range(3)]  # Hydra's override_dirname
     first = d / names[0] / MANIFEST  # the completion marker
     deadline = time.monotonic() + 120
     while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
