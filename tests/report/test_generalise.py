@@ -100,12 +100,10 @@ def statuses(m: int, collide=(), short=()) -> np.ndarray:
 SEEDS = 10
 
 
-@pytest.fixture()
-def ten_seeds(tmp_path):
+def write_ten_seeds(root: Path) -> Path:
     """10 seeds per mode on `paper`, M = 50. Robust (K = 8): seed s collides in 1 + s % 2 scenarios, times out in 2;
     per-scenario (K = 1): collides in 10 + s, times out in 5; hand-set gains: collide in 2, time out in 40."""
     rng = np.random.default_rng(3)
-    root = tmp_path / "sweep"
     m = 50
     hand = statuses(m, collide=[0, 1], short=range(10, 50))
     for seed in range(SEEDS):
@@ -115,6 +113,20 @@ def ten_seeds(tmp_path):
         write_job(root, "paper", "classic", 1, seed, coll(m, []), base * 1.3 + 1e3, ref_status=hand,
                   tuned_status=statuses(m, collide=range(5, 15 + seed), short=range(30, 35)))
     return root
+
+
+@pytest.fixture()
+def ten_seeds(tmp_path):
+    """The ten-seed jobs (:func:`write_ten_seeds`) of one test, which may add jobs to them."""
+    return write_ten_seeds(tmp_path / "sweep")
+
+
+@pytest.fixture(scope="module")
+def ten_seeds_report(tmp_path_factory):
+    """The ten-seed jobs and their report, built once for the tests that only read both: (jobs, report, README)."""
+    base = tmp_path_factory.mktemp("ten_seeds")
+    root = write_ten_seeds(base / "sweep")
+    return root, base / "rep", readme(root, base / "rep")
 
 
 def per_seed(root: Path, K: int, what: str) -> np.ndarray:
@@ -129,9 +141,9 @@ def per_seed(root: Path, K: int, what: str) -> np.ndarray:
     return np.array([out[s] for s in sorted(out)])
 
 
-def test_table_numbers_equal_the_job_files(ten_seeds, tmp_path):
-    G.build_generalise_report([ten_seeds], tmp_path / "rep")
-    table = pd.read_csv(tmp_path / "rep" / "generalisation.csv")
+def test_table_numbers_equal_the_job_files(ten_seeds_report):
+    ten_seeds, rep, _ = ten_seeds_report
+    table = pd.read_csv(rep / "generalisation.csv")
     flights = pd.concat([pd.read_parquet(p).assign(K=int(p.parent.name.split("scenario.train=")[1].split(",")[0]))
                          for p in sorted(ten_seeds.rglob(ev.EVALUATION))])
     for K in (1, 8):
@@ -148,17 +160,17 @@ def test_table_numbers_equal_the_job_files(ten_seeds, tmp_path):
             (float(np.median(rates)), rates.min(), rates.max())
     ref = table[table.variant == "hand-set gains"]
     assert len(ref) == 1 and ref.iloc[0].flights == 50 and ref.iloc[0].delivered == 8  # once per family
-    seeds = pd.read_csv(tmp_path / "rep" / "seeds.csv")
+    seeds = pd.read_csv(rep / "seeds.csv")
     assert len(seeds) == 2 * SEEDS and set(seeds.hand_set_delivery_rate) == {8 / 50}
     np.testing.assert_array_equal(seeds[seeds.K == 8].sort_values("seed").delivery_rate,
                                   per_seed(ten_seeds, 8, "reached"))
 
 
-def test_the_seed_is_the_unit_of_the_headline_test(ten_seeds, tmp_path):
+def test_the_seed_is_the_unit_of_the_headline_test(ten_seeds_report):
     """The headline p is the exact Wilcoxon test on the 10 per-seed rates (p >= 2/2^10), Holm over the family; the
     pooled scenario-level McNemar p (1000 pairs treated as independent: about 1e-60) appears nowhere."""
-    text = readme(ten_seeds, tmp_path / "rep")
-    c = pd.read_csv(tmp_path / "rep" / "comparisons.csv")
+    ten_seeds, rep, text = ten_seeds_report
+    c = pd.read_csv(rep / "comparisons.csv")
     # robust collides in 2 of 50 on half the seeds, as the hand-set gains do: 5 of 10 seeds differ, no test
     assert len(c) == 6 and set(c.seeds) == {SEEDS} and set(c.family_tests) == {5} and c.tested.sum() == 5
     for measure, status in (("delivery", "reached"), ("collision", "collision")):
@@ -170,7 +182,7 @@ def test_the_seed_is_the_unit_of_the_headline_test(ten_seeds, tmp_path):
     np.testing.assert_allclose(c.p_holm, holm(c.p))
     assert c.p_holm.min() >= 2 / 2 ** SEEDS
     # the same data pooled over 10 seeds x 50 scenarios, as the former report tested them
-    pool = pd.read_csv(tmp_path / "rep" / "pooled.csv").iloc[0]
+    pool = pd.read_csv(rep / "pooled.csv").iloc[0]
     p_pooled = mcnemar_exact(int(pool.collision_only_a), int(pool.collision_only_b))[0]
     assert p_pooled < 1e-20 and f"{p_pooled:.3g}" not in text and "p_holm" not in pool.index
     findings = text.split("## Findings\n\n", 1)[1].split("\n\n", 1)[0].splitlines()
@@ -193,8 +205,8 @@ def test_the_seed_is_the_unit_of_the_headline_test(ten_seeds, tmp_path):
     assert "## Pooled over seeds and scenarios (description, no test)" in text
 
 
-def test_findings_come_first_and_no_generated_line_is_longer_than_300(ten_seeds, tmp_path):
-    text = readme(ten_seeds, tmp_path / "rep")
+def test_findings_come_first_and_no_generated_line_is_longer_than_300(ten_seeds_report, tmp_path):
+    text = ten_seeds_report[2]
     assert text.split("\n\n")[1] == "## Findings"
     findings = text.split("## Findings\n\n", 1)[1].split("\n\n", 1)[0].splitlines()
     assert 1 <= len(findings) <= 10
