@@ -24,6 +24,7 @@ job:
   record: true  # write recording.rrd (rerun)
   threads: null  # numba threads per job; null = NUMBA_NUM_THREADS / OMP_NUM_THREADS / SLURM_CPUS_PER_TASK / all cores
   progress: true  # tqdm bar over PSO iterations (terminal only)
+  journal: true  # journal.bin: a killed job, run again, replays its journalled iterations bit for bit and flies only the rest
   max_flight_steps: 1000000000  # refuse a job estimated above this many particle-steps; null = no limit
   max_memory: null  # refuse a job whose estimated memory exceeds this [GiB]; null = 80 % of the machine's memory
 
@@ -41,7 +42,7 @@ hydra:
     config:
       override_dirname:
         # runtime switches and the experiment name do not name a job directory
-        exclude_keys: [experiment, job.resume, job.record, job.threads, job.progress, job.max_flight_steps, job.max_memory]
+        exclude_keys: [experiment, job.resume, job.record, job.threads, job.progress, job.journal, job.max_flight_steps, job.max_memory]
   # The job writes .hydra/ itself and its log handler tolerates an unwritable directory, so one bad
   # job directory fails that job, not the sweep (src/pso_payload/pipeline/hooks.py).
   output_subdir: null

@@ -64,6 +64,7 @@ template: |
   planner.shaper              none | zv (ZV input shaper at the cable's first pendulum mode)
   planner.tune                planner parameters tuned beside the six gains: [] (default) | cbf_gamma, cbf_margin (need planner.cbf)
   job.resume, job.record, job.progress   skip complete jobs, write recording.rrd, progress bar (true/false)
+  job.journal                 replay a killed job's journalled iterations when it runs again (true/false)
   job.threads                 numba threads per job (null = from the environment)
   hydra.sweep.dir, hydra.run.dir      where the jobs go (default multirun/DATE/TIME, outputs/DATE/TIME)
 

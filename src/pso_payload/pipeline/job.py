@@ -34,6 +34,7 @@ from omegaconf import DictConfig
 from .. import __version__
 from . import hooks, lifetime, provenance, recording
 from . import jobfiles as jf
+from . import journal as jr
 from .config import ConfigError, JobSpec, build, config_hash, resolved_config
 from .lifetime import check_termination
 from .console import job_name, num, qty
@@ -200,7 +201,10 @@ def _locked_job(cfg: DictConfig, out_dir: Path, overrides, t_start: float, prepa
         chash = config_hash(cfg)
         job = cfg.get("job", {}) or {}
         record = bool(job.get("record", True))
-        if job.get("resume", True):
+        journal = bool(job.get("journal", True))
+        if not job.get("resume", True):
+            (out_dir / jr.JOURNAL).unlink(missing_ok=True)  # a job run anew does not replay an old run
+        else:
             done = completed_summary(out_dir, chash, record)
             if done is not None:
                 log.info("skip %s: complete outputs exist for config %s", out_dir, chash)
@@ -219,7 +223,8 @@ def _locked_job(cfg: DictConfig, out_dir: Path, overrides, t_start: float, prepa
                  out_dir)
         summary = _base_summary(cfg, spec, chash)
         summary.config = resolved_config(cfg)
-        return _execute(spec, chash, out_dir, record, bool(job.get("progress", True)), overrides, t_start, summary)
+        return _execute(spec, chash, out_dir, record, bool(job.get("progress", True)), overrides, t_start, summary,
+                        journal)
     except Exception as exc:  # recorded, never raised: one failing job must not stop a sweep
         summary = _base_summary(cfg, spec, chash)
         summary.status, summary.error = "failed", f"{type(exc).__name__}: {exc}"
@@ -234,7 +239,7 @@ def _locked_job(cfg: DictConfig, out_dir: Path, overrides, t_start: float, prepa
 
 
 def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: bool, overrides, t_start: float,
-             summary: JobSummary) -> JobSummary:
+             summary: JobSummary, journal: bool = True) -> JobSummary:
     from tqdm import tqdm
 
     from ..optim.registry import optimise
@@ -266,11 +271,24 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
             log.info("%s: iteration %d/%d: gbest %s, mean %s, diversity %s", name, k + 1, K, num(rec.gbest, ".6g"),
                      num(rec.mean_fitness, ".6g"), num(rec.diversity, ".3g"))
 
+    objective = space.wrap(fitness)
+    if journal:  # a killed run of this job left its fitness calls here: they are replayed, not flown again
+        head = jr.header(chash, jr.code_fingerprint(), spec.budget.particles, space.box().shape[0])
+        objective = jr.JournalFitness(objective, out_dir / jr.JOURNAL, head, counters=fitness)
+        if objective.status != "none":
+            log.info("%s: journal %s: %s (%d iterations)", name, out_dir / jr.JOURNAL, objective.status,
+                     objective.journalled)
     try:
-        result = optimise(spec.optimiser, space.wrap(fitness), space.box(), spec.budget,
+        result = optimise(spec.optimiser, objective, space.box(), spec.budget,
                           np.random.default_rng(spec.seed), callback)
     finally:
         bar.close()
+        if journal:
+            objective.close()
+    replayed = objective.replayed if journal else None
+    if replayed:
+        log.info("%s: %d of %d iterations replayed from the journal of a killed run, %d flown", name, replayed,
+                 result.gbest.size, result.gbest.size - replayed)
     result = space.result_in_gains(result)  # once: the tables, the recording and the summary read gains
     t_opt = time.perf_counter()
 
@@ -311,7 +329,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         max_tilt_rad=float(final.max_tilt[0]), t_end_s=float(final.t_end[0]), nan_count=int(result.nan_count),
         optimise_time_s=t_opt - t_start, replay_time_s=t_replay - t_opt, parquet_time_s=t_parquet,
         recording_time_s=t_rrd, dt_s=spec.sim.dt, horizon_s=float(final.horizon[0]), overrides=list(overrides or []),
-        pruned_evaluations=int(np.sum(~result.exact)), cost=spec.cost.kind, train_scenarios=len(scenarios),
+        pruned_evaluations=int(np.sum(~result.exact)), journal_replayed=replayed, cost=spec.cost.kind, train_scenarios=len(scenarios),
         flight_steps=int(fitness.steps), pruned_flight_steps=int(fitness.pruned_steps),
         collision_margin_m=spec.sim.collision_margin, optimiser_info=result.info or {},
         objective=assessment["objective"], J_fine_step=assessment["J_ref"],
@@ -328,6 +346,7 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
     jf.write_json(out_dir / SUMMARY, summary.to_dict())
     sealed = (SUMMARY, *outputs(record), *((HYDRA_CONFIG,) if (out_dir / HYDRA_CONFIG).is_file() else ()))
     jf.write_manifest(out_dir, sealed, chash)  # last: the completion marker
+    (out_dir / jr.JOURNAL).unlink(missing_ok=True)  # the outputs hold every batch now
     log.info("done: %s: J=%s status=%s settling=%s, final error %s, wall %s (recording %s, parquet %s)", name,
              num(summary.J, ".6g"), status, qty(summary.settling_time_s, "s", ".1f"),
              qty(summary.final_error_m, "m", ".3g"), qty(summary.wall_time_s, "s", ".1f"),

@@ -108,6 +108,7 @@ class JobSummary:
     train_scenarios: int | None = None  # training scenarios the objective is taken over
     flight_steps: int | None = None  # integration steps flown by the optimiser's flights
     pruned_flight_steps: int | None = None  # steps saved by pruning
+    journal_replayed: int | None = None  # iterations answered from the journal of a killed run (job.journal), not flown again
     collision_margin_m: float | None = None  # sim.collision_margin [m] (0 in version-1 jobs that lack it)
     optimiser_info: dict[str, Any] = field(default_factory=dict)  # the optimiser's own notes (restarts, ...)
     objective: float | None = None  # the tuned objective of the best gains over the training scenarios

@@ -195,6 +195,7 @@ class JobConf:
     record: bool = True  # write recording.rrd
     threads: Optional[int] = None  # numba threads; null = from NUMBA/OMP/SLURM env, else all cores
     progress: bool = True  # tqdm bar (shown on a terminal only)
+    journal: bool = True  # journal every fitness call; a rerun of a killed job replays it (pipeline/journal.py)
     # refuse a job whose estimated particle-steps (evaluations x horizon / dt) exceed this; null = no limit
     max_flight_steps: Optional[int] = 1_000_000_000
     # refuse a job whose estimated memory (pipeline/memory.py) exceeds this [GiB]; null = 80 % of the machine's
