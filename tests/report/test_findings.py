@@ -40,7 +40,7 @@ def _runs(variant: str, layout: str) -> list[dict]:
                 r.update(status_fine_step="swing", J_fine_step=500.0, J_fine_step_rel_error=0.8)
         else:
             r = {"objective": 100.0, "status": "reached", "min_clearance_m": 0.9}
-        out.append({"gains": GAINS, **r})
+        out.append({"gains": GAINS, "evaluations": 5000, **r})  # the paper's budget: issue 19's target applies
     return out
 
 
@@ -87,13 +87,16 @@ def test_the_delivery_target_counts_the_runs_each_pso_variant_needs():
 
     res = pd.DataFrame({"layout": ["paper"] * 4 + ["sparse"], "variant": ["classic", "tviw", "sapso", "de", "classic"],
                         "n": [20, 20, 19, 20, 20], "delivered": [18, 20, 17, 0, 0]})
-    assert target_sentence(res) == ("Issue 19's target on `paper` (each PSO variant delivers in at least 90 % of its "
+    df = pd.DataFrame({"layout": res.layout, "variant": res.variant, "evaluations": 5000})  # one job per cell suffices
+    assert target_sentence(res, df) == ("Issue 19's target on `paper` (each PSO variant delivers in at least 90 % of its "
                                     "runs, 18 of 20): missed by SAPSO: classic PSO 18/20 (needs 18); PSO-TVIW 20/20 "
                                     "(needs 18); SAPSO 17/19 (needs 18).")  # ceil(0.9 x 19) = 18: one short
     res.loc[2, "delivered"] = 18
-    assert target_sentence(res).startswith("Issue 19's target on `paper` (each PSO variant delivers in at least 90 % "
-                                           "of its runs, 18 of 20): met: ")  # DE's 0/20 does not count: not a PSO
-    assert target_sentence(res[res.layout == "sparse"]) is None
+    assert target_sentence(res, df).startswith("Issue 19's target on `paper` (each PSO variant delivers in at least 90 % "
+                                               "of its runs, 18 of 20): met: ")  # DE's 0/20 does not count: not a PSO
+    assert target_sentence(res[res.layout == "sparse"], df) is None
+    quick = df.assign(evaluations=np.where(df.variant == "tviw", 18, 5000))  # one PSO run at another budget
+    assert target_sentence(res, quick) is None  # the target is about the paper's budget: not claimed either way
 
 
 def test_the_findings_table_counts_delivery_and_success_with_wilson_intervals(study):

@@ -238,3 +238,17 @@ def test_a_reference_carries_its_settings_so_no_job_directory_is_needed(tmp_path
     assert "sim.dt = 0.005 there, 0.01 here" in ref.settings_check(other, f, ours)
     assert "not checked" in ref.settings_check({"job": "multirun/gone"}, f, ours)  # an old file: no config
 
+
+
+def test_one_wilson_interval_for_reports_and_evaluations_equal_to_scipys():
+    """The reports and evaluation.json use one formula (pipeline.evaluate.wilson), and it is scipy's Wilson interval."""
+    from pso_payload.pipeline import evaluate as ev
+
+    assert rs.wilson(3, 7) == ev.wilson(3, 7)
+    for n in range(1, 61):
+        for k in range(n + 1):
+            lo, hi = rs.wilson(k, n)
+            ci = sps.binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+            assert abs(lo - ci.low) < 4e-16 and abs(hi - ci.high) < 4e-16, (k, n)
+            assert lo <= k / n <= hi and (lo == 0.0) == (k == 0) and (hi == 1.0) == (k == n)
+    assert all(math.isnan(x) for x in rs.wilson(0, 0))

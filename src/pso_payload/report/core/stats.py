@@ -40,8 +40,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from ...pipeline.evaluate import wilson as evaluation_wilson
+
 ALPHA = 0.05
-CONFIDENCE = 0.95
 MIN_PAIRS = 6  # smallest n whose two-sided exact Wilcoxon p can fall below 0.05
 
 
@@ -233,12 +234,11 @@ def _verdict(r, alpha: float) -> str:
     return f"not significant (Holm p = {r.p_holm:.3g}){weak}"
 
 
-def wilson(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
-    """Wilson score interval of k successes in n trials (NaN, NaN for n = 0)."""
-    if n == 0:
-        return math.nan, math.nan
-    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
-    return float(ci.low), float(ci.high)
+def wilson(k: int, n: int) -> tuple[float, float]:
+    """95 % Wilson score interval of k successes in n trials (NaN, NaN for n = 0): the project's one formula,
+    ``pipeline.evaluate.wilson``, which writes the held-out intervals into evaluation.json (within 4e-16 of
+    scipy's ``binomtest(k, n).proportion_ci(method="wilson")``: tests/report/test_report_numbers.py)."""
+    return evaluation_wilson(k, n)
 
 
 def fisher_exact(k_a: int, n_a: int, k_b: int, n_b: int) -> float:

@@ -216,7 +216,7 @@ def write(inp: Inputs, out: Path, reference: dict | None = None, file: str | Non
         sections = [layout_section(out, inp, lay, df, res, lays, stats, best, file) for lay in layouts]
         f3s = {s["layout"]: s["f3"] for s in sections}
         honest = dl.honesty(df)
-        found, found_table = findings(res, layouts, stats, f3s, honest, bounds), markdown(findings_table(res))
+        found, found_table = findings(res, layouts, stats, f3s, honest, bounds, df), markdown(findings_table(res))
         bounds_line = bounds_sentence(bounds)
         summary = [*summary_against_paper(layouts, res, lays, stats, f3s), *narrative_gains(gains),
                    *narrative_stats(stats)]

@@ -22,6 +22,7 @@ from .text import PSO, claims_verdict, judge_claims, names, paired_rule, top_suc
 MAX_SENTENCES = 10
 FAILURE_WORDS = ("collision", "diverged", "stuck", "swing", "timeout")
 DELIVERY_TARGET = ("paper", 0.9)  # issue 19: on `paper`, each PSO variant delivers in >= 18 of its 20 runs (90 %)
+TARGET_EVALUATIONS = 5000  # ... at the paper's budget (§IV: 50 particles x 100 iterations)
 ERROR_TARGET = 0.01  # issue 19 item 5: at most 1 % of final flights with a J error above 1 %
 
 
@@ -69,12 +70,15 @@ def delivery_sentences(res: pd.DataFrame, layouts: list[str]) -> list[str]:
     return out
 
 
-def target_sentence(res: pd.DataFrame) -> str | None:
+def target_sentence(res: pd.DataFrame, df: pd.DataFrame) -> str | None:
     """Issue 19's delivery target on its layout (:data:`DELIVERY_TARGET`): per PSO variant its delivered runs
-    against the ceil(90 %) of its runs it needs, met or missed; None without a PSO run on that layout."""
+    against the ceil(90 %) of its runs it needs, met or missed; None without a PSO run on that layout, or when
+    its runs (``df``: one row per job) did not all have the paper's budget (:data:`TARGET_EVALUATIONS`), which the
+    target is about (a 6 x 3 quick run that misses it says nothing about it)."""
     lay, share = DELIVERY_TARGET
     r = res[(res.layout == lay) & res.variant.isin(PSO)]
-    if not len(r):
+    runs = df[(df.layout == lay) & df.variant.isin(PSO)]
+    if not len(r) or not (runs.evaluations == TARGET_EVALUATIONS).all():
         return None
     need = {x.variant: math.ceil(share * int(x.n) - 1e-9) for x in r.itertuples()}
     met = [x.variant for x in r.itertuples() if int(x.delivered) >= need[x.variant]]
@@ -153,9 +157,9 @@ def honesty_sentence(h: dict) -> str:
 
 
 def findings(res: pd.DataFrame, layouts: list[str], stats: pd.DataFrame, f3s: dict, honest: dict,
-             bounds: pd.DataFrame) -> list[str]:
-    """The Findings sentences, at most :data:`MAX_SENTENCES`."""
-    target = target_sentence(res)
+             bounds: pd.DataFrame, df: pd.DataFrame) -> list[str]:
+    """The Findings sentences, at most :data:`MAX_SENTENCES` (``df``: the jobs, one row each)."""
+    target = target_sentence(res, df)
     out = [*delivery_sentences(res, layouts), *([target] if target else []), success_sentence(res, layouts)]
     claims = claims_sentence(layouts, stats, f3s)
     out += [claims] if claims else []
