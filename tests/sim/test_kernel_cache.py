@@ -183,3 +183,43 @@ def test_the_kernels_use_the_keyed_directory(monkeypatch, tmp_path):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("TMPDIR", str(tmp_path / "t"))
     assert jit_cache.candidate_dirs("abc") == [tmp_path / "numba-abc", tmp_path / "t" / f"pso_payload-{os.getuid()}" / "numba-abc"]
+
+
+def test_two_savers_adding_signatures_at_once_each_keep_their_own_machine_code(tmp_path, monkeypatch):
+    """Numba adds a signature by reading the index, choosing a free data-file number and writing both, unlocked: a
+    second process adding another signature in between chose the same number, and one index pointed at the other's
+    code. Forced here with two savers of one entry: the first pauses between reading and writing the index until the
+    second has saved (at most 1 s); under jit_cache's lock the second waits instead, and each key loads its own data."""
+    import threading
+
+    from numba.core import caching
+
+    from pso_payload.sim import jit_cache
+
+    assert caching.IndexDataCacheFile.save is jit_cache._save_locked
+    first, second = (caching.IndexDataCacheFile(str(tmp_path), "kernel.fly_batch-1.py311", "stamp") for _ in range(2))
+    paused, second_saved = threading.Event(), threading.Event()
+    write_index = caching.IndexDataCacheFile._save_index
+
+    def pausing(self, overloads):
+        if self is first:
+            paused.set()
+            second_saved.wait(timeout=1.0)
+        write_index(self, overloads)
+
+    monkeypatch.setattr(caching.IndexDataCacheFile, "_save_index", pausing)
+    a = threading.Thread(target=first.save, args=("signature A", "machine code A"))
+    a.start()
+    assert paused.wait(timeout=10)
+
+    def save_second():
+        second.save("signature B", "machine code B")
+        second_saved.set()
+
+    b = threading.Thread(target=save_second)
+    b.start()
+    a.join(timeout=30)
+    b.join(timeout=30)
+    reader = caching.IndexDataCacheFile(str(tmp_path), "kernel.fly_batch-1.py311", "stamp")
+    assert reader.load("signature A") == "machine code A"
+    assert reader.load("signature B") == "machine code B"

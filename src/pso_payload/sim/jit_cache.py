@@ -16,6 +16,12 @@ before any kernel is decorated, rules out all three:
   caching is off; one line on stderr says so when the first is not used;
 * :class:`KernelLocator`, first in numba's list of cache locators, answers for every function
   of the closure, so numba never falls back to a directory of its own choice;
+* numba adds a signature to a kernel's entry by reading the index, picking the first free data-file number,
+  writing the index, then the data (``IndexDataCacheFile.save``), with no lock: two processes compiling two
+  new signatures of one kernel at once could both pick number k, and the index of one could end up pointing
+  at the other's machine code, which numba loads for the wrong argument types without a check.
+  :func:`_save_locked` holds an exclusive ``flock`` on ``<index>.lock`` around that whole step, so the
+  savers take turns and each signature gets its own data file;
 * every entry (``.nbi`` index, ``.nbc`` data) gets a SHA-256 sidecar (``<entry>.sha256``) as soon
   as numba has written it (:func:`_open_for_write_sealed`; :func:`seal` again after a kernel's first
   call, see :func:`compiling`, and at exit); before numba can load anything, every entry without a
@@ -30,6 +36,7 @@ from __future__ import annotations
 import ast
 import atexit
 import contextlib
+import fcntl
 import hashlib
 import importlib
 import os
@@ -189,6 +196,19 @@ def seal_entry(entry: Path) -> None:
 
 
 _NUMBA_OPEN_FOR_WRITE = caching.IndexDataCacheFile._open_for_write
+_NUMBA_SAVE = caching.IndexDataCacheFile.save
+LOCK_SUFFIX = ".lock"
+
+
+def _save_locked(self, key, data):
+    """Numba's save of one signature (index read, data-file number chosen, index and data written) under an
+    exclusive lock on the index's lock file: concurrent savers of one kernel take turns."""
+    fd = os.open(self._index_path + LOCK_SUFFIX, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        _NUMBA_SAVE(self, key, data)
+    finally:
+        os.close(fd)  # releases the lock
 
 
 @contextlib.contextmanager
@@ -264,6 +284,7 @@ class KernelLocator(caching._CacheLocator):
 
 def _install_locator() -> None:
     caching.IndexDataCacheFile._open_for_write = _open_for_write_sealed
+    caching.IndexDataCacheFile.save = _save_locked
     impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # the older numba name
     if KernelLocator not in impl._locator_classes:
         impl._locator_classes.insert(0, KernelLocator)
