@@ -145,14 +145,17 @@ def test_garbage_is_no_journal(tmp_path):
 
 def test_the_code_fingerprint_follows_the_flight_code(tmp_path):
     pkg = tmp_path / "pso_payload"
-    for sub in ("sim", "optim", "report"):
+    for sub in ("sim", "optim", "pipeline", "report"):
         (pkg / sub).mkdir(parents=True)
         (pkg / sub / "a.py").write_text("x = 1\n")
     before = jr.code_fingerprint(pkg)
     (pkg / "report" / "a.py").write_text("x = 2\n")  # a report change does not touch a flight
     assert jr.code_fingerprint(pkg) == before
-    (pkg / "sim" / "a.py").write_text("x = 2\n")
-    assert jr.code_fingerprint(pkg) != before
+    for sub in ("sim", "optim", "pipeline"):  # the flights, the optimisers, the config -> scenario mapping
+        (pkg / sub / "a.py").write_text("x = 3\n")
+        assert jr.code_fingerprint(pkg) != before, sub
+        (pkg / sub / "a.py").write_text("x = 1\n")
+    assert jr.code_fingerprint(pkg) == before
 
 
 # --------------------------------------------------------------------------- end to end: kill -9, run again

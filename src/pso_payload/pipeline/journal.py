@@ -42,14 +42,16 @@ PACKAGE = Path(__file__).resolve().parent.parent
 
 
 def code_fingerprint(package: Path = PACKAGE) -> str:
-    """sha256 (16 hex digits) of what a flight's answer depends on: every source file of ``sim/`` and ``optim/``
-    and the numerical toolchain (Python, numpy, numba, llvmlite versions)."""
+    """sha256 (16 hex digits) of the code a flight's answer can depend on: every source file of the package but
+    ``report/`` (the flights, the optimisers, and the pipeline that turns a config into a scenario and a fitness)
+    and the numerical toolchain (Python, numpy, numba, llvmlite versions, the CPU)."""
     from ..sim.jit_cache import toolchain
 
     h = hashlib.sha256(repr(toolchain()).encode())
-    for sub in ("sim", "optim"):
-        for p in sorted((package / sub).rglob("*.py")):
-            h.update(str(p.relative_to(package)).encode() + b"\0" + p.read_bytes() + b"\0")
+    for p in sorted(package.rglob("*.py")):
+        rel = p.relative_to(package)
+        if rel.parts[0] != "report":
+            h.update(str(rel).encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()[:16]
 
 
