@@ -2,7 +2,7 @@
 
     python pipelines/leader_limits.py [--speeds 2,2.5,3,4,5] [--seeds 2] [--workers 2]
                                       [--sweep-dir multirun/leader_limits] [--out reports/leader_limits]
-                                      [--skip-sweep]
+                                      [--skip-sweep] [--dry-run]
 
 The leader_limits study (``conf/study/leader_limits.yaml``, ``python -m pso_payload.study leader_limits``):
 DE on `paper` (50 x 40 = 2,000 evaluations per seed) with the default settings but no swing limit
@@ -32,11 +32,12 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep-dir", default="multirun/leader_limits")
     ap.add_argument("--out", default="reports/leader_limits")
     ap.add_argument("--skip-sweep", action="store_true")
+    ap.add_argument("--dry-run", action="store_true", help="print the plan and its cost, run nothing")
     a = ap.parse_args(argv)
     settings = [("speeds", [x for x in a.speeds.split(",") if x]), ("seeds", a.seeds),
                 ("workers", a.workers), ("sweep_dir", a.sweep_dir), ("out", a.out)]
     return script("leader_limits", ROOT, settings, " ".join(["python pipelines/leader_limits.py", *argv]),
-                  skip_sweep=a.skip_sweep)
+                  skip_sweep=a.skip_sweep, dry_run=a.dry_run)
 
 
 if __name__ == "__main__":

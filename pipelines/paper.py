@@ -3,7 +3,7 @@
     python pipelines/paper.py [--seeds 20] [--other-seeds 10] [--layouts paper,sparse,dense,static]
                               [--variants classic,tviw,sapso,de,cmaes,lhs] [--workers 2]
                               [--launcher joblib] [--override KEY=VALUE ...]
-                              [--sweep-dir multirun/paper] [--out reports/paper] [--skip-sweep]
+                              [--sweep-dir multirun/paper] [--out reports/paper] [--skip-sweep] [--dry-run]
 
 The paper study (``conf/study/paper.yaml``, ``python -m pso_payload.study paper``): ``experiment=paper``,
 every variant, (1) layout ``paper`` x seeds 0 .. ``--seeds``-1 into ``<sweep-dir>/paper``, (2) the other
@@ -41,11 +41,12 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep-dir", default="multirun/paper", help="root of the two sweep directories")
     ap.add_argument("--out", default="reports/paper", help="report directory")
     ap.add_argument("--skip-sweep", action="store_true", help="only rebuild the report from existing jobs")
+    ap.add_argument("--dry-run", action="store_true", help="print the plan and its cost, run nothing")
     a = ap.parse_args(argv)
     settings = [("seeds", a.seeds), ("other_seeds", a.other_seeds), ("layouts", _list(a.layouts)),
                 ("variants", _list(a.variants)), ("workers", a.workers), ("launcher", a.launcher),
                 ("overrides", a.override), ("sweep_dir", a.sweep_dir), ("out", a.out)]
-    return script("paper", ROOT, settings, " ".join(["python pipelines/paper.py", *argv]), skip_sweep=a.skip_sweep)
+    return script("paper", ROOT, settings, " ".join(["python pipelines/paper.py", *argv]), skip_sweep=a.skip_sweep, dry_run=a.dry_run)
 
 
 def _list(text: str) -> list[str]:

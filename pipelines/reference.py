@@ -2,7 +2,7 @@
 
     python pipelines/reference.py [--layouts paper,sparse,dense,static] [--factor 20] [--workers 2]
                                   [--sweep-dir multirun/reference] [--out reports/reference]
-                                  [--also SWEEP_DIR ...] [--skip-sweep]
+                                  [--also SWEEP_DIR ...] [--skip-sweep] [--dry-run]
 
 The reference study (``conf/study/reference.yaml``, ``python -m pso_payload.study reference``): per
 layout, DE (population 100) and CMA-ES (BIPOP restarts, popsize 50) with the default settings, seed 0,
@@ -34,11 +34,12 @@ def main(argv=None) -> int:
                     help="another sweep directory whose jobs with the default settings count too (repeatable), "
                          "e.g. multirun/leader_limits_feedback")
     ap.add_argument("--skip-sweep", action="store_true")
+    ap.add_argument("--dry-run", action="store_true", help="print the plan and its cost, run nothing")
     a = ap.parse_args(argv)
     settings = [("layouts", [x for x in a.layouts.split(",") if x]), ("factor", a.factor), ("workers", a.workers),
                 ("sweep_dir", a.sweep_dir), ("out", a.out), ("also", a.also)]
     return script("reference", ROOT, settings, " ".join(["python pipelines/reference.py", *argv]),
-                  skip_sweep=a.skip_sweep)
+                  skip_sweep=a.skip_sweep, dry_run=a.dry_run)
 
 
 if __name__ == "__main__":

@@ -176,3 +176,26 @@ def test_the_quick_pipeline_writes_a_scratch_report_unless_told_to_update(tmp_pa
     assert update.stdout.splitlines()[-1].endswith("--out reports/quick")
     assert own.stdout.splitlines()[-1].endswith("--out elsewhere")
     assert not (tmp_path / "reports").exists() and not (tmp_path / "multirun").exists()  # a dry run writes nothing
+
+
+def _has(module: str) -> bool:
+    import importlib.util
+    return importlib.util.find_spec(module) is not None
+
+
+@pytest.mark.parametrize("name, jobs", [("quick", 8), ("paper", 300), ("budget", 400 if _has("nevergrad") else 380), ("generalise", 40),
+                                        ("reference", 8), ("leader_limits", 14), ("planners", 36)])
+def test_every_pipeline_script_dry_runs_its_study(name, jobs, tmp_path, monkeypatch, capsys):
+    """Each pipelines/NAME.py takes --dry-run: it prints the plan and its cost (the study's own numbers), runs and
+    writes nothing."""
+    import importlib.util
+    path = Path(__file__).resolve().parents[2] / "pipelines" / f"{name}.py"
+    module_spec = importlib.util.spec_from_file_location(f"_pipeline_{name}", path)
+    module = importlib.util.module_from_spec(module_spec)
+    module_spec.loader.exec_module(module)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(execute.subprocess, "run", lambda *a, **k: pytest.fail(f"a dry run ran {a}"), raising=False)
+    assert module.main(["--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert f"{name} study: {jobs} jobs" in out and out.splitlines()[-1].startswith("report: ")
+    assert not list(tmp_path.iterdir())
