@@ -31,7 +31,7 @@ NOISE = {"distribution": "family", "train": 8, "aggregate": "cvar", "alpha": 0.7
 
 def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_coll, tuned_J, ref_coll=None,
               ref_J=None, evaluated: bool = True, commit: str = "abc1234", tuned_status=None, fine_status=None,
-              ref_status=None) -> Path:
+              ref_status=None, train_status=None, objective=None) -> Path:
     """A synthetic complete job with its held-out evaluation (M = len(tuned_coll)), files as the pipeline writes them.
     ``tuned_status`` / ``ref_status``: statuses instead of collision-or-reached; ``fine_status``: a
     ``status_fine_step`` column (tuned flights; the references keep their status)."""
@@ -47,8 +47,10 @@ def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_co
                "train_scenarios": K, "config_hash": f"h{layout}{variant}{K}{seed}", "git_commit": commit,
                "package_version": "0.1.0", "particles": 50, "iterations": 100,
                "overrides": ["experiment=paper", "scenario=robust", f"scenario.train={K}", f"seed={seed}"]}
+    if objective is not None:
+        summary["objective"] = float(objective)
     if K > 1:
-        summary.update(train_J=train_J, train_status=["reached"] * K, train_seeds=list(range(K)))
+        summary.update(train_J=train_J, train_status=list(train_status or ["reached"] * K), train_seeds=list(range(K)))
     tk.write_json(d / jd.SUMMARY, summary)
     tk.write_table(d / jd.CONVERGENCE, tk.table({"iteration": np.arange(1), "gbest": np.array([summary["objective"]])}))
     for name in (jd.TRAJECTORY, jd.PARTICLES, jd.OBSTACLES):  # not read by this report, but every job has them
@@ -434,3 +436,44 @@ def test_tradeoff_figure_and_delivery_times(ten_seeds, tmp_path):
     tk.write_json(d / ev.EVALUATION_SUMMARY, s)
     G.build_generalise_report([root], tmp_path / "rep2")
     assert pd.read_csv(tmp_path / "rep2" / "seeds.csv").delivery_time_median_s.item() == 25.0
+
+
+@pytest.mark.parametrize("stuck_objective, why", [(2.4e5, "the seeds that never arrive stopped in a worse basin"),
+                                                  (5e3, "the cost prefers the gains that never arrive")])
+def test_training_outcome_separates_a_basin_that_never_arrives(tmp_path, stuck_objective, why):
+    """Robust seeds 0-3 deliver on all 8 training scenarios (objective 1.9e4-2.2e4), 4-8 on none (stuck), 9 on 4:
+    the Findings say how many seeds arrived in training and compare their objectives (which the optimiser saw); the
+    Answer section adds each group's held-out rates. With every seed arriving in training (ten_seeds) no such line."""
+    root = tmp_path / "sweep"
+    m = 20
+    hand = statuses(m, collide=[0], short=range(5, 20))
+    for seed in range(SEEDS):
+        arrive = seed < 4
+        train = ["reached"] * 8 if arrive else ["stuck"] * 8 if seed < 9 else ["reached", "stuck"] * 4
+        obj = 1.9e4 + 1e3 * seed if arrive else stuck_objective + seed
+        tuned = statuses(m, collide=range(2 + seed % 3)) if arrive else statuses(m, collide=[0], short=range(1, m))
+        write_job(root, "paper", "classic", 8, seed, coll(m, []), np.full(m, 3e4), ref_status=hand, tuned_status=tuned,
+                  train_status=train, objective=obj)
+        write_job(root, "paper", "classic", 1, seed, coll(m, []), np.full(m, 4e4), ref_status=hand,
+                  tuned_status=statuses(m, collide=range(10)))
+    text = readme(root, tmp_path / "rep")
+    findings = text.split("## Findings")[1].split("## What was run")[0]
+    objective = {s: json.loads((p / jd.SUMMARY).read_text())["objective"] for s, p in
+                 ((int(p.name.split("seed=")[1].split(",")[0]), p) for p in root.glob("*scenario.train=8*"))}
+    lo, hi = np.median([objective[s] for s in range(4)]), np.median([objective[s] for s in range(4, 9)])
+    head = "Training on `paper`, classic PSO robust (K = 8): "
+    line = next(x for x in findings.splitlines() if x.startswith(head))
+    assert line == (f"{head}all 8 training flights delivered in 4 of 10 seeds, none in 5, some in 1; objective median "
+                    f"{lo:.3g} vs {hi:.3g} ({hi / lo:.{1 if hi > lo else 2}f}x: {why}).")
+    rates = {s: per_seed(root, 8, w) for s, w in (("d", "reached"), ("c", "collision"))}
+    held = next(x for x in text.splitlines() if x.startswith(head + "held-out"))
+    assert held == (f"{head}held-out delivery / collision {100 * np.median(rates['d'][:4]):.0f} % / "
+                    f"{100 * np.median(rates['c'][:4]):.0f} % (seeds delivered in training), "
+                    f"{100 * np.median(rates['d'][4:9]):.0f} % / {100 * np.median(rates['c'][4:9]):.0f} % "
+                    "(the seeds that never did).")
+    assert held not in findings  # the held-out split is in the Answer section only
+
+
+def test_no_training_line_when_every_seed_arrived_in_training(ten_seeds_report):
+    _, _, text = ten_seeds_report
+    assert "Training on" not in text and "What the tunings reached" not in text

@@ -40,7 +40,7 @@ from ..core.tables import fmt, write_table
 from ..core.templates import render
 from .collect import REFERENCE_LABEL, find_jobs, flights_frame, jobs_frame, mode_name
 from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, pooled, reference_rows, seed_table, seed_tests, summary_table
-from .text import (answer_lines, design_lines, findings, gap_lines, pooled_lines, pooled_rate, provenance,
+from .text import (answer_lines, training_lines, design_lines, findings, gap_lines, pooled_lines, pooled_rate, provenance,
                    reference_lines, seed_rate, status_line, test_lines)
 
 FIGURE = "generalise"
@@ -241,7 +241,7 @@ def readme(jobs, not_used, table, tests, seeds, pool, per_job, flights, fig: str
     ev = jobs[0].evaluation
     return render(__file__, "README.md.j2", n_jobs=len(jobs), n_not_used=len(not_used), held_out=ev.get("held_out"),
                   held_out_seeds=ev.get("held_out_seeds"), findings=findings(table, tests, seeds, ev.get("held_out")),
-                  design=design_lines(jobs), status=status_line(per_job, flights), answer=answer_lines(table, seeds),
+                  design=design_lines(jobs), status=status_line(per_job, flights), answer=answer_lines(table, seeds), training=training_lines(seeds),
                   tests=test_lines(tests), alpha=f"{ALPHA:g}", pooled=pooled_lines(pool), gaps=gap_lines(per_job),
                   references=reference_lines(table), figure=fig, tables=tables, n_rows=len(per_job),
                   not_used=not_used, provenance=provenance(jobs, roots))

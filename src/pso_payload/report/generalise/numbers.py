@@ -128,7 +128,38 @@ def seed_table(jobs: list[Evaluated]) -> pd.DataFrame:
                          "collision_rate": r["collision"], "J_median": float(np.median(j.rows("tuned").J)),
                          "delivery_time_median_s": delivery_time(j),
                          "hand_set_delivery_rate": h["delivery"], "hand_set_collision_rate": h["collision"],
-                         "hand_set_delivery_time_median_s": delivery_time(j, HAND_SET)})
+                         "hand_set_delivery_time_median_s": delivery_time(j, HAND_SET),
+                         "train_objective": float(j.summary["objective"]), "train_flights": K,
+                         "train_delivered": train_delivered(j)})
+    return pd.DataFrame(rows)
+
+
+def train_delivered(j: Evaluated) -> int:
+    """How many of a job's K training flights (its best gains) delivered: status ``reached`` at dt = 1 ms where the
+    job re-flew them (``train_status_fine_step``; K = 1: ``status_fine_step``), else the 10 ms status."""
+    s = j.summary
+    if j.K > 1:
+        status = s.get("train_status_fine_step") or s.get("train_status") or []
+    else:
+        status = [s.get("status_fine_step") or s.get("status")]
+    return int(sum(str(x) == DELIVERED for x in status))
+
+
+def training_rows(seeds: pd.DataFrame) -> pd.DataFrame:
+    """Per family, variant and robust mode (K > 1): the seeds whose best gains delivered on all K training scenarios
+    (``all``), on none (``none``) and on some; the median training objective and the per-seed median held-out rates
+    of the ``all`` and ``none`` groups (NaN where a group is empty). Where ``none`` seeds have a higher objective
+    than ``all`` seeds, the optimiser stopped short of gains it could have found (the objective prefers arriving)."""
+    rows = []
+    for (lay, var, K), g in seeds[seeds.K > 1].groupby(["layout", "variant", "K"], sort=False):
+        row = {"layout": lay, "variant": var, "K": int(K), "mode": mode_name(K), "seeds": len(g),
+               "some": int(((g.train_delivered > 0) & (g.train_delivered < K)).sum())}
+        for name, sel in (("all", g.train_delivered == K), ("none", g.train_delivered == 0)):
+            h = g[sel]
+            row.update({name: len(h), f"{name}_objective_median": float(h.train_objective.median()) if len(h) else math.nan,
+                        **{f"{name}_{m}_median": float(h[f"{m}_rate"].median()) if len(h) else math.nan
+                           for m in MEASURES}})
+        rows.append(row)
     return pd.DataFrame(rows)
 
 

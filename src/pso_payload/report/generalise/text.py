@@ -16,7 +16,7 @@ from ..core.lines import fit_sentences
 from ..core.style import LABEL
 from ..core.tables import fmt
 from .collect import FINE_STATUS, mode_name
-from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, target_rows, what
+from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, target_rows, training_rows, what
 
 MAX_FINDINGS = 10
 
@@ -93,6 +93,7 @@ def findings(table: pd.DataFrame, tests: pd.DataFrame, seeds: pd.DataFrame, held
     out = [f"The tuning seed is the unit: {n} seed{plural(n)} per tuning mode, each flown on the same {held_out} held-out "
            f"scenarios of its family; the tests compare per-seed rates, the pooled flights are description only."]
     out += target_lines(seeds, tests)
+    out += [line for line in training_lines(seeds) if "training flights delivered" in line]  # the rest: Answer
     cells = list(dict.fromkeys(zip(seeds.layout, seeds.variant)))
     for lay, var in cells:
         out += rates_sentence(table, lay, var)
@@ -119,6 +120,31 @@ def target_lines(seeds: pd.DataFrame, tests: pd.DataFrame) -> list[str]:
                  f"{HAND_LABEL}: {more(r.vs_hand_set, r.vs_hand_set)} (per-seed tests, Holm)",
                  f"{r.seeds_meeting} of {r.seeds} seeds within both rates"]
         out += fit_sentences(parts, head=f"Issue 19's target on `{r.layout}`, {vlabel(r.variant)} {r.mode}: ")
+    return out
+
+
+def training_lines(seeds: pd.DataFrame) -> list[str]:
+    """Per family, variant and robust mode whose seeds did not all deliver in training (numbers.training_rows): how
+    many seeds' best gains delivered on all K training scenarios and on none, their training objectives, and their
+    held-out rates: whether the tunings that never arrive are the optimiser stopping short (a higher objective
+    than the arriving seeds) or the cost preferring them."""
+    out = []
+    for r in training_rows(seeds).itertuples():
+        if r.all == r.seeds:
+            continue
+        parts = [f"all {r.K} training flights delivered in {r.all} of {r.seeds} seeds, none in {r.none}"
+                 + (f", some in {r.some}" if r.some else "")]
+        if r.all and r.none:
+            ratio = r.none_objective_median / r.all_objective_median
+            parts.append(f"objective median {fmt(r.all_objective_median, '.3g')} vs {fmt(r.none_objective_median, '.3g')} "
+                         + (f"({ratio:.1f}x: the seeds that never arrive stopped in a worse basin)" if ratio > 1
+                            else f"({ratio:.2f}x: the cost prefers the gains that never arrive)"))
+        held = [f"{100 * getattr(r, f'{n}_delivery_median'):.0f} % / {100 * getattr(r, f'{n}_collision_median'):.0f} % "
+                f"({label})" for n, label in (("all", "seeds delivered in training"), ("none", "the seeds that never did"))
+                if getattr(r, n)]
+        if held:
+            parts.append("held-out delivery / collision " + ", ".join(held))
+        out += fit_sentences(parts, head=f"Training on `{r.layout}`, {vlabel(r.variant)} {r.mode}: ")
     return out
 
 
