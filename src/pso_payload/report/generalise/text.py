@@ -93,7 +93,7 @@ def findings(table: pd.DataFrame, tests: pd.DataFrame, seeds: pd.DataFrame, held
     out = [f"The tuning seed is the unit: {n} seed{plural(n)} per tuning mode, each flown on the same {held_out} held-out "
            f"scenarios of its family; the tests compare per-seed rates, the pooled flights are description only."]
     out += target_lines(seeds, tests)
-    out += [line for line in training_lines(seeds) if "training flights delivered" in line]  # the rest: Answer
+    out += training_lines(seeds, held_out=False)  # the held-out split per group: the Answer section
     cells = list(dict.fromkeys(zip(seeds.layout, seeds.variant)))
     for lay, var in cells:
         out += rates_sentence(table, lay, var)
@@ -123,11 +123,11 @@ def target_lines(seeds: pd.DataFrame, tests: pd.DataFrame) -> list[str]:
     return out
 
 
-def training_lines(seeds: pd.DataFrame) -> list[str]:
+def training_lines(seeds: pd.DataFrame, held_out: bool = True) -> list[str]:
     """Per family, variant and robust mode whose seeds did not all deliver in training (numbers.training_rows): how
     many seeds' best gains delivered on all K training scenarios and on none, their training objectives, and their
     held-out rates: whether the tunings that never arrive are the optimiser stopping short (a higher objective
-    than the arriving seeds) or the cost preferring them."""
+    than the arriving seeds) or the cost preferring them; ``held_out=False`` leaves out the groups' held-out rates."""
     out = []
     for r in training_rows(seeds).itertuples():
         if r.all == r.seeds:
@@ -142,7 +142,7 @@ def training_lines(seeds: pd.DataFrame) -> list[str]:
         held = [f"{100 * getattr(r, f'{n}_delivery_median'):.0f} % / {100 * getattr(r, f'{n}_collision_median'):.0f} % "
                 f"({label})" for n, label in (("all", "seeds delivered in training"), ("none", "the seeds that never did"))
                 if getattr(r, n)]
-        if held:
+        if held and held_out:
             parts.append("held-out delivery / collision " + ", ".join(held))
         out += fit_sentences(parts, head=f"Training on `{r.layout}`, {vlabel(r.variant)} {r.mode}: ")
     return out
