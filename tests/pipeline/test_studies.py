@@ -199,3 +199,15 @@ def test_every_pipeline_script_dry_runs_its_study(name, jobs, tmp_path, monkeypa
     out = capsys.readouterr().out
     assert f"{name} study: {jobs} jobs" in out and out.splitlines()[-1].startswith("report: ")
     assert not list(tmp_path.iterdir())
+
+
+def test_a_sweep_smaller_than_the_pool_gets_one_worker_per_job(tmp_path):
+    """joblib gives each worker cores // n_jobs numba threads: a one-job sweep must not hold a second, idle worker."""
+    one = spec.load("reference", [("layouts", ["paper"]), ("workers", 2)], tmp_path)
+    four = spec.load("reference", [("workers", 2)], tmp_path)
+    for s, n in ((one, 1), (four, 2)):
+        for sw in s.sweeps:
+            pools = [a for a in execute.sweep_command(s, sw) if a.startswith("hydra.launcher.n_jobs=")]
+            assert pools == [f"hydra.launcher.n_jobs={n}"], (sw.name, pools)
+    three = spec.load("reference", [("layouts", ["paper", "dense", "static"]), ("workers", 8)], tmp_path)
+    assert "hydra.launcher.n_jobs=3" in execute.sweep_command(three, three.sweeps[0])

@@ -33,8 +33,11 @@ def stage(cmd: list[str], cwd: Path) -> int:
 
 
 def sweep_command(study: Study, sw: Sweep) -> list[str]:
+    """The sweep's ``pso_payload.run -m`` command. The joblib pool has ``min(workers, jobs)`` processes: joblib gives
+    each worker cores // n_jobs numba threads, so a sweep of fewer jobs than workers (e.g. ``reference`` on one
+    layout) would otherwise leave cores idle; one job runs in the driver process on every core."""
     c = study.cfg
-    pool = [f"hydra.launcher.n_jobs={c['workers']}"] if c["launcher"] == "joblib" else []
+    pool = [f"hydra.launcher.n_jobs={max(1, min(int(c['workers']), sw.size()))}"] if c["launcher"] == "joblib" else []
     return [sys.executable, "-m", "pso_payload.run", "-m", *sw.overrides(), f"hydra/launcher={c['launcher']}", *pool,
             f"hydra.sweep.dir={sw.dir}", "job.progress=false", *([] if c["record"] else ["job.record=false"]),
             *study.hydra_overrides]
