@@ -89,10 +89,31 @@ def test_best_known_file_is_used_and_checked(tmp_path):
     assert jstar == {"paper": 4.0, "dense": 5.5} and "ref.json" in source and "except" not in source
     f.write_text(json.dumps({"paper": 4.0, "dense": 7.0}))  # a run beat the reference on dense: J* is that run
     jstar, source = BN.best_known(df, str(f))
-    assert jstar == {"paper": 4.0, "dense": 6.0} and "`dense`: 6.0 against the reference's 7.0" in source
-    f.write_text(json.dumps({"paper": 4.0}))
-    with pytest.raises(ReportInputError, match="dense"):
+    assert jstar == {"paper": 4.0, "dense": 6.0} and "**beat** the reference optimum" in source.split("`dense`:")[1]
+    f.write_text(json.dumps({"paper": 4.0}))  # no reference for dense: its J* is the study's best run, said so
+    jstar, source = BN.best_known(df, str(f))
+    assert jstar == {"paper": 4.0, "dense": 6.0}
+    assert "no reference optimum for this layout" in source.split("`dense`:")[1]
+    assert "is the reference optimum in" in source.split("`paper`:")[1]
+    f.write_text("{not json")
+    with pytest.raises(ReportInputError, match="ref.json"):
         BN.best_known(df, str(f))
+
+
+def test_a_reference_of_another_problem_is_not_the_budget_studys_j_star(tmp_path):
+    """A best-known entry computed with other settings (e.g. the cost before issue 19) must not be J*."""
+    job = tmp_path / "job"
+    job.mkdir()
+    (job / "summary.json").write_text(json.dumps({"variant": "classic", "seed": 0, "layout": "paper", "J": 5.0}))
+    (job / ".hydra").mkdir()
+    (job / ".hydra" / "config.yaml").write_text("cost:\n  name: delivery\nvariant:\n  name: classic\n")
+    df = pd.DataFrame({"layout": ["paper"], "variant": ["classic"], "seed": [0], "J": [5.0], "path": [str(job)]})
+    f = tmp_path / "ref.json"
+    f.write_text(json.dumps({"layouts": {"paper": {"J": 4.0, "config": {"cost": {"name": "safe"}}}}}))
+    jstar, source = BN.best_known(df, str(f))
+    assert jstar == {"paper": 5.0} and "is not used, it may be another problem" in source and "cost.name" in source
+    f.write_text(json.dumps({"layouts": {"paper": {"J": 4.0, "config": {"cost": {"name": "delivery"}}}}}))
+    assert BN.best_known(df, str(f))[0] == {"paper": 4.0}
 
 
 def _res(rates: dict[str, tuple[int, int]], layout="paper", budget=5000, delivered: dict | None = None):
@@ -233,7 +254,7 @@ def test_report_with_a_best_known_file(study, tmp_path):
                    "--paper-budget", "6"]) == 0
     res = pd.read_csv(out / "budget_results.csv")
     assert (res.successes == 0).all() and (res.J_star == 1.0).all()
-    assert "reference optima in" in (out / "README.md").read_text()
+    assert "the reference optimum in" in (out / "README.md").read_text()
     assert B.main([str(tmp_path / "nothing"), "--out", str(out)]) == 2
 
 

@@ -11,13 +11,17 @@ re-flown), so it counts in the success rate, not in the delivery rate; ``n_statu
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from ...optim.registry import REGISTRY
+from ...pipeline.jobdir import SUMMARY
+from ..core.best_known import best_known as ref_best_known
 from ..core.best_known import read_best_known
-from ..core.jobs import ReportInputError
+from ..core.jobs import job_summary
+from ..core.settings import settings
 from ..core.stats import wilson
 from ..core.style import layouts_of, variants_of
 
@@ -55,25 +59,25 @@ def best_at_budgets(jobs: list[dict], budgets, not_used: list[dict] | None = Non
 
 
 def best_known(df: pd.DataFrame, path: str | None) -> tuple[dict[str, float], str]:
-    """J* per layout and where it comes from: the reference file's J, or a run of the study that beat it.
+    """J* per layout and where it comes from, in words (core.best_known, as in the paper report).
 
-    A reference optimum is a best *known* J: when a run of the study is below it, that run's J is J*
-    (as in the paper report), and the source says so per layout."""
+    A reference optimum is a best *known* J: when a run of the study is below it, that run's J is J*. A layout
+    the file has no entry for, or whose reference job solved another problem (other settings than this study's
+    jobs, where the file or the job directories let that be checked), takes the best J of any run of the study."""
     best_run = {lay: float(g["J"].min()) for lay, g in df.groupby("layout")}
     if not path:
         return best_run, "the best J of any run in this study"
-    ref = {lay: v["J"] for lay, v in read_best_known(path).items()}  # {layout: J} or reference.py's file
-    missing = sorted(set(df["layout"]) - set(ref))
-    if missing:
-        raise ReportInputError(f"{path}: no best known J for layout(s) {missing}")
-    beaten = {lay: j for lay, j in best_run.items() if j < ref[lay]}
-    jstar = {lay: min(ref[lay], best_run[lay]) for lay in best_run}
-    source = f"the reference optima in `{path}`"
-    if beaten:
-        source += " except where a run of this study was lower (" + "; ".join(
-            f"`{lay}`: {beaten[lay]:.1f} against the reference's {ref[lay]:.1f}" for lay in sorted(beaten)) + \
-            "), where J* is that run's J"
-    return jstar, source
+    reference = read_best_known(path)
+    runs = df.rename(columns={"J": "objective"}).assign(
+        variant=df["variant"] if "variant" in df else "run", seed=df["seed"] if "seed" in df else 0)
+    ours = {}
+    for lay, g in df.groupby("layout"):
+        d = Path(str(g["path"].iloc[0])) if "path" in g and str(g["path"].iloc[0]) else None
+        if d is not None and (d / SUMMARY).is_file():
+            ours[lay] = settings(d, job_summary(d))
+    best = ref_best_known(runs, reference, path, ours)
+    jstar = {lay: best[lay].J_star for lay in sorted(best)}
+    return jstar, "; ".join(f"`{lay}`: {best[lay].sentence(path)}" for lay in sorted(best))
 
 
 def summarise(df: pd.DataFrame, jstar: dict[str, float], tolerance: float = TOLERANCE) -> pd.DataFrame:
