@@ -22,6 +22,7 @@ from pso_payload.report.budget import build as B
 from pso_payload.report.budget import numbers as BN
 from pso_payload.report.budget.text import pick_at
 from pso_payload.report.core.jobs import ReportInputError
+from pso_payload.report.core.lines import long_lines, unwrap_markdown
 from pso_payload.report.core.stats import wilson
 from pso_payload.report.core.style import LABEL
 from scipy import stats as sst
@@ -239,7 +240,9 @@ def test_report_numbers_equal_the_job_files_and_the_readme_answers(study):
         r = res[(res.variant == v) & (res.evaluations == b)].iloc[0]
         assert r.J_median == pytest.approx(g.J.median(), rel=1e-12) and r.n == 2
         assert r.successes == int((g.J <= jstar * 1.001).sum())
-    readme = (root / "report" / "README.md").read_text()
+    readme = unwrap_markdown((root / "report" / "README.md").read_text())
+    text = (root / "report" / "README.md").read_text()
+    assert not [n for n, _ in long_lines(text) if not text.split("\n")[n - 1].startswith("|")]  # prose <= 300
     assert "best J of any run in this study" in readme and "## Which optimiser to pick" in readme
     assert "* **6 evaluations**" in readme and "* **24 evaluations**" in readme
     assert "CMA-ES (baseline, not in the paper)" in readme and "budget_paper.png" in readme
@@ -254,7 +257,7 @@ def test_report_with_a_best_known_file(study, tmp_path):
                    "--paper-budget", "6"]) == 0
     res = pd.read_csv(out / "budget_results.csv")
     assert (res.successes == 0).all() and (res.J_star == 1.0).all()
-    assert "the reference optimum in" in (out / "README.md").read_text()
+    assert "the reference optimum in" in unwrap_markdown((out / "README.md").read_text())
     assert B.main([str(tmp_path / "nothing"), "--out", str(out)]) == 2
 
 
@@ -329,6 +332,13 @@ def test_a_budget_not_run_below_the_first_success_makes_it_an_upper_bound():
     assert "PSO-TVIW on `paper` has no run at 20" in text and "NGOpt (baseline) on `paper` has no run at 80" in text
     assert "only an upper bound (marked ≤)" in text and "MetaModel" not in text  # NGOpt's gap is above its runs
     assert "* `paper`, 50 %: classic PSO 20, PSO-TVIW ≤ 40; never within the study: NGOpt (baseline)." in text
+    source = "; ".join(f"`layout{i}`: J* = 1.0 m s^2 is the best J of any run in this report, DE seed {i} "
+                       "(no reference optimum for this layout in `reports/reference/best_known.json`)" for i in range(4))
+    text = readme(res, need.reset_index(), df, [{"git_commit": "abc"}], [], {"paper": 1.0}, source, 0.001, (0.5,), [],
+                  {"evaluations_needed": "", "budget_results": "", "not_used": ""}, ["d"], 10)
+    lines = text.split("\n")
+    assert not [n for n, _ in long_lines(text) if not lines[n - 1].startswith("|")]  # prose wrapped at 300 characters
+    assert source in unwrap_markdown(text)  # and it reads as the same sentence
 
 
 def test_report_budgets_reads_a_budget_only_the_prefix_variants_ran(study, tmp_path):
@@ -346,5 +356,5 @@ def test_report_budgets_reads_a_budget_only_the_prefix_variants_ran(study, tmp_p
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
     runs = pd.read_csv(tmp_path / "rep" / "runs.csv")
     assert set(runs[runs.evaluations == 6].variant) == {"classic", "cmaes"} and len(runs) == 10
-    readme = (tmp_path / "rep" / "README.md").read_text()
+    readme = unwrap_markdown((tmp_path / "rep" / "README.md").read_text())
     assert "Latin hypercube (baseline) on `paper` has no run at 6" in readme and "were not run in this study" in readme

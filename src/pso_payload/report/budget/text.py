@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from ... import __version__
-from ..core.lines import fit_sentences
+from ..core.lines import fit_sentences, wrap_markdown
 from ..core.stats import fisher_exact, holm, top_tied, wilson
 from ..core.style import IN_PAPER, LABEL, variants_of
 from ..core.templates import render
@@ -202,7 +202,7 @@ def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, fig
     commits = pd.Series([j.get("git_commit") for j in jobs]).value_counts(dropna=False)
     gaps, ngopt_small, others = missing_budgets(res, budgets)
     early = res[(res.stopped_early > 0) & (res.evaluations == res.evaluations.max())]
-    return render(__file__, "README.md.j2", roots=shown_roots(roots), version=__version__,
+    return wrap_markdown(render(__file__, "README.md.j2", roots=shown_roots(roots), version=__version__,
                   commits=[f"`{c}` ({n})" for c, n in commits.items()], budgets=", ".join(f"{b:,}" for b in budgets),
                   n_jobs=len(jobs), n_values=len(df), n_prefix=int(res.from_prefix.sum()),
                   tolerance=f"{100 * tolerance:g}",
@@ -215,4 +215,4 @@ def readme(res, need, df, jobs, not_used, jstar, source, tolerance, targets, fig
                   targets=" and ".join(f"{100 * t:g} %" for t in targets), tables=tables,
                   needed=needed_lines(need, targets), not_used=not_used,
                   figures=[{"stem": stem, "layout": stem[len("budget_"):], "variants": ", ".join(
-                      _lab(v) for v in variants_of(res[res.layout == stem[len("budget_"):]]))} for stem in figs])
+                      _lab(v) for v in variants_of(res[res.layout == stem[len("budget_"):]]))} for stem in figs]))
