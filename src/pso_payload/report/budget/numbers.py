@@ -64,9 +64,8 @@ def best_known(df: pd.DataFrame, path: str | None) -> tuple[dict[str, float], st
     A reference optimum is a best *known* J: when a run of the study is below it, that run's J is J*. A layout
     the file has no entry for, or whose reference job solved another problem (other settings than this study's
     jobs, where the file or the job directories let that be checked), takes the best J of any run of the study."""
-    best_run = {lay: float(g["J"].min()) for lay, g in df.groupby("layout")}
     if not path:
-        return best_run, "the best J of any run in this study"
+        return {lay: float(g["J"].min()) for lay, g in df.groupby("layout")}, "the best J of any run in this study"
     reference = read_best_known(path)
     runs = df.rename(columns={"J": "objective"}).assign(
         variant=df["variant"] if "variant" in df else "run", seed=df["seed"] if "seed" in df else 0)
