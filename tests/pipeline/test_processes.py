@@ -251,6 +251,33 @@ def test_sigterm_is_handled_like_ctrl_c_and_prints_the_summary(tmp_path, launche
             os.killpg(driver.pid, signal.SIGKILL)
 
 
+PROBE = """
+import os, signal, sys
+from pso_payload.pipeline.run import Terminated
+
+handler = Terminated() if sys.argv[1] == "driver" else (lambda signum, frame: (_ for _ in ()).throw(KeyboardInterrupt))
+signal.signal(signal.SIGTERM, handler)
+try:  # generated code (as dataclasses, attrs and numba run it) is running when the signal lands
+    exec("import os, signal\\nos.kill(os.getpid(), signal.SIGTERM)\\nfor _ in range(10 ** 7): pass")
+except KeyboardInterrupt:
+    print("handled", flush=True)
+raise SystemExit(143)
+"""
+
+
+@pytest.mark.parametrize("handler", ["driver", "plain KeyboardInterrupt"])
+def test_a_sigterm_inside_generated_code_still_exits_143(tmp_path, handler):
+    """The driver's SIGTERM handler raises a KeyboardInterrupt subclass (lifetime.TerminationRequested): a plain
+    KeyboardInterrupt that leaves exec'd code makes a ``python -m`` process exit by SIGINT after it handled the
+    exception and raised SystemExit(143) (the flake of test_sigterm_is_handled_like_ctrl_c_and_prints_the_summary
+    once a job started ~1 s sooner); the plain case shows the probe reaches that path."""
+    (tmp_path / "sigterm_probe.py").write_text(PROBE)
+    p = subprocess.run([sys.executable, "-m", "sigterm_probe", handler.split()[0]], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=60)
+    assert p.stdout.strip() == "handled", p.stderr[-2000:]
+    assert p.returncode == (143 if handler == "driver" else -signal.SIGINT), p.stderr[-2000:]
+
+
 def _kill_holder(d: Path, name: str, times: int, driver: subprocess.Popen, deadline: float) -> list[int]:
     """SIGKILL the process holding job ``name``'s lock (a joblib worker), ``times`` times; the pids killed."""
     killed: list[int] = []

@@ -211,14 +211,24 @@ if __name__ == "__main__":  # python -m pso_payload.pipeline.lifetime reap <driv
 _TERMINATE = threading.Event()  # set by the driver's SIGTERM handler (pipeline/run.py), this process only
 
 
+class TerminationRequested(KeyboardInterrupt):
+    """What a SIGTERM handler raises: caught by every ``except KeyboardInterrupt`` (the launchers stop their
+    workers as on Ctrl-C), but not a plain KeyboardInterrupt. CPython sets a process-wide flag when an exception
+    whose type *is* KeyboardInterrupt leaves code run by ``exec``/``eval`` of a string (dataclasses, attrs and
+    numba generate code that way at import and compile time), and a ``python -m`` process whose flag is set kills
+    itself with SIGINT at exit, whatever ``SystemExit`` code it raised: a SIGTERM that lands while such code runs
+    would end the driver by SIGINT (-2) instead of 143 after its summary. The flag compares the exact type, so a
+    subclass never sets it (test_processes: test_a_sigterm_inside_generated_code_still_exits_143)."""
+
+
 def request_termination() -> None:
     """Mark this process as asked to stop (SIGTERM): :func:`check_termination` then raises at a safe point."""
     _TERMINATE.set()
 
 
 def check_termination() -> None:
-    """KeyboardInterrupt if SIGTERM was received. The handler raises at once too, but an exception raised
+    """TerminationRequested (a KeyboardInterrupt) if SIGTERM was received. The handler raises at once too, but an exception raised
     while Python runs inside a C callback (numba's compiler notifying its object cache, through ctypes) is
     printed and dropped; the job calls this once per optimiser iteration, so the stop is never lost."""
     if _TERMINATE.is_set():
-        raise KeyboardInterrupt
+        raise TerminationRequested

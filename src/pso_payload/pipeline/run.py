@@ -234,11 +234,11 @@ class Terminated:
         self.received = False
 
     def __call__(self, signum, frame) -> None:
-        from .lifetime import request_termination
+        from .lifetime import TerminationRequested, request_termination
 
         self.received = True
         request_termination()  # if the exception below lands in a C callback and is dropped, the job raises it again
-        raise KeyboardInterrupt
+        raise TerminationRequested  # a KeyboardInterrupt, but not one that makes Python exit by SIGINT (lifetime.py)
 
 
 def main() -> None:

@@ -32,6 +32,7 @@ from pathlib import Path
 from urllib.parse import quote
 
 from .jobdir import RECORDING, iter_jobs
+from .lifetime import TerminationRequested
 
 WEB_PORT = 9090  # rerun's defaults
 GRPC_PORT = 9876
@@ -246,8 +247,8 @@ def main(argv=None) -> int:
                     "away in the Sources panel")
     a = ap.parse_args(argv)
 
-    def on_term(signum, frame):  # SIGTERM stops as cleanly as Ctrl-C
-        raise KeyboardInterrupt
+    def on_term(signum, frame):  # SIGTERM stops as cleanly as Ctrl-C (and exits 0, never by SIGINT: lifetime.py)
+        raise TerminationRequested
 
     old = signal.signal(signal.SIGTERM, on_term)
     # Ctrl-C stops the server even when this process was started with SIGINT ignored (a background job of a
