@@ -236,3 +236,16 @@ def test_a_single_run_prints_its_summary_and_a_failed_one_exits_1(tmp_path):
     assert "== pso_payload.run: run bad: 1 job(s): 1 failed" in p.stdout and "could not place obstacle" in p.stdout
     assert "pso_payload.run: 1 of 1 job(s) failed" in p.stderr
     assert read_summary(tmp_path / "bad").status == "failed"
+
+
+def test_a_job_without_recording_never_imports_what_recording_needs(tmp_path):
+    """rerun and scipy's rotations (~0.5-1 s a process) are imported only for a job that writes recording.rrd."""
+    p = cli([*QUICK, f"hydra.run.dir={tmp_path / 'plain'}"], tmp_path, importtime=True)  # QUICK: job.record=false
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert not {"rerun", "scipy.spatial.transform"} & imported(p.stderr)
+    assert (tmp_path / "plain" / "summary.json").is_file() and not (tmp_path / "plain" / "recording.rrd").exists()
+    p = cli(["experiment=quick", "job.progress=false", f"hydra.run.dir={tmp_path / 'recorded'}"], tmp_path,
+            importtime=True)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert {"rerun", "scipy.spatial.transform"} <= imported(p.stderr)
+    assert (tmp_path / "recorded" / "recording.rrd").is_file()

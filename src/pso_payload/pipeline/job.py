@@ -28,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas  # noqa: F401  # pyarrow's pandas shim, imported on first table build anyway
-import rerun  # noqa: F401  # ~0.3 s import: process start-up (once per worker), not a per-job recording cost
 from omegaconf import DictConfig
 
 from .. import __version__
@@ -162,6 +161,19 @@ def _skipped(cfg: DictConfig, out_dir: Path, chash: str | None, exc: LockHeld) -
     return s
 
 
+def preload_recording(cfg) -> None:
+    """Import what writing recording.rrd needs (rerun, scipy's rotations: ~0.5-1 s, once per process) before a
+    recording job's clock starts, so its recording time is the writing alone; a job with ``job.record=false``
+    never imports them."""
+    try:
+        record = bool((cfg.get("job", {}) or {}).get("record", True))
+    except Exception:  # noqa: BLE001 (a broken config fails in the job, under its lock)
+        record = True
+    if record:
+        import rerun  # noqa: F401
+        from scipy.spatial.transform import Rotation  # noqa: F401
+
+
 def run_job(cfg: DictConfig, out_dir: str | os.PathLike, overrides: list[str] | None = None,
             prepare=None) -> JobSummary:
     """Run (or skip) one job writing into ``out_dir``; returns its summary (also on failure).
@@ -171,6 +183,7 @@ def run_job(cfg: DictConfig, out_dir: str | os.PathLike, overrides: list[str] | 
     written into it). ``prepare(out_dir)`` runs under the lock before the job writes anything (the Hydra task
     writes ``.hydra/`` there); not for a job resume keeps.
     """
+    preload_recording(cfg)
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
     lifetime.watch_parent()  # a worker of a sweep ends with its driver

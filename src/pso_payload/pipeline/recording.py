@@ -21,7 +21,6 @@ import sys
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..sim.obstacles import CYLINDER
 from .jobfiles import atomic_path
@@ -32,6 +31,8 @@ FLUSH_TIMEOUT_S = 120.0  # encoding in memory takes well under a second per job;
 
 def _quaternions(R: np.ndarray) -> np.ndarray:
     """(T, 3, 3) body-to-world rotations -> (T, 4) unit quaternions [x, y, z, w] (rerun's order)."""
+    from scipy.spatial.transform import Rotation  # ~0.3 s import, only where a recording is written
+
     return Rotation.from_matrix(np.asarray(R, dtype=np.float64)).as_quat()
 
 
