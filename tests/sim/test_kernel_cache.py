@@ -223,3 +223,39 @@ def test_two_savers_adding_signatures_at_once_each_keep_their_own_machine_code(t
     reader = caching.IndexDataCacheFile(str(tmp_path), "kernel.fly_batch-1.py311", "stamp")
     assert reader.load("signature A") == "machine code A"
     assert reader.load("signature B") == "machine code B"
+
+
+def test_seal_reads_only_the_entries_changed_since_this_process_checked_them(tmp_path, monkeypatch):
+    """seal runs after each kernel's first call and at exit; it re-reads an entry only when its inode, size or
+    mtime changed since verify or seal last found it matching (numba replaces a file to change it)."""
+    import hashlib
+
+    from pso_payload.sim import jit_cache
+
+    d = tmp_path / "numba-k"
+    d.mkdir()
+    index, data = d / "mod.f-1.py311.nbi", d / "mod.f-1.py311.1.nbc"
+    index.write_bytes(b"index")
+    data.write_bytes(b"data")
+    sidecar = lambda e: e.with_name(e.name + jit_cache.SEAL_SUFFIX)
+    read: list[str] = []
+    real = jit_cache.digest
+    monkeypatch.setattr(jit_cache, "digest", lambda p: (read.append(p.name), real(p))[1])
+    monkeypatch.setattr(jit_cache, "STATE", jit_cache.CacheState(key="k", directory=d))
+    jit_cache.seal()  # no sidecars yet: both read and sealed
+    assert sorted(read) == sorted([index.name, data.name])
+    assert sidecar(data).read_text().strip() == hashlib.sha256(b"data").hexdigest()
+    read.clear()
+    jit_cache.seal()
+    assert read == []  # nothing changed: nothing read
+    tmp = d / "new.tmp"
+    tmp.write_bytes(b"data, second signature")
+    os.replace(tmp, data)  # as numba rewrites an entry
+    jit_cache.seal()
+    assert read == [data.name] and sidecar(data).read_text().strip() == hashlib.sha256(b"data, second signature").hexdigest()
+    monkeypatch.setattr(jit_cache, "STATE", jit_cache.CacheState(key="k", directory=d))  # another process
+    read.clear()
+    assert jit_cache.verify(d) == [] and sorted(read) == sorted([index.name, data.name])  # verify reads everything
+    read.clear()
+    jit_cache.seal()
+    assert read == []  # what verify found matching is not read again

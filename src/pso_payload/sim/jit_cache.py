@@ -68,6 +68,9 @@ class CacheState:
     key: str = ""
     directory: Path | None = None
     closure: frozenset = field(default_factory=frozenset)
+    # entry path -> (inode, size, mtime_ns) when this process last found or wrote its sidecar matching it: seal
+    # skips an entry whose stat is unchanged (numba replaces a file to change it, so its stat changes too)
+    matched: dict = field(default_factory=dict)
 
 
 STATE = CacheState()
@@ -163,6 +166,11 @@ def digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def _stamp(path: Path) -> tuple[int, int, int]:
+    st = path.stat()
+    return st.st_ino, st.st_size, st.st_mtime_ns
+
+
 def _seal_of(entry: Path) -> Path:
     return entry.with_name(entry.name + SEAL_SUFFIX)
 
@@ -175,7 +183,9 @@ def verify(directory: Path) -> list[str]:
         seal_file = _seal_of(entry)
         try:
             expected = seal_file.read_text().strip() if seal_file.exists() else None
+            stamp = _stamp(entry)  # before reading: a file replaced meanwhile has another stamp, so seal rehashes it
             if expected == digest(entry):
+                STATE.matched[entry] = stamp
                 continue
             entry.unlink(missing_ok=True)
             seal_file.unlink(missing_ok=True)
@@ -191,8 +201,10 @@ def seal_entry(entry: Path) -> None:
     with contextlib.suppress(OSError):  # an entry another process removed meanwhile: verify drops it, if needed
         seal_file = _seal_of(entry)
         tmp = seal_file.with_name(f"{seal_file.name}.tmp.{os.getpid()}")
+        stamp = _stamp(entry)
         tmp.write_text(digest(entry) + "\n")
         os.replace(tmp, seal_file)
+        STATE.matched[entry] = stamp
 
 
 _NUMBA_OPEN_FOR_WRITE = caching.IndexDataCacheFile._open_for_write
@@ -224,15 +236,21 @@ def _open_for_write_sealed(self, filepath):
 
 def seal() -> None:
     """Write the sidecar of every entry that has none or an outdated one (numba rewrites an index
-    when it adds a signature)."""
+    when it adds a signature). An entry this process already found matching its sidecar (verify) or sealed, and
+    whose inode, size and mtime have not changed since, is not read again: a process used to hash the whole cache
+    (~840 files, ~37 MB) after each kernel's first call and at exit, ~1.5 s of a short job."""
     if STATE.directory is None:
         return
     for entry in entries(STATE.directory):
         seal_file = _seal_of(entry)
         with contextlib.suppress(OSError):  # an entry another process removed or replaced meanwhile
+            stamp = _stamp(entry)
+            if STATE.matched.get(entry) == stamp:
+                continue
             d = digest(entry)
             if not seal_file.exists() or seal_file.read_text().strip() != d:
                 seal_file.write_text(d + "\n")  # a torn write only makes verify drop a good entry
+            STATE.matched[entry] = stamp
 
 
 def cached(kernel) -> bool:
