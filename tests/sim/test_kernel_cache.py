@@ -226,24 +226,27 @@ def test_two_savers_adding_signatures_at_once_each_keep_their_own_machine_code(t
 
 
 def test_seal_reads_only_the_entries_changed_since_this_process_checked_them(tmp_path, monkeypatch):
-    """seal runs after each kernel's first call and at exit; it re-reads an entry only when its inode, size or
-    mtime changed since verify or seal last found it matching (numba replaces a file to change it)."""
+    """seal runs after each kernel's first call and at exit; it reads an entry only when it was written while this
+    process ran and has no sidecar, or this process found it matching and it has been replaced since (numba
+    replaces a file to change it); check_entry (before numba reads an entry) reads it once per process."""
     import hashlib
 
     from pso_payload.sim import jit_cache
 
     d = tmp_path / "numba-k"
     d.mkdir()
-    index, data = d / "mod.f-1.py311.nbi", d / "mod.f-1.py311.1.nbc"
-    index.write_bytes(b"index")
-    data.write_bytes(b"data")
+    index, data, old = d / "mod.f-1.py311.nbi", d / "mod.f-1.py311.1.nbc", d / "mod.g-9.py311.nbi"
+    old.write_bytes(b"left unsealed by a process that was killed")
+    os.utime(old, ns=(1, 1))
     sidecar = lambda e: e.with_name(e.name + jit_cache.SEAL_SUFFIX)
     read: list[str] = []
     real = jit_cache.digest
     monkeypatch.setattr(jit_cache, "digest", lambda p: (read.append(p.name), real(p))[1])
     monkeypatch.setattr(jit_cache, "STATE", jit_cache.CacheState(key="k", directory=d))
-    jit_cache.seal()  # no sidecars yet: both read and sealed
-    assert sorted(read) == sorted([index.name, data.name])
+    index.write_bytes(b"index")
+    data.write_bytes(b"data")  # written while this process runs, not sealed yet (another process)
+    jit_cache.seal()
+    assert sorted(read) == sorted([index.name, data.name]) and not sidecar(old).exists()  # old: nobody checked it
     assert sidecar(data).read_text().strip() == hashlib.sha256(b"data").hexdigest()
     read.clear()
     jit_cache.seal()
@@ -255,7 +258,29 @@ def test_seal_reads_only_the_entries_changed_since_this_process_checked_them(tmp
     assert read == [data.name] and sidecar(data).read_text().strip() == hashlib.sha256(b"data, second signature").hexdigest()
     monkeypatch.setattr(jit_cache, "STATE", jit_cache.CacheState(key="k", directory=d))  # another process
     read.clear()
-    assert jit_cache.verify(d) == [] and sorted(read) == sorted([index.name, data.name])  # verify reads everything
+    jit_cache.seal()
+    assert read == []  # sealed entries it never read are not read: they are checked where they are loaded
+    assert jit_cache.check_entry(data) and jit_cache.check_entry(data) and read == [data.name]  # once per process
+    assert not jit_cache.check_entry(old) and not old.exists()  # unsealed from before: dropped when read
     read.clear()
     jit_cache.seal()
-    assert read == []  # what verify found matching is not read again
+    assert read == []
+
+
+def test_a_process_reads_only_the_cache_entries_it_loads(tmp_path):
+    """Checking is per entry, as numba reads it: a damaged entry of a kernel the process never calls is neither read
+    nor dropped (it is checked by the process that loads it)."""
+    src = probe_tree(tmp_path)
+    (src / "pso_payload" / "sim" / "probe_twice.py").write_text(TWICE)
+    cache = tmp_path / "cache"
+    both = "from pso_payload.sim import probe, probe_twice\nprint(probe.run(), probe_twice.twice(2.0))"
+    p = run(src, both, NUMBA_CACHE_DIR=str(cache))
+    assert p.returncode == 0 and p.stdout.split() == ["1.5", "4.0"] and not p.stderr, p.stderr
+    other, = [e for e in numba_files(cache) if e.name.startswith("probe_twice.twice-") and e.suffix == ".nbc"]
+    truncate(other)
+    p = run(src, NUMBA_CACHE_DIR=str(cache))  # probe.run only
+    assert p.returncode == 0 and p.stdout.strip() == "1.5" and not p.stderr, p.stderr
+    assert other.exists()  # not read, not dropped
+    p = run(src, both, NUMBA_CACHE_DIR=str(cache))
+    assert p.returncode == 0 and p.stdout.split() == ["1.5", "4.0"], p.stderr
+    assert "did not match its checksum" in p.stderr and other.name in p.stderr

@@ -24,9 +24,11 @@ before any kernel is decorated, rules out all three:
   savers take turns and each signature gets its own data file;
 * every entry (``.nbi`` index, ``.nbc`` data) gets a SHA-256 sidecar (``<entry>.sha256``) as soon
   as numba has written it (:func:`_open_for_write_sealed`; :func:`seal` again after a kernel's first
-  call, see :func:`compiling`, and at exit); before numba can load anything, every entry without a
-  matching sidecar is deleted (:func:`verify`; one line on stderr when a sealed entry no longer
-  matches), so it is compiled again. Sealing at once matters: a process that compiles a new
+  call, see :func:`compiling`, and at exit); before numba reads an entry, it is checked against its
+  sidecar and, without a matching one, deleted (:func:`check_entry`, patched into numba's index and data
+  readers; one line on stderr when a sealed entry no longer matches), so it is compiled again. Only
+  what a process loads is read: checking the whole cache (~840 files, ~37 MB after the test suite) at
+  every start cost ~0.2 s a process. Sealing at once matters: a process that compiles a new
   signature rewrites the index; left unsealed until it exits, every process started meanwhile
   dropped that index and compiled every kernel again (about COMPILE_SECONDS each).
 """
@@ -42,6 +44,7 @@ import importlib
 import os
 import sys
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -71,6 +74,7 @@ class CacheState:
     # entry path -> (inode, size, mtime_ns) when this process last found or wrote its sidecar matching it: seal
     # skips an entry whose stat is unchanged (numba replaces a file to change it, so its stat changes too)
     matched: dict = field(default_factory=dict)
+    started_ns: int = field(default_factory=time.time_ns)  # entries older than this and unsealed: not vouched for
 
 
 STATE = CacheState()
@@ -175,30 +179,37 @@ def _seal_of(entry: Path) -> Path:
     return entry.with_name(entry.name + SEAL_SUFFIX)
 
 
-def verify(directory: Path) -> list[str]:
-    """Delete every entry whose sidecar is missing or does not match; returns the names of the sealed
-    ones that no longer matched (corrupt, or rewritten by a process that was killed or has not sealed yet)."""
-    bad = []
-    for entry in entries(directory):
-        seal_file = _seal_of(entry)
-        try:
-            expected = seal_file.read_text().strip() if seal_file.exists() else None
-            stamp = _stamp(entry)  # before reading: a file replaced meanwhile has another stamp, so seal rehashes it
-            if expected == digest(entry):
-                STATE.matched[entry] = stamp
-                continue
-            entry.unlink(missing_ok=True)
-            seal_file.unlink(missing_ok=True)
-        except OSError:
-            continue  # another process replaced or removed it meanwhile: its own check covers it
-        if expected is not None:
-            bad.append(entry.name)
-    return bad
+def check_entry(entry: Path) -> bool:
+    """True if ``entry`` matches its sidecar; else it and its sidecar are deleted (one line on stderr when it had
+    one: corrupt, or rewritten by a process that was killed or has not sealed yet), so numba compiles it again.
+    An entry this process found matching, with the same inode, size and mtime, is not read again."""
+    seal_file = _seal_of(entry)
+    try:
+        stamp = _stamp(entry)  # before reading: a file replaced meanwhile has another stamp, so seal rehashes it
+        if STATE.matched.get(entry) == stamp:
+            return True
+        expected = seal_file.read_text().strip() if seal_file.exists() else None
+        if expected == digest(entry):
+            STATE.matched[entry] = stamp
+            return True
+        entry.unlink(missing_ok=True)
+        seal_file.unlink(missing_ok=True)
+    except OSError:
+        return False  # removed meanwhile (numba then finds no file) or replaced: the next read checks again
+    if expected is not None:
+        print(f"pso_payload: numba cache entry {entry.name} in {entry.parent} did not match its checksum (corrupt, "
+              "or written by a process that was killed or is still running): dropped, to be compiled again",
+              file=sys.stderr, flush=True)
+    return False
+
+
+def _ours(path: Path) -> bool:
+    return STATE.directory is not None and path.suffix in ENTRY_SUFFIXES and path.is_relative_to(STATE.directory)
 
 
 def seal_entry(entry: Path) -> None:
     """Write the sidecar of one entry as it is now (atomically: a reader sees the old sidecar or the new one)."""
-    with contextlib.suppress(OSError):  # an entry another process removed meanwhile: verify drops it, if needed
+    with contextlib.suppress(OSError):  # an entry another process removed meanwhile: nothing to seal
         seal_file = _seal_of(entry)
         tmp = seal_file.with_name(f"{seal_file.name}.tmp.{os.getpid()}")
         stamp = _stamp(entry)
@@ -209,6 +220,8 @@ def seal_entry(entry: Path) -> None:
 
 _NUMBA_OPEN_FOR_WRITE = caching.IndexDataCacheFile._open_for_write
 _NUMBA_SAVE = caching.IndexDataCacheFile.save
+_NUMBA_LOAD_INDEX = caching.IndexDataCacheFile._load_index
+_NUMBA_LOAD_DATA = caching.IndexDataCacheFile._load_data
 LOCK_SUFFIX = ".lock"
 
 
@@ -223,6 +236,24 @@ def _save_locked(self, key, data):
         os.close(fd)  # releases the lock
 
 
+def _load_index_checked(self):
+    """Numba's read of a kernel's index (also inside ``save``), after :func:`check_entry`: a dropped index reads as
+    none (numba compiles and writes a new one)."""
+    path = Path(self._index_path)
+    if _ours(path) and path.exists():
+        check_entry(path)
+    return _NUMBA_LOAD_INDEX(self)
+
+
+def _load_data_checked(self, name):
+    """Numba's read of one signature's machine code, after :func:`check_entry`: a dropped file raises
+    FileNotFoundError, which numba's ``load`` takes as not cached."""
+    path = Path(self._data_path(name))
+    if _ours(path) and path.exists():
+        check_entry(path)
+    return _NUMBA_LOAD_DATA(self, name)
+
+
 @contextlib.contextmanager
 def _open_for_write_sealed(self, filepath):
     """Numba's write of a cache file (a temporary file renamed into place), then its sidecar at once, when the
@@ -230,26 +261,28 @@ def _open_for_write_sealed(self, filepath):
     with _NUMBA_OPEN_FOR_WRITE(self, filepath) as f:
         yield f
     path = Path(filepath)
-    if STATE.directory is not None and path.suffix in ENTRY_SUFFIXES and path.is_relative_to(STATE.directory):
+    if _ours(path):
         seal_entry(path)
 
 
 def seal() -> None:
-    """Write the sidecar of every entry that has none or an outdated one (numba rewrites an index
-    when it adds a signature). An entry this process already found matching its sidecar (verify) or sealed, and
-    whose inode, size and mtime have not changed since, is not read again: a process used to hash the whole cache
-    (~840 files, ~37 MB) after each kernel's first call and at exit, ~1.5 s of a short job."""
+    """Write the sidecar of every entry written while this process ran that has none (another process's write,
+    not yet sealed by it), and renew that of an entry this process found matching that has been rewritten since
+    (numba rewrites an index when it adds a signature). Sealed entries this process never read are left to the
+    check of the process that loads them, and unsealed ones from before it started to be dropped there: seal
+    never vouches for a file nobody checked. Costs one ``stat`` per entry, no read of an unchanged one."""
     if STATE.directory is None:
         return
     for entry in entries(STATE.directory):
         seal_file = _seal_of(entry)
         with contextlib.suppress(OSError):  # an entry another process removed or replaced meanwhile
             stamp = _stamp(entry)
-            if STATE.matched.get(entry) == stamp:
+            seen = STATE.matched.get(entry)
+            if seen == stamp or (seen is None and (seal_file.exists() or stamp[2] < STATE.started_ns)):
                 continue
             d = digest(entry)
             if not seal_file.exists() or seal_file.read_text().strip() != d:
-                seal_file.write_text(d + "\n")  # a torn write only makes verify drop a good entry
+                seal_file.write_text(d + "\n")  # a torn write only makes the next check drop a good entry
             STATE.matched[entry] = stamp
 
 
@@ -302,6 +335,8 @@ class KernelLocator(caching._CacheLocator):
 
 def _install_locator() -> None:
     caching.IndexDataCacheFile._open_for_write = _open_for_write_sealed
+    caching.IndexDataCacheFile._load_index = _load_index_checked
+    caching.IndexDataCacheFile._load_data = _load_data_checked
     caching.IndexDataCacheFile.save = _save_locked
     impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # the older numba name
     if KernelLocator not in impl._locator_classes:
@@ -323,8 +358,8 @@ def _disable_caching(closure) -> None:
 
 
 def configure() -> None:
-    """Choose and check the cache directory, install the locator and drop unverified entries.
-    Call before any kernel of the closure is decorated."""
+    """Choose and check the cache directory and install the locator and the checked readers (an entry is checked
+    as numba reads it). Call before any kernel of the closure is decorated."""
     closure = source_closure()
     STATE.key = cache_key(closure)
     STATE.closure = frozenset(closure)
@@ -342,10 +377,4 @@ def configure() -> None:
     if STATE.directory is None:
         _disable_caching(closure)
         return
-    bad = verify(STATE.directory)
-    if bad:
-        print(f"pso_payload: {len(bad)} numba cache entr{'y' if len(bad) == 1 else 'ies'} in {STATE.directory} did "
-              f"not match its checksum (corrupt, or written by a process that was killed or is still running): "
-              f"dropped, to be compiled again: "
-              f"{', '.join(bad)}", file=sys.stderr, flush=True)
     atexit.register(seal)
