@@ -16,6 +16,7 @@ defaults:
   - _self_
   - experiment: null  # after _self_: an experiment may override anything, hydra.* included
   - override hydra/help: pso_payload  # `--help`: conf/hydra/help/pso_payload.yaml
+  - override hydra/sweeper: planned  # Hydra's basic sweeper, each job composed once before launch, not twice
 
 seed: 0  # optimiser seed; the obstacle field is fixed per layout (layout.seed)
 

@@ -316,3 +316,32 @@ def test_wheel_ships_the_configs(tmp_path):
     assert cfg.variant.name == "tviw" and cfg.layout.name == "dense"
     p = run_cli(["--info", "searchpath"], work, env=env)
     assert str(tmp_path / "site" / "pso_payload" / "conf") in p.stdout
+
+
+def test_the_default_sweeper_is_hydras_basic_sweeper_without_its_second_composition():
+    """conf/hydra/sweeper/planned.yaml (the default): run.plan has composed every job of a basic sweep, so the
+    sweeper does not compose each again before launch; ``hydra/sweeper=basic`` is Hydra's own, and both expand a
+    sweep the same way (plan expands it with BasicSweeper.split_arguments)."""
+    from hydra.utils import get_class
+
+    sweeper = C.compose(["experiment=paper"], return_hydra_config=True).hydra.sweeper
+    own = C.compose(["experiment=paper", "hydra/sweeper=basic"], return_hydra_config=True).hydra.sweeper
+    assert sweeper._target_ == "hydra_plugins.pso_payload_launcher.planned_sweeper.PlannedBasicSweeper"
+    assert own._target_ == "hydra._internal.core_plugins.basic_sweeper.BasicSweeper" and own.params == sweeper.params
+    assert set(sweeper.params.variant.split(",")) >= {"classic", "tviw", "sapso"}  # the experiment's sweep is kept
+    # Hydra's plugin scan imports plugin modules again (new class objects): the classes as Hydra resolves them now
+    planned_cls, basic_cls = get_class(sweeper._target_), get_class(own._target_)
+    assert basic_cls in planned_cls.__mro__
+
+    class NoLoader:  # any composition needs the config loader
+        def __getattr__(self, name):
+            raise AssertionError(f"the sweeper composed a job again ({name})")
+
+    for cls, composes in ((planned_cls, False), (basic_cls, True)):
+        s = cls(max_batch_size=None)
+        s.config_loader, s.config, s.hydra_context = NoLoader(), sweeper, None
+        if composes:
+            with pytest.raises(AssertionError, match="composed a job again"):
+                s.validate_batch_is_legal([["seed=0"], ["seed=1"]])
+        else:
+            s.validate_batch_is_legal([["seed=0"], ["seed=1"]])
