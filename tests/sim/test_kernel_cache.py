@@ -255,7 +255,8 @@ def test_seal_reads_only_the_entries_changed_since_this_process_checked_them(tmp
     tmp.write_bytes(b"data, second signature")
     os.replace(tmp, data)  # as numba rewrites an entry
     jit_cache.seal()
-    assert read == [data.name] and sidecar(data).read_text().strip() == hashlib.sha256(b"data, second signature").hexdigest()
+    assert read == [data.name]
+    assert sidecar(data).read_text().strip() == hashlib.sha256(b"data, second signature").hexdigest()
     monkeypatch.setattr(jit_cache, "STATE", jit_cache.CacheState(key="k", directory=d))  # another process
     read.clear()
     jit_cache.seal()

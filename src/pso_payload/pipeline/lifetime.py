@@ -227,8 +227,9 @@ def request_termination() -> None:
 
 
 def check_termination() -> None:
-    """TerminationRequested (a KeyboardInterrupt) if SIGTERM was received. The handler raises at once too, but an exception raised
-    while Python runs inside a C callback (numba's compiler notifying its object cache, through ctypes) is
-    printed and dropped; the job calls this once per optimiser iteration, so the stop is never lost."""
+    """TerminationRequested (a KeyboardInterrupt) if SIGTERM was received. The handler raises at once too, but
+    an exception raised while Python runs inside a C callback (numba's compiler notifying its object cache,
+    through ctypes) is printed and dropped; the job calls this once per optimiser iteration, so the stop is
+    never lost."""
     if _TERMINATE.is_set():
         raise TerminationRequested

@@ -236,21 +236,23 @@ def _save_locked(self, key, data):
         os.close(fd)  # releases the lock
 
 
+def _check_before_read(filepath) -> None:
+    path = Path(filepath)
+    if _ours(path) and path.exists():
+        check_entry(path)
+
+
 def _load_index_checked(self):
     """Numba's read of a kernel's index (also inside ``save``), after :func:`check_entry`: a dropped index reads as
     none (numba compiles and writes a new one)."""
-    path = Path(self._index_path)
-    if _ours(path) and path.exists():
-        check_entry(path)
+    _check_before_read(self._index_path)
     return _NUMBA_LOAD_INDEX(self)
 
 
 def _load_data_checked(self, name):
     """Numba's read of one signature's machine code, after :func:`check_entry`: a dropped file raises
     FileNotFoundError, which numba's ``load`` takes as not cached."""
-    path = Path(self._data_path(name))
-    if _ours(path) and path.exists():
-        check_entry(path)
+    _check_before_read(self._data_path(name))
     return _NUMBA_LOAD_DATA(self, name)
 
 
