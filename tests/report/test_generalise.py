@@ -31,10 +31,11 @@ NOISE = {"distribution": "family", "train": 8, "aggregate": "cvar", "alpha": 0.7
 
 def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_coll, tuned_J, ref_coll=None,
               ref_J=None, evaluated: bool = True, commit: str = "abc1234", tuned_status=None, fine_status=None,
-              ref_status=None, train_status=None, objective=None) -> Path:
+              ref_status=None, train_status=None, objective=None, planner=None) -> Path:
     """A synthetic complete job with its held-out evaluation (M = len(tuned_coll)), files as the pipeline writes them.
     ``tuned_status`` / ``ref_status``: statuses instead of collision-or-reached; ``fine_status``: a
-    ``status_fine_step`` column (tuned flights; the references keep their status)."""
+    ``status_fine_step`` column (tuned flights; the references keep their status); ``planner``: the resolved
+    ``config.planner`` written into the summary (none: the paper's leader)."""
     m = len(tuned_coll)
     ref_coll = np.zeros(m, bool) if ref_coll is None else np.asarray(ref_coll, bool)
     ref_J = np.full(m, 5e4) if ref_J is None else np.asarray(ref_J, float)
@@ -49,6 +50,8 @@ def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_co
                "overrides": ["experiment=paper", "scenario=robust", f"scenario.train={K}", f"seed={seed}"]}
     if objective is not None:
         summary["objective"] = float(objective)
+    if planner is not None:
+        summary["config"] = {"planner": planner}
     if K > 1:
         summary.update(train_J=train_J, train_status=list(train_status or ["reached"] * K), train_seeds=list(range(K)))
     tk.write_json(d / jd.SUMMARY, summary)
@@ -477,3 +480,22 @@ def test_training_outcome_separates_a_basin_that_never_arrives(tmp_path, stuck_o
 def test_no_training_line_when_every_seed_arrived_in_training(ten_seeds_report):
     _, _, text = ten_seeds_report
     assert "Training on" not in text and "What the tunings reached" not in text
+
+
+def test_the_report_names_its_leader_and_takes_one_planner(tmp_path):
+    """The leader a job flew (its resolved config.planner) is named under Findings; jobs of the paper's leader and
+    of planner=all are neither merged as duplicates nor pooled: the report stops before writing anything."""
+    all_on = {"whole_body": True, "cbf": True, "shaper": "zv", "tune": []}
+    root = tmp_path / "all"
+    for seed in range(3):
+        for K in (1, 8):
+            write_job(root, "paper", "classic", K, seed, coll(20, [seed]), np.full(20, 1e4 + seed), planner=all_on)
+    text = readme(root, tmp_path / "rep")
+    assert "\n\nLeader: `all` (whole-body clearance, a CBF safety filter and a ZV input shaper" in text
+    assert set(pd.read_csv(tmp_path / "rep" / "jobs.csv").planner) == {"all"}
+    paper = tmp_path / "paper"
+    write_job(paper, "paper", "classic", 8, 0, coll(20, []), np.full(20, 1e4))  # no config: the paper's leader
+    assert "\n\nLeader: `paper` (the paper's IAPF leader" in readme(paper, tmp_path / "rep_paper")
+    with pytest.raises(ReportInputError, match=r"more than one planner .*\(all: 6 jobs, paper: 1 jobs\)"):
+        G.build_generalise_report([root, paper], tmp_path / "mixed")
+    assert not (tmp_path / "mixed").exists()

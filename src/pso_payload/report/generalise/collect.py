@@ -18,12 +18,18 @@ settings; only such jobs are paired (numbers.py).
 evaluations that have it) where that column exists and is set, else ``status`` (older evaluations): a flight is
 **delivered** when that status is ``reached`` (at the target, no failure) and a **collision** when it is
 ``collision``. ``horizon_s`` (the per-scenario horizon), when present, is carried along for the text.
+
+**One leader per report.** The leader a job flew (``planner``, core/planner_names.py: ``paper``, ``all``, ...) is
+part of its key, so jobs of two planners are never taken for duplicates; a report of jobs of more than one
+planner stops with :class:`ReportInputError` before anything is written (build one report per planner, e.g.
+``reports/generalise`` for the paper's leader and ``reports/generalise_all`` for ``planner=all``).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,6 +38,7 @@ import pandas as pd
 
 from ...pipeline.evaluate import EVALUATION, EVALUATION_SUMMARY
 from ..core.jobs import NotUsed, ReportInputError, newest, read_parquet, rel_path, scan
+from ..core.planner_names import job_planner
 
 REFERENCES = ("hand_set", "paper_sapso")
 REFERENCE_LABEL = {"hand_set": "hand-set gains", "paper_sapso": "paper's SAPSO gains"}
@@ -79,12 +86,17 @@ class Evaluated:
         return int(self.summary["seed"])
 
     @property
+    def planner(self) -> str:
+        """The leader the job flew (core/planner_names.py)."""
+        return job_planner(self.summary)
+
+    @property
     def K(self) -> int:
         return int(self.summary.get("train_scenarios") or 1)
 
     @property
     def key(self) -> tuple:
-        return (self.layout, self.variant, self.K, self.seed)
+        return (self.layout, self.planner, self.variant, self.K, self.seed)
 
     def rows(self, who: str) -> pd.DataFrame:
         """This job's flights of one gain vector (tuned, hand_set, paper_sapso), by scenario seed."""
@@ -162,7 +174,12 @@ def find_jobs(roots) -> tuple[list[Evaluated], list[dict]]:
             not_used.append(NotUsed("not evaluated", d, s, why))
         else:
             evaluated.append(Evaluated(d, s, ev, flights))
-    best, duplicates = newest(evaluated, lambda j: j.key, "layout, variant, K and seed")
+    best, duplicates = newest(evaluated, lambda j: j.key, "layout, planner, variant, K and seed")
+    planners = Counter(j.planner for j in best.values())
+    if len(planners) > 1:
+        raise ReportInputError("jobs of more than one planner under " + ", ".join(map(str, roots)) + " ("
+                               + ", ".join(f"{p}: {n} jobs" for p, n in sorted(planners.items()))
+                               + "): one planner per generalisation report; build one report per planner's sweep")
     return [best[k] for k in sorted(best)], [n.row(NOT_USED_COLUMNS, K="train_scenarios")
                                              for n in not_used + duplicates]
 
@@ -189,7 +206,8 @@ def jobs_frame(jobs: list[Evaluated]) -> pd.DataFrame:
         st = t.status_used.to_numpy(str)
         m = len(t)
         s = j.summary
-        rows.append({"layout": j.layout, "variant": j.variant, "K": j.K, "mode": mode_name(j.K), "seed": j.seed,
+        rows.append({"layout": j.layout, "planner": j.planner, "variant": j.variant, "K": j.K, "mode": mode_name(j.K),
+                     "seed": j.seed,
                      "train_objective": float(s["objective"]),
                      "train_J_median": float(np.median(j.train_J)), "train_status": ",".join(
                          s.get("train_status") or [str(s.get("status"))]),

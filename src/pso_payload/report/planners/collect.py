@@ -3,10 +3,9 @@
 A job is used when it is complete (core/jobs.py's policy) and its ``evaluation.json`` / ``evaluation.parquet``
 (``python -m pso_payload.evaluate``) exist and match it (the table's SHA-256, the config hash); else it is
 listed as not used with the reason. The planner's name comes from the job's resolved config
-(``planner.whole_body``, ``planner.cbf``, ``planner.shaper``): ``paper`` with every option off,
-``all`` with all three, else the options on joined by ``+``; ``_tuned`` appended when the job tuned planner
-parameters beside the six gains (``planner.tune``: ``cbf_tuned``, ``all_tuned``), whose values (summary ``gains``)
-become the flights' columns ``tuned:<name>``. The counted status is ``status_fine_step``
+(core/planner_names.py: ``paper``, ``all``, the options joined by ``+``, ``_tuned`` when the job tuned planner
+parameters beside the six gains, e.g. ``cbf_tuned``), whose tuned values (summary ``gains``) become the flights'
+columns ``tuned:<name>``. The counted status is ``status_fine_step``
 (the flight at dt = 1 ms) where present, else ``status``; a flight is delivered when it is ``reached``.
 """
 
@@ -22,18 +21,11 @@ import pandas as pd
 from ...pipeline.evaluate import EVALUATION, EVALUATION_SUMMARY
 from ..core.gain_columns import names_of, tuned_of
 from ..core.jobs import NotUsed, ReportInputError, newest, read_parquet, rel_path, scan
+from ..core.planner_names import job_planner
 
 ORDER = ("paper", "whole_body", "cbf", "zv", "all", "cbf_tuned", "all_tuned")  # the ablation's planners, paper's first
 TUNED = "tuned:"  # prefix of the flights' columns holding a job's tuned planner parameters
 NOT_USED_COLUMNS = ["kind", "layout", "variant", "seed", "path", "reason"]
-
-
-def planner_name(planner: dict) -> str:
-    """The planner's name from its config keys (module docstring)."""
-    on = [name for name, value in (("whole_body", planner.get("whole_body")), ("cbf", planner.get("cbf")),
-                                   ("zv", planner.get("shaper") == "zv")) if value]
-    name = "paper" if not on else "all" if len(on) == 3 else "+".join(on)
-    return f"{name}_tuned" if planner.get("tune") else name
 
 
 def _evaluation(d: Path, s: dict):
@@ -60,7 +52,7 @@ def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
         if flights is None:
             not_used.append(NotUsed("not evaluated", d, s, why))
             continue
-        planner = planner_name(((s.get("config") or {}).get("planner")) or {})
+        planner = job_planner(s)
         jobs.append(_Job(d, s, planner, flights))
     best, dup = newest(jobs, lambda j: (j.summary["layout"], j.planner, int(j.summary["seed"])),
                        "layout, planner and seed")
