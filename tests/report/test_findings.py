@@ -18,6 +18,7 @@ from pso_payload.report.core import stats as rs
 from pso_payload.report.core.lines import MAX_LINE, long_lines, unwrap_markdown, wrap_markdown
 from pso_payload.report.core.stats import wilson
 from pso_payload.report.paper import build as rp
+from pso_payload.report.paper import findings as pf
 from pso_payload.report.paper import text as rt
 from pso_payload.report.paper.findings import MAX_SENTENCES, fit
 
@@ -145,6 +146,16 @@ def test_the_1_ms_status_counts_and_old_jobs_fall_back_to_the_status():
     h = dl.honesty(df)
     assert (h["changed"], h["recorded"], h["large_error"], h["error_known"]) == (2, 3, 2, 3)
     assert h["how"] == {"reached -> swing": 1, "timeout -> reached": 1}
+    # the flights above 1 % by their counted status, and the share among the delivered flights alone
+    assert h["large_by_status"] == {"reached": 1, "swing": 1}
+    assert (h["delivered_known"], h["delivered_large"]) == (2, 1)
+    assert pf.large_error_detail(h) == (" (by status: reached 1, swing 1; among the 2 delivered flights 1 (50.0 %); "
+                                        "1 of them ended early by a failure, whose J holds the error from that moment "
+                                        "for the rest of the horizon, so a failure declared at another time at 1 ms "
+                                        "moves J)")
+    calm = dl.honesty(df.assign(J_rel_error=[0.001, 0.3, np.nan, 0.003]))
+    assert pf.large_error_detail(calm) == " (by status: reached 1; among the 2 delivered flights 1 (50.0 %))"
+    assert pf.large_error_detail(dl.honesty(df.assign(J_rel_error=0.0))) == ""
 
 
 # --------------------------------------------------------------------------- one rule for numerical error (25.3)

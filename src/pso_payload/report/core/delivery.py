@@ -89,11 +89,18 @@ def delivery_table(df: pd.DataFrame, j_star: dict[str, float], layouts, variants
 
 def honesty(df: pd.DataFrame) -> dict:
     """How many final flights changed status at 1 ms (and how: 'timeout -> swing': count) and how many have a J
-    error above :data:`LARGE_ERROR`; ``recorded``: the jobs that recorded a 1 ms status."""
+    error above :data:`LARGE_ERROR`; ``recorded``: the jobs that recorded a 1 ms status. ``large_by_status``: the
+    flights above it per counted status (most first); ``delivered_known`` / ``delivered_large``: the same count
+    among the delivered flights alone (a failed flight's J holds its error from the moment of failure for the rest
+    of the horizon, so a failure declared at another time at 1 ms moves J far more than the integration does)."""
     changed = changed_at_fine_step(df)
     how = (df.loc[changed, "status"].astype(str) + " -> " + counted_status(df)[changed]).value_counts()
     err = pd.to_numeric(_col(df, "J_rel_error"), errors="coerce").astype(float)
     fine = _col(df, "status_fine_step")
+    large, known, done = err > LARGE_ERROR, err.notna(), delivered(df)
+    by = counted_status(df)[large].value_counts()
     return {"n": len(df), "recorded": int(fine.map(lambda s: isinstance(s, str) and s != "").sum()),
             "changed": int(changed.sum()), "how": {k: int(v) for k, v in how.items()},
-            "error_known": int(err.notna().sum()), "large_error": int((err > LARGE_ERROR).sum())}
+            "error_known": int(known.sum()), "large_error": int(large.sum()),
+            "large_by_status": {k: int(v) for k, v in sorted(by.items(), key=lambda kv: (-kv[1], kv[0]))},
+            "delivered_known": int((known & done).sum()), "delivered_large": int((large & done).sum())}

@@ -140,6 +140,20 @@ def within_sentence(layouts: list[str], stats: pd.DataFrame) -> str:
     return fit("Within numerical error (|median of the paired differences| below J's error; not ranked): ", items)
 
 
+def large_error_detail(h: dict) -> str:
+    """`` (by status: ...; among the delivered flights k of n)`` for the flights above 1 % (empty for none)."""
+    by = h.get("large_by_status") or {}
+    if not h.get("large_error") or not by:
+        return ""
+    failed = sum(v for k, v in by.items() if k not in ("reached", "timeout"))
+    why = (f"; {failed} of them ended early by a failure, whose J holds the error from that moment for the rest of "
+           f"the horizon, so a failure declared at another time at 1 ms moves J" if failed else "")
+    n = h.get("delivered_known", 0)
+    among = (f"; among the {n} delivered flights {h['delivered_large']} ({100 * h['delivered_large'] / n:.1f} %)"
+             if n else "")
+    return " (by status: " + ", ".join(f"{k} {v}" for k, v in by.items()) + among + why + ")"
+
+
 def honesty_sentence(h: dict) -> str:
     """How many final flights changed status at 1 ms, and how many have a J error above 1 %."""
     if h["error_known"]:
