@@ -491,11 +491,11 @@ def test_the_report_names_its_leader_and_takes_one_planner(tmp_path):
         for K in (1, 8):
             write_job(root, "paper", "classic", K, seed, coll(20, [seed]), np.full(20, 1e4 + seed), planner=all_on)
     text = readme(root, tmp_path / "rep")
-    assert "\n\nLeader: `all` (whole-body clearance, a CBF safety filter and a ZV input shaper" in text
+    assert "\n\nLeader: `all`, whole-body clearance, a CBF safety filter and a ZV input shaper" in text
     assert set(pd.read_csv(tmp_path / "rep" / "jobs.csv").planner) == {"all"}
     paper = tmp_path / "paper"
     write_job(paper, "paper", "classic", 8, 0, coll(20, []), np.full(20, 1e4))  # no config: the paper's leader
-    assert "\n\nLeader: `paper` (the paper's IAPF leader" in readme(paper, tmp_path / "rep_paper")
+    assert "\n\nLeader: `paper`, the paper's IAPF leader (§III.A.1); the" in readme(paper, tmp_path / "rep_paper")
     with pytest.raises(ReportInputError, match=r"more than one planner .*\(all: 6 jobs, paper: 1 jobs\)"):
         G.build_generalise_report([root, paper], tmp_path / "mixed")
     assert not (tmp_path / "mixed").exists()

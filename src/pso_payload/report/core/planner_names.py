@@ -27,4 +27,4 @@ def job_planner(summary: dict) -> str:
 
 def describe(name: str) -> str:
     """``name`` with what it is, for a sentence."""
-    return f"`{name}` ({DESCRIPTION[name]})" if name in DESCRIPTION else f"`{name}` (planner options, conf/planner/)"
+    return f"`{name}`, {DESCRIPTION[name]}" if name in DESCRIPTION else f"`{name}`, planner options of conf/planner/"
