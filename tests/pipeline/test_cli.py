@@ -171,7 +171,12 @@ def test_render_of_a_sweep_with_every_kind_of_job(tmp_path, fake_job):
     assert f"python -m pso_payload.runs {tmp_path}" in text and "--out reports/NAME" in text
     assert "pso_payload.view" not in text  # nothing was recorded
     assert not re.search(r"\bok\b", text)
-    assert sm.failure_line(rows) == "pso_payload.run: 2 of 3 job(s) failed: b (failed); c (incomplete)"
+    # each kind in its own words: a job killed before its summary did not finish, it is not said to have failed
+    assert sm.failure_line(rows) == ("pso_payload.run: 1 of 3 job(s) failed, 1 did not finish (incomplete): "
+                                     "b (failed); c (incomplete)")
+    only_stopped = [r for r in rows if r.status != "failed"]
+    assert sm.failure_line(only_stopped) == "pso_payload.run: 1 of 2 job(s) did not finish (incomplete): c (incomplete)"
+    assert sm.failure_line([r for r in rows if r.status == "timeout"]) == ""  # a timeout is a flight's status
     assert [r.job for r in sm.job_rows(tmp_path, None)] == ["a", "b", "c"]  # unknown subdirs: found by scanning
 
 

@@ -162,7 +162,7 @@ def test_a_job_held_for_another_config_is_busy_not_run_never_kept(hydra_job, tmp
         assert "1 job(s): 1 busy" in out and "(kept)" not in out
         assert f"{name}: busy, not run: locked by pid {h.pid} on host" in out and f"config {other.config_hash}" in out
         assert f"(this job: config {mine})" in out and "busy = busy, not run" in out
-        assert f"pso_payload.run: 1 of 1 job(s) failed: {name} (busy)" in p.stderr
+        assert f"pso_payload.run: 1 of 1 job(s) not run (busy): {name} (busy)" in p.stderr
         after = {p.name: p.read_bytes() for p in d.iterdir() if p.is_file() and p.name not in (".lock", LOG)}
         assert after == before  # nothing of the holder's job touched (the job log says it was not run)
         # the same config held by another process is that process's job: running, not busy

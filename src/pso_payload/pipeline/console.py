@@ -264,10 +264,17 @@ def clearance_lines(rows: list[Row]) -> list[str]:
             + ", ".join(below) + " (they collided)"]
 
 
+NOT_DONE = {"failed": "failed", "incomplete": "did not finish (incomplete)", "damaged": "damaged",
+            "busy": "not run (busy)"}  # failure_line's words per status of FAILED
+
+
 def failure_line(rows: list[Row]) -> str:
-    """One line for stderr naming the failed jobs ('' when none failed)."""
+    """One line for stderr naming the jobs that did not complete ('' when none): how many of each kind, in words
+    that say what happened (a job stopped before it ran is not said to have failed), then each job."""
     bad = failures(rows)
     if not bad:
         return ""
-    return (f"pso_payload.run: {len(bad)} of {len(rows)} job(s) failed: "
-            + "; ".join(f"{r.job} ({r.status})" for r in bad))
+    counts = {k: sum(r.status == k for r in bad) for k in FAILED}
+    kinds = [(n, NOT_DONE[k]) for k, n in counts.items() if n]
+    head = f"{kinds[0][0]} of {len(rows)} job(s) {kinds[0][1]}" + "".join(f", {n} {w}" for n, w in kinds[1:])
+    return f"pso_payload.run: {head}: " + "; ".join(f"{r.job} ({r.status})" for r in bad)
