@@ -1,6 +1,6 @@
 """Generalisation pipeline: per-scenario (K = 1) against robust (K = 8) tuning, held-out evaluation, reports/generalise/.
 
-    python pipelines/generalise.py [--variants classic] [--seeds 10] [--layouts paper,static]
+    python pipelines/generalise.py [--variants classic] [--planner all] [--seeds 10] [--layouts paper,static]
                                    [--train 1,8] [--scenarios 100] [--experiment paper]
                                    [--particles N] [--iterations N] [--workers 2]
                                    [--sweep-dir multirun/generalise] [--out reports/generalise]
@@ -31,6 +31,8 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--variants", help="comma-separated variants (study file: classic)")
+    ap.add_argument("--planner", help="the leader of every job, a conf/planner name (study file: none, the paper's; "
+                    "e.g. all with --sweep-dir multirun/generalise_all --out reports/generalise_all)")
     ap.add_argument("--seeds", type=int, help="seeds 0 .. N-1 per variant, family and K (study file: 10)")
     ap.add_argument("--layouts", help="comma-separated layout families (study file: paper,static)")
     ap.add_argument("--train", help="comma-separated K, training scenarios per evaluation (study file: 1,8)")
@@ -55,7 +57,7 @@ def main(argv=None) -> int:
             ap.error(f"--train must be comma-separated integers, got {a.train!r}")
         if not train or train[0] < 1:
             ap.error(f"--train must be integers >= 1, got {a.train!r}")
-    given = [("variants", _list(a.variants) if a.variants else None), ("seeds", a.seeds),
+    given = [("variants", _list(a.variants) if a.variants else None), ("planner", a.planner), ("seeds", a.seeds),
              ("layouts", _list(a.layouts) if a.layouts else None), ("train", train), ("scenarios", a.scenarios),
              ("experiment", a.experiment), ("particles", a.particles), ("iterations", a.iterations),
              ("workers", a.workers), ("sweep_dir", a.sweep_dir), ("out", a.out),

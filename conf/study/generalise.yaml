@@ -14,6 +14,7 @@
 description: tuned on K = 1 or K = 8 scenarios, every job flown on held-out scenarios
 experiment: paper  # the budget (50 x 100) and settings of the jobs
 variants: [classic]
+planner: null  # null: the experiment's leader (the paper's IAPF); all: issue 20's leader (reports/generalise_all)
 layouts: [paper, static]
 seeds: 10  # tuning seeds per (variant, family, K): the unit of the tests
 train: [1, 8]  # K
@@ -32,6 +33,7 @@ sweeps:
     overrides: ["experiment=${experiment}", scenario=robust]
     grid:
       variant: ${variants}
+      planner: ${planner}
       layout: ${layouts}
       seed: ${study.range:${seeds}}
       scenario.train: ${train}

@@ -72,12 +72,25 @@ def test_regroup_covers_exactly_the_jobs_with_few_products():
     (["budgets=7,24", "particles=6"], "budget.evaluations must be multiples of budget.particles = 6"),
     (["variants=classic,pso"], "variant must be one of"),
     (["experiment=nope"], "experiment/nope"),
+    (["layouts=paper,sparce"], "layout must be one of dense, paper, sparse, static (conf/layout/), got 'sparce'"),
 ])
 def test_a_bad_study_setting_exits_2_naming_it_and_writes_nothing(settings, message, tmp_path):
     p = study("budget", *(a for s in settings for a in ("--set", s)), "--set", f"sweep_dir={tmp_path / 'm'}",
               cwd=tmp_path, timeout=120)
     assert p.returncode == 2 and message in p.stderr and "nothing was run" in p.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_generalise_study_flies_the_leader_it_is_given(tmp_path):
+    """``planner`` (pipelines/generalise.py --planner): absent by default (the experiment's leader: the jobs and their
+    directories as before), else every job flies it; an unknown one is refused before anything runs."""
+    default = jobs_of(spec.load("generalise", root=tmp_path))
+    assert len(default) == 40 and not any("planner" in j for _, j in default)
+    given = jobs_of(spec.load("generalise", [("planner", "all")], tmp_path))
+    assert len(given) == 40 and {j["planner"] for _, j in given} == {"all"}
+    assert [{k: v for k, v in j.items() if k != "planner"} for _, j in given] == [j for _, j in default]
+    with pytest.raises(spec.StudyError, match=r"sweep generalise: planner must be one of all, .*got 'alll'"):
+        spec.load("generalise", [("planner", "alll")], tmp_path)
 
 
 def test_a_bad_value_in_a_later_sweep_stops_the_study_before_its_first_job(tmp_path):

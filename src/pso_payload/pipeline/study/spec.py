@@ -176,6 +176,7 @@ def plan_sweep(spec: dict, extra: list[str], root: Path) -> tuple[list[Sweep], l
     jobs = [_iterations(j, name) for j in jobs]
     for j in jobs:
         _check_variant(j.get("variant"), name)
+        _check_groups(j, name)
     jobs, notes = ngopt_filter(jobs, fixed)
     keys = list(jobs[0]) if jobs else []
     if split is None:
@@ -216,6 +217,17 @@ def _check_variant(variant, sweep: str) -> None:
         entry(variant)
     except ValueError as exc:
         raise StudyError(f"sweep {sweep}: variant: {exc}") from None
+
+
+def _check_groups(job: dict[str, str], sweep: str) -> None:
+    """A grid value of a config group (``planner``, ``layout``, ...: a directory of conf/) names one of its files."""
+    for key, value in job.items():
+        group = CONF_DIR / key
+        if "." in key or key == "variant" or not group.is_dir():
+            continue
+        if not (group / f"{value}.yaml").is_file():
+            allowed = ", ".join(sorted(p.stem for p in group.glob("*.yaml")))
+            raise StudyError(f"sweep {sweep}: {key} must be one of {allowed} (conf/{key}/), got {value!r}")
 
 
 def _prefix(variant) -> bool:
