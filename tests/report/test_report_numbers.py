@@ -252,3 +252,14 @@ def test_one_wilson_interval_for_reports_and_evaluations_equal_to_scipys():
             assert abs(lo - ci.low) < 4e-16 and abs(hi - ci.high) < 4e-16, (k, n)
             assert lo <= k / n <= hi and (lo == 0.0) == (k == 0) and (hi == 1.0) == (k == n)
     assert all(math.isnan(x) for x in rs.wilson(0, 0))
+
+
+def test_a_rate_near_0_or_100_percent_is_not_rounded_onto_it():
+    """A Wilson bound of 0/1000 is 0.38 %, not 0; of 1000/1000 99.62 %, not 100: whole percent elsewhere."""
+    from pso_payload.report.core.tables import rate, rate_pct
+
+    assert rate(0, 1000, *rs.wilson(0, 1000)) == "0/1000 = 0 % [0, 0.4]"
+    assert rate(1000, 1000, *rs.wilson(1000, 1000)) == "1000/1000 = 100 % [99.6, 100]"
+    assert rate(1, 1000, *rs.wilson(1, 1000)) == "1/1000 = 0.1 % [0.02, 0.6]"
+    assert rate(5, 10, *rs.wilson(5, 10)) == "5/10 = 50 % [24, 76]"  # whole percent between 1 and 99
+    assert (rate_pct(0.0), rate_pct(1.0), rate_pct(0.99996), rate_pct(0.0996)) == ("0", "100", "99.9", "10")

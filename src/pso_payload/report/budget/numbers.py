@@ -24,6 +24,7 @@ from ..core.jobs import job_summary
 from ..core.settings import settings
 from ..core.stats import wilson
 from ..core.style import layouts_of, variants_of
+from ..core.tables import rate_pct
 
 PAPER_BUDGET = 5000
 TOLERANCE = 1e-3  # success: J <= J* + 0.1 % |J*|
@@ -128,10 +129,10 @@ def delivery(r) -> str:
     """``k/n = p % [low, high]`` of a row's delivery, or why it is not known."""
     if not r.n_status:
         return "not known (no flight at this budget: prefixes only)"
-    return f"{r.delivered}/{r.n_status} = {100 * r.delivery_rate:.0f} % [{100 * r.delivery_low:.0f}, " \
-           f"{100 * r.delivery_high:.0f}]"
+    return f"{r.delivered}/{r.n_status} = {rate_pct(r.delivery_rate)} % [{rate_pct(r.delivery_low)}, " \
+           f"{rate_pct(r.delivery_high)}]"
 
 
 def interval(r) -> str:
     """``k/n = p % [low, high]`` of a row with successes, n, success_rate, wilson_low, wilson_high."""
-    return f"{r.successes}/{r.n} = {100 * r.success_rate:.0f} % [{100 * r.wilson_low:.0f}, {100 * r.wilson_high:.0f}]"
+    return f"{r.successes}/{r.n} = {rate_pct(r.success_rate)} % [{rate_pct(r.wilson_low)}, {rate_pct(r.wilson_high)}]"

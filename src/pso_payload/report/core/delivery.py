@@ -22,6 +22,7 @@ import pandas as pd
 
 from . import best_known as ref
 from .stats import wilson
+from .tables import rate_pct
 
 LARGE_ERROR = 0.01  # a J error above 1 % at dt = 1 ms is counted and named
 
@@ -63,7 +64,7 @@ def rate_cell(k: int, n: int) -> str:
     if not n:
         return "–"
     lo, hi = wilson(int(k), int(n))
-    return f"{int(k)}/{int(n)} [{100 * lo:.0f}, {100 * hi:.0f}] %"
+    return f"{int(k)}/{int(n)} [{rate_pct(lo)}, {rate_pct(hi)}] %"
 
 
 def delivery_table(df: pd.DataFrame, j_star: dict[str, float], layouts, variants_of) -> pd.DataFrame:

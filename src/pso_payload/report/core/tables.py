@@ -31,12 +31,21 @@ def pct(x, digits: int = 3) -> str:
     return "0 %" if x == 0 else f"{sig(100 * float(x), digits)} %"
 
 
+def rate_pct(x: float) -> str:
+    """A rate or an interval bound (a fraction) in percent: whole numbers, except within 1 % of 0 or 100 %, where
+    rounding would print 0 or 100 for a value that is not (the Wilson upper bound of 0/1000 is 0.38 %: ``0.4``)."""
+    p = 100 * float(x)
+    if p in (0.0, 100.0) or 1 <= p <= 99:
+        return f"{p:.0f}"
+    return f"{p:.1g}" if p < 1 else f"{min(p, 99.9):.1f}"
+
+
 def rate(k: int, n: int, lo: float, hi: float) -> str:
-    """``k/n = p % [lo, hi]`` (a success rate with its 95 % Wilson interval)."""
+    """``k/n = p % [lo, hi]`` (a success rate with its 95 % Wilson interval, as :func:`rate_pct`)."""
     k, n = int(k), int(n)
     if not n:
         return "–"
-    return f"{k}/{n} = {100 * k / n:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
+    return f"{k}/{n} = {rate_pct(k / n)} % [{rate_pct(lo)}, {rate_pct(hi)}]"
 
 
 def markdown(df: pd.DataFrame) -> str:

@@ -37,7 +37,7 @@ from ..core.jobs import ReportInputError, rel_path
 from ..core.output import atomic_dir
 from ..core.planner_names import describe
 from ..core.style import COLOR, LABEL, REFERENCE_COLOR, TARGET_REGION, style
-from ..core.tables import fmt, write_table
+from ..core.tables import fmt, rate_pct, write_table
 from ..core.templates import render
 from .collect import REFERENCE_LABEL, find_jobs, flights_frame, jobs_frame, mode_name
 from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, pooled, reference_rows, seed_table, seed_tests, summary_table
@@ -102,8 +102,8 @@ def figure(out: Path, jobs, table: pd.DataFrame, per_job: pd.DataFrame, seeds: p
         _log_if_wide(ax, np.concatenate(boxes) if boxes else [])
         tr = blended_transform_factory(ax.transData, ax.transAxes)
         for i, r in enumerate(rows, start=1):
-            ax.text(i, 1.01, f"{100 * r.collision_rate:.0f} %\n[{100 * r.collision_low:.0f}, "
-                    f"{100 * r.collision_high:.0f}]", transform=tr, ha="center", va="bottom", fontsize=7)
+            ax.text(i, 1.01, f"{rate_pct(r.collision_rate)} %\n[{rate_pct(r.collision_low)}, "
+                    f"{rate_pct(r.collision_high)}]", transform=tr, ha="center", va="bottom", fontsize=7)
         ax.set_title(f"'{lay}': held-out J (pooled collision rate, 95 % Wilson, above)", fontsize=9, pad=26)
         ax.set_ylabel("held-out J (every flight of every seed)")
         ax.grid(alpha=0.3, axis="y")

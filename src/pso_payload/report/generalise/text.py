@@ -14,7 +14,7 @@ import pandas as pd
 from ... import __version__
 from ..core.lines import fit_sentences
 from ..core.style import LABEL
-from ..core.tables import fmt
+from ..core.tables import fmt, rate_pct
 from .collect import FINE_STATUS, mode_name
 from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, target_rows, training_rows, what
 
@@ -33,7 +33,7 @@ def pct(k: int, n: int, lo: float, hi: float) -> str:
     """``p % [lo, hi] (k/n)``."""
     if not n:
         return "– (no flights)"
-    return f"{100 * k / n:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}] ({k}/{n})"
+    return f"{rate_pct(k / n)} % [{rate_pct(lo)}, {rate_pct(hi)}] ({k}/{n})"
 
 
 def pooled_rate(r, measure: str) -> str:

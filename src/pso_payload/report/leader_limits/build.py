@@ -20,6 +20,7 @@ import pandas as pd
 
 from ..core.jobs import ReportInputError
 from ..core.stats import top_tied, wilson
+from ..core.tables import rate_pct
 from ..core.output import atomic_dir
 from ..core.templates import render
 from .collect import feedback_rows, limit_rows
@@ -46,7 +47,7 @@ def limits_facts(df: pd.DataFrame) -> dict:
                        "floor_share": sub.floor_share.median(), "swing": sub.max_swing_deg.median(),
                        "clearance": sub.min_clearance_m.median(), "settling": sub.settling_time_s.median(),
                        "statuses": ", ".join(f"{k} {n}" for k, n in sub.counted_status.value_counts().items()),
-                       "delivered": k, "n": n, "delivered_text": f"{k}/{n} [{100 * lo:.0f}, {100 * hi:.0f} %]"})
+                       "delivered": k, "n": n, "delivered_text": f"{k}/{n} [{rate_pct(lo)}, {rate_pct(hi)} %]"})
     share, swing = g.floor_share.median(), g.max_swing_deg.median()
     within = [v for v in share.index if swing[v] <= np.degrees(SWING_TOLERATED)]
     return {"limits": limits, "share_first": share.iloc[0], "v_first": f"{share.index[0]:g}",
