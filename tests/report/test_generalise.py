@@ -492,6 +492,7 @@ def test_the_report_names_its_leader_and_takes_one_planner(tmp_path):
             write_job(root, "paper", "classic", K, seed, coll(20, [seed]), np.full(20, 1e4 + seed), planner=all_on)
     text = readme(root, tmp_path / "rep")
     assert "\n\nLeader: `all`, whole-body clearance, a CBF safety filter and a ZV input shaper" in text
+    assert "at n = 0" not in text  # collisions identical (none) on every seed: no difference, no power note
     assert set(pd.read_csv(tmp_path / "rep" / "jobs.csv").planner) == {"all"}
     paper = tmp_path / "paper"
     write_job(paper, "paper", "classic", 8, 0, coll(20, []), np.full(20, 1e4))  # no config: the paper's leader

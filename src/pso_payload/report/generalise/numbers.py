@@ -256,6 +256,8 @@ def seed_tests(jobs: list[Evaluated], alpha: float = ALPHA) -> pd.DataFrame:
         tested = [i for i in sel if out.at[i, "tested"]]
         steps = dict(zip(tested, holm_steps([min_p(out.at[i, "n_nonzero"]) for i in tested], alpha)))
         for i in sel:
+            if int(out.at[i, "n_nonzero"]) == 0:  # the same rate on every seed: no difference, no power to discuss
+                continue
             ok, note = power_note(int(out.at[i, "n_nonzero"]), steps.get(i, 1), len(tested), alpha)
             out.at[i, "can_reach"], out.at[i, "power_note"] = ok, note
     out["family_tests"] = out.groupby("layout").tested.transform("sum").astype(int)
