@@ -222,6 +222,9 @@ def test_killed_sweep_resumes_without_redoing_or_losing_anything(tmp_path):
     assert "incomplete" in table.stdout  # the interrupted job is listed, not silently missing
     kept = {name: (d / name / SUMMARY).read_bytes() for name in done}
     mtimes = {name: (d / name / SUMMARY).stat().st_mtime_ns for name in done}
+    redo = next(n for n in names if n not in done)  # a writer of .hydra/ killed mid-write, whenever the kill landed
+    (d / redo / ".hydra").mkdir(parents=True, exist_ok=True)
+    (d / redo / ".hydra" / f"{TMP_PREFIX}config.yaml-1").write_text("half a config")
 
     p = run(args, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]

@@ -25,7 +25,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 
 from . import lifetime
-from .jobdir import HYDRA_DIR
+from .jobdir import HYDRA_DIR, HYDRA_FILES
 from .jobfiles import atomic_path
 
 
@@ -66,8 +66,7 @@ def save_hydra_files(out_dir: str | os.PathLike, task_cfg: Any) -> None:
     hydra_cfg = HydraConfig.instance().cfg  # {"hydra": ...}
     d = Path(out_dir) / HYDRA_DIR
     d.mkdir(parents=True, exist_ok=True)
-    for name, node in (("config.yaml", task_cfg), ("hydra.yaml", hydra_cfg),
-                       ("overrides.yaml", hydra_cfg.hydra.overrides.task)):
+    for name, node in zip(HYDRA_FILES, (task_cfg, hydra_cfg, hydra_cfg.hydra.overrides.task)):
         with atomic_path(d / name) as tmp:
             tmp.write_text(OmegaConf.to_yaml(node), encoding="utf-8")
 

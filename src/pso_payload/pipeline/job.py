@@ -37,8 +37,8 @@ from . import journal as jr
 from .config import ConfigError, JobSpec, build, config_hash, resolved_config
 from .lifetime import check_termination
 from .console import job_name, num, qty
-from .jobdir import (BUSY, CONVERGENCE, FAILURES, HYDRA_CONFIG, MANIFEST, OBSTACLES, PARTICLES, RECORDING, SUMMARY,
-                     TRAJECTORY, BusyRecord, JobSummary, outputs, read_job)
+from .jobdir import (BUSY, CONVERGENCE, FAILURES, HYDRA_CONFIG, HYDRA_DIR, HYDRA_FILES, MANIFEST, OBSTACLES, PARTICLES,
+                     RECORDING, SUMMARY, TRAJECTORY, BusyRecord, JobSummary, outputs, read_job)
 from .locks import JobLock, LockHeld
 
 log = logging.getLogger(__name__)
@@ -228,6 +228,7 @@ def _locked_job(cfg: DictConfig, out_dir: Path, overrides, t_start: float, prepa
             prepare(out_dir)
         spec = build(cfg)  # validation: fails before any simulation
         jf.clean_tmp(out_dir, (MANIFEST, SUMMARY, *outputs(True)))  # under the lock: writers gone
+        jf.clean_tmp(out_dir / HYDRA_DIR, HYDRA_FILES)  # .hydra/ of a writer killed mid-write (prepare wrote its own)
         threads, source = configure_threads(job.get("threads"))
         horizon = f"{spec.sim.horizon:g} s" if spec.sim.horizon_mode == "fixed" else "per scenario"
         log.info("job %s seed=%d layout=%s: %d particles x %d iterations, dt=%g s, horizon %s, "

@@ -38,6 +38,7 @@ OBSTACLES = "obstacles.parquet"
 RECORDING = "recording.rrd"  # only when job.record
 MANIFEST = "manifest.json"  # written last: the completion marker
 HYDRA_DIR = ".hydra"
+HYDRA_FILES = ("config.yaml", "hydra.yaml", "overrides.yaml")  # what Hydra (hooks.save_hydra_files) writes there
 HYDRA_CONFIG = f"{HYDRA_DIR}/config.yaml"  # the job's composed config, in the manifest from version 2 on
 LOG = "pso_payload.log"  # appended to on every launch: not in the manifest
 FAILURES = "failed_jobs.jsonl"  # in the sweep directory: jobs whose own directory could not take their summary
