@@ -275,6 +275,6 @@ def failure_line(rows: list[Row]) -> str:
     if not bad:
         return ""
     counts = {k: sum(r.status == k for r in bad) for k in FAILED}
-    kinds = [(n, NOT_DONE[k]) for k, n in counts.items() if n]
+    kinds = [(n, NOT_DONE.get(k, k)) for k, n in counts.items() if n]
     head = f"{kinds[0][0]} of {len(rows)} job(s) {kinds[0][1]}" + "".join(f", {n} {w}" for n, w in kinds[1:])
     return f"pso_payload.run: {head}: " + "; ".join(f"{r.job} ({r.status})" for r in bad)

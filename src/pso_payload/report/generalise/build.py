@@ -240,7 +240,8 @@ def show_comparisons(c: pd.DataFrame) -> pd.DataFrame:
 def readme(jobs, not_used, table, tests, seeds, pool, per_job, flights, fig: str, tables: dict,
            roots: list[str]) -> str:
     ev = jobs[0].evaluation
-    return render(__file__, "README.md.j2", leader=describe(jobs[0].planner), n_jobs=len(jobs), n_not_used=len(not_used), held_out=ev.get("held_out"),
+    return render(__file__, "README.md.j2", leader=describe(jobs[0].planner), n_jobs=len(jobs),
+                  n_not_used=len(not_used), held_out=ev.get("held_out"),
                   held_out_seeds=ev.get("held_out_seeds"), findings=findings(table, tests, seeds, ev.get("held_out")),
                   design=design_lines(jobs), status=status_line(per_job, flights), answer=answer_lines(table, seeds), training=training_lines(seeds),
                   tests=test_lines(tests), alpha=f"{ALPHA:g}", pooled=pooled_lines(pool), gaps=gap_lines(per_job),

@@ -142,8 +142,8 @@ def within_sentence(layouts: list[str], stats: pd.DataFrame) -> str:
 
 def large_error_detail(h: dict) -> str:
     """`` (by status: ...; among the delivered flights k of n)`` for the flights above 1 % (empty for none)."""
-    by = h.get("large_by_status") or {}
-    if not h.get("large_error") or not by:
+    by = h.get("large_by_status") or {}  # empty when no flight is above 1 %
+    if not by:
         return ""
     failed = sum(v for k, v in by.items() if k not in ("reached", "timeout"))
     why = (f"; {failed} of them ended early by a failure, whose J holds the error from that moment for the rest of "
