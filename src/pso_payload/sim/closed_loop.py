@@ -18,6 +18,7 @@ from .control import ControlParams
 from .cost import CostConfig
 from .jit_cache import compiling
 from .kernel import FLIGHT_DTYPE, fly_batch, record_dtype
+from .kernel_lanes import fly_lanes, lanes_fly, shares_for
 from .leader import LeaderParams
 from .obstacles import OBSTACLE_DTYPE, Obstacles
 from .plant import VehicleParams, hanging_state
@@ -27,6 +28,8 @@ from .records import kernel_params
 from .scenario import Scenario
 from .sim_config import SimConfig, disturbance_series
 from .statuses import STATUS
+
+KERNELS = ("lanes", "scalar")  # simulate's kernel choice: the lane kernel (default) or the scalar reference
 
 
 @dataclass(frozen=True)
@@ -220,13 +223,17 @@ def check_gains(gains, bounds=GAIN_BOUNDS, planner: LeaderParams | None = None) 
 def simulate(scenario, gains, vehicle: VehicleParams | None = None, control: ControlParams | None = None,
              planner: LeaderParams | None = None, sim: SimConfig | None = None, record=(),
              gain_bounds=GAIN_BOUNDS, cost: CostConfig | None = None, bound=None, setup: Setup | None = None,
-             packed: Packed | None = None) -> BatchResult:
+             packed: Packed | None = None, kernel: str = "lanes") -> BatchResult:
     """Fly every gain vector of ``gains`` (N, 6 + m: the six gains, then planner.tune's m) on ``scenario`` (one Scenario: results of shape (N,);
     a sequence of S: shape (S, N)); record the particles in ``record`` (on every scenario).
 
     ``bound``: per-flight pruning bounds, broadcast to (S, N) (None = inf, never pruned). ``setup``
     replaces the separate settings; ``packed`` (from :func:`pack`) skips packing the scenarios again.
+    ``kernel``: ``lanes`` (kernel_lanes.fly_lanes where it has a lane step for the link count, else the scalar
+    kernel) or ``scalar`` (kernel.fly_batch, the reference); both give bitwise the same results.
     """
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {kernel!r}")
     setup = setup or Setup(vehicle or VehicleParams(), control or ControlParams(), planner or LeaderParams(),
                            sim or SimConfig(), cost or CostConfig())
     packed = packed or pack(scenario, setup)
@@ -251,9 +258,14 @@ def simulate(scenario, gains, vehicle: VehicleParams | None = None, control: Con
     b = np.broadcast_to(np.inf if bound is None else np.asarray(bound, dtype=np.float64), (S, N)).copy()
     if np.any(np.isnan(b)):
         raise ValueError("bound must not be NaN (inf = no pruning)")
-    with compiling(fly_batch):  # a notice when the kernels must be compiled; the cache sealed after
-        fly_batch(g, params, packed.obstacles, packed.n_obstacles, packed.start, packed.target,
-                  packed.init, packed.dist, packed.horizon, b, slot, rec, out)
+    args = (g, params, packed.obstacles, packed.n_obstacles, packed.start, packed.target, packed.init, packed.dist,
+            packed.horizon, b, slot, rec, out)
+    if kernel == "lanes" and lanes_fly(setup.vehicle.n):
+        with compiling(fly_lanes):  # a notice when the kernels must be compiled; the cache sealed after
+            fly_lanes(*args, shares_for(S * N))
+    else:
+        with compiling(fly_batch):
+            fly_batch(*args)
     flights = {name: out[name].copy() for name in BatchResult.FIELDS if name != "horizon"}
     res = BatchResult(**flights, horizon=np.repeat(packed.horizon[:, None], N, axis=1))
     for j in range(S):

@@ -1,0 +1,151 @@
+"""The lane kernel (issue 21, docs/model.md §15): :func:`kernel.fly_batch` with LANES flights per thread
+flying side by side, their plant steps one vectorised call (plant_lanes.py).
+
+Same arguments and results as ``kernel.fly_batch``. Each lane flies one flight through the named steps of
+steps.py exactly as :func:`kernel.fly` does (same calls, same order, same arithmetic); only the RK4 step of
+the lanes is one ``plant_lanes.rk4_lanes_<n>`` call, which gives each lane bitwise ``plant.rk4_step``'s
+result. So every output is bitwise the scalar kernel's (tests/sim/test_lanes.py). ``fly``'s locals live in
+a named record per lane (:data:`LANE_DTYPE`), its arrays in one row per lane. A lane whose flight ends
+(failed, pruned, settled, horizon) takes the next flight of its thread's share at once; once the share has
+none left, the lane step advances only the lanes still flying (rounded up to a multiple of VECTOR). Share c
+of C flies flights c, c + C, c + 2C, ... of the batch (flight f = (j, i) = (f // N, f % N)). The lane
+functions themselves are in lane_steps.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from .lane_steps import LANE_DTYPE, after_plant, before_plant, begin, finish, flight_consts
+from .plant_lanes import LANES, rk4_lanes_3
+
+VECTOR = 4  # lanes per AVX2 vector of float64: the lane step runs the flying lanes rounded up to a multiple
+LANE_LINKS = 3  # the link count plant_lanes has a lane step for (plant_lanes.GENERATED)
+
+
+def lanes_fly(n: int) -> bool:
+    """Whether flights with n links fly the lane kernel (a lane step is generated for them)."""
+    return n == LANE_LINKS
+
+
+def shares_for(flights: int) -> int:
+    """Shares of a batch of ``flights``: one per numba thread, at most one per flight."""
+    return max(1, min(numba.get_num_threads(), flights))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rows(rec, slot):
+    """The recording rows of a flight's slot (none for slot -1), as kernel.fly_batch passes them."""
+    row = rec[slot if slot >= 0 else 0]
+    return row[:row.shape[0] if slot >= 0 else 0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lane_arrays(lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, l):
+    """Lane l's rows of the per-lane arrays (lane_steps' ``A``)."""
+    return (lead[l], F[l], integ[l], key_q[l], key_f[l], spd[l], work[l], hist[l], ref0[l], ref[l])
+
+
+@njit(cache=True, error_model="numpy")
+def _start(l, nxt, step, total, N, lanes, S, U, arrays, gains, p, obs, n_obs, start, target, init, dist, horizon,
+           bound, slot, rec, out, consts):
+    """Lane l takes flights nxt, nxt + step, ... until one flies past its first step; returns the next flight
+    (>= total: none left) and whether lane l flies."""
+    while nxt < total:
+        ln = lanes[l]
+        begin(ln, nxt, N, S[l], arrays, start, target, init, horizon, bound, slot, obs, n_obs, p)
+        nxt += step
+        j = ln.j
+        if before_plant(ln, S[l], arrays, U[l], gains[ln.i], p, obs[j, :n_obs[j]], target[j], dist[j],
+                        _rows(rec, ln.slot), consts):
+            return nxt, True
+        finish(ln, p, out[j, ln.i])
+    return nxt, False
+
+
+@njit(cache=True, error_model="numpy")
+def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out):
+    """Flights c, c + C, c + 2C, ... of the batch, LANES at a time."""
+    veh = p.vehicle
+    n = veh.n
+    N = gains.shape[0]
+    total = np.int64(start.shape[0] * N)
+    m = 18 + 6 * n
+    L = LANES
+    Kmax = obs.shape[1]
+    lanes = np.zeros(L, dtype=LANE_DTYPE)
+    for l in range(L):
+        lanes[l].flight = -1
+    S = np.zeros((L, m))
+    U = np.zeros((L, 7))
+    X = np.zeros(m * L)
+    Y = np.zeros(m * L)
+    Uf = np.zeros(7 * L)
+    lead = np.zeros((L, 6))
+    F = np.zeros((L, 3))
+    integ = np.zeros((L, 3))
+    key_q = np.zeros((L, Kmax))
+    key_f = np.zeros((L, Kmax))
+    spd = np.zeros((L, Kmax))
+    work = np.zeros((L, Kmax * (1 + 2 * n) if p.leader.cbf else 0, 4))
+    H = int(math.floor(math.pi / (veh.swing_omega * p.sim.dt))) + 2 if p.leader.shaper == 1 else 0
+    hist = np.zeros((L, H, 9))
+    ref0 = np.zeros((L, 9))
+    ref = np.zeros((L, 9))
+    idx = np.zeros(L, dtype=np.int64)
+    dt = p.sim.dt
+    cos_tilt = math.cos(p.sim.tilt_limit)
+    consts = flight_consts(p)
+    nxt = np.int64(c)
+    step = np.int64(C)
+    active = 0
+    for l in range(L):
+        arrays = _lane_arrays(lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, l)
+        nxt, flies = _start(l, nxt, step, total, N, lanes, S, U, arrays, gains, p, obs, n_obs, start, target, init,
+                            dist, horizon, bound, slot, rec, out, consts)
+        active += flies
+    while active > 0:
+        # the flying lanes side by side in X's first columns, rounded up to whole vectors of VECTOR lanes (the
+        # columns past them hold stale states; their results are not read)
+        col = 0
+        for l in range(L):
+            if lanes[l].flight >= 0:
+                idx[col] = l
+                col += 1
+        for j in range(m):
+            for col in range(active):
+                X[j * L + col] = S[idx[col], j]
+        for r in range(7):
+            for col in range(active):
+                Uf[r * L + col] = U[idx[col], r]
+        rk4_lanes_3(X, Uf, veh, dt, Y, min(L, (active + VECTOR - 1) // VECTOR * VECTOR))
+        for col in range(active):
+            for j in range(m):
+                S[idx[col], j] = Y[j * L + col]
+        for l in range(L):
+            ln = lanes[l]
+            if ln.flight < 0:
+                continue
+            arrays = _lane_arrays(lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, l)
+            j = ln.j
+            if after_plant(ln, S[l], lead[l], p, target[j], cos_tilt) and before_plant(
+                    ln, S[l], arrays, U[l], gains[ln.i], p, obs[j, :n_obs[j]], target[j], dist[j], _rows(rec, ln.slot),
+                    consts):
+                continue
+            finish(ln, p, out[j, ln.i])
+            active -= 1
+            nxt, flies = _start(l, nxt, step, total, N, lanes, S, U, arrays, gains, p, obs, n_obs, start, target,
+                                init, dist, horizon, bound, slot, rec, out, consts)
+            active += flies
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def fly_lanes(gains, params, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out, shares):
+    """kernel.fly_batch (its arguments, then ``shares``; the same results) in lanes: ``shares`` shares of the
+    flights (:func:`shares_for`) flown in parallel."""
+    for c in prange(shares):
+        _share(c, shares, gains, params[0], obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out)

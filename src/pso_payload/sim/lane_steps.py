@@ -1,0 +1,285 @@
+"""kernel.fly's step as functions of one lane (kernel_lanes.py): the flight's locals in a named record.
+
+:func:`begin` sets a lane's record, state row and arrays as ``fly`` initialises its locals; :func:`before_plant`
+is ``fly``'s loop body from the fitness to the recording (the plant inputs out), :func:`after_plant` its
+termination tests after the RK4 step, :func:`finish` its end (penalties, the FLIGHT_DTYPE record). The same
+calls of steps.py in the same order with the same arithmetic as ``kernel.fly``, so a flight flown lane by lane
+is bitwise the scalar kernel's (tests/sim/test_lanes.py). ``A``, a lane's arrays: (lead, F, integ, key_q, key_f,
+spd, work, hist, ref0, ref), as ``fly`` names them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .control import control_step
+from .cost import DELIVERY, SAFE
+from .obstacles import cull_speeds
+from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
+from .steps import (
+    advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
+    payload_speed, record_step, stuck_timer, swing_and_tilt, trapezoid,
+)
+
+# kernel.fly's per-flight locals, one record per lane
+LANE_DTYPE = np.dtype([
+    ("flight", np.int64), ("j", np.int64), ("i", np.int64), ("k", np.int64), ("steps", np.int64),
+    ("status", np.int64), ("nrec", np.int64), ("slot", np.int64),
+    ("J", np.float64), ("B", np.float64), ("prev_b", np.float64), ("swing_cost", np.float64),
+    ("clear", np.float64), ("last_out", np.float64), ("swing", np.float64), ("tilt_max", np.float64),
+    ("path", np.float64), ("hold", np.float64), ("slow", np.float64), ("e", np.float64), ("prev_e", np.float64),
+    ("prev_px", np.float64), ("prev_py", np.float64), ("prev_pz", np.float64), ("t", np.float64),
+    ("e0", np.float64), ("T", np.float64), ("bound", np.float64), ("travel_q", np.float64),
+    ("travel_f", np.float64), ("pqx", np.float64), ("pqy", np.float64), ("pfx", np.float64), ("pfy", np.float64),
+])
+
+
+@njit(cache=True, error_model="numpy")
+def flight_consts(p):
+    """kernel.fly's per-flight constants: (safe, swing_int, peak, reach, broad, paper_leader), as fly derives them."""
+    veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost
+    margin = sim.collision_margin
+    safe = cost.kind >= SAFE
+    swing_int = cost.kind == SAFE and sim.swing_limit < np.inf
+    peak = cost.kind == DELIVERY and sim.swing_limit < np.inf
+    reach = margin + cost.band if safe else -np.inf
+    broad = veh.cable_length + veh.body_radius + margin + 0.5
+    if safe:
+        broad = max(broad, veh.cable_length + reach)
+    paper_leader = not lp.whole_body and not lp.cbf and lp.shaper == 0
+    return safe, swing_int, peak, reach, broad, paper_leader
+
+
+@njit(cache=True, error_model="numpy")
+def begin(ln, fl, N, S, A, start, target, init, horizon, bound, slot, obs, n_obs, p):
+    """Lane ``ln`` (its record, S its state row, A its arrays) starts flight ``fl``: kernel.fly's initial values."""
+    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref = A
+    j = fl // N
+    i = fl - j * N
+    T = horizon[j]
+    st = start[j]
+    ln.flight = fl
+    ln.j = j
+    ln.i = i
+    ln.k = 0
+    ln.steps = int(round(T / p.sim.dt))
+    ln.status = REACHED
+    ln.nrec = 0
+    ln.slot = slot[j, i]
+    S[:] = init[j]
+    lead[:] = 0.0
+    lead[0] = st[0]
+    lead[1] = st[1]
+    lead[2] = st[2]
+    F[:] = 0.0
+    integ[:] = 0.0
+    work[:] = 0.0
+    hist[:] = 0.0
+    ref0[:] = 0.0
+    ref0[0] = st[0]
+    ref0[1] = st[1]
+    ref0[2] = st[2]
+    ref[:] = 0.0
+    K = n_obs[j]
+    spd[:K] = cull_speeds(obs[j, :K])
+    key_q[:] = -np.inf
+    key_f[:] = -np.inf
+    tg = target[j]
+    e0 = math.sqrt((tg[0] - st[0]) ** 2 + (tg[1] - st[1]) ** 2 + (tg[2] - st[2]) ** 2)
+    ln.J = 0.0
+    ln.B = 0.0
+    ln.prev_b = 0.0
+    ln.swing_cost = 0.0
+    ln.clear = p.sim.clearance_cap
+    ln.last_out = 0.0
+    ln.swing = 0.0
+    ln.tilt_max = 0.0
+    ln.path = 0.0
+    ln.hold = 0.0
+    ln.slow = 0.0
+    ln.e = e0
+    ln.prev_e = e0
+    ln.prev_px = st[0]
+    ln.prev_py = st[1]
+    ln.prev_pz = st[2]
+    ln.t = 0.0
+    ln.e0 = e0
+    ln.T = T
+    ln.bound = bound[j, i]
+    ln.travel_q = 0.0
+    ln.travel_f = 0.0
+    ln.pqx = S[0]
+    ln.pqy = S[1]
+    if p.leader.feedback == 1:
+        ln.pfx = S[0]
+        ln.pfy = S[1]
+    else:
+        ln.pfx = lead[0]
+        ln.pfy = lead[1]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def before_plant(ln, s, A, u, gains, p, obs, target, dist, rec, consts):
+    """kernel.fly's step k up to the plant (fitness, barrier, metrics, failure tests, leader, control, recording)
+    for one lane; False if its flight ends at t = k dt, else True with the plant inputs in ``u`` (7,). ``consts``:
+    :func:`flight_consts`."""
+    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref = A
+    veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost
+    n = veh.n
+    iR = 6 + 6 * n
+    dt = sim.dt
+    margin = sim.collision_margin
+    safe, swing_int, peak, reach, broad, paper_leader = consts
+    k = ln.k
+    t = k * dt
+    ln.t = t
+    px, py, pz = payload_position(s, veh)
+    ex = target[0] - px
+    ey = target[1] - py
+    ez = target[2] - pz
+    e = math.sqrt(ex * ex + ey * ey + ez * ez)
+    J = ln.J
+    if k > 0:
+        J = trapezoid(J, dt, t, ln.prev_e, e)
+        ln.path += math.sqrt((px - ln.prev_px) ** 2 + (py - ln.prev_py) ** 2 + (pz - ln.prev_pz) ** 2)
+    ln.prev_e = e
+    ln.e = e
+    ln.prev_px = px
+    ln.prev_py = py
+    ln.prev_pz = pz
+    if e > sim.settle_radius:
+        ln.last_out = t
+    sw, tl = swing_and_tilt(s, px, py, pz, iR)
+    grew = k == 0 or sw > ln.swing
+    swing = sw if sw > ln.swing else ln.swing
+    ln.swing = swing
+    ln.tilt_max = tl if tl > ln.tilt_max else ln.tilt_max
+    ln.travel_q += abs(s[0] - ln.pqx) + abs(s[1] - ln.pqy)
+    ln.pqx = s[0]
+    ln.pqy = s[1]
+    K = obs.shape[0]
+    d = clearance_culled(obs, t, s, veh, max(ln.clear, reach), broad, key_q[:K], spd[:K], ln.travel_q)
+    clear = min(ln.clear, d)
+    ln.clear = clear
+    if safe:
+        b = barrier(d, margin, cost.band)
+        if swing_int:
+            b += barrier(sim.swing_limit - sw, 0.0, cost.swing_band)
+        if k > 0:
+            ln.B += 0.5 * dt * (ln.prev_b + b)
+            J += 0.5 * dt * cost.weight * (ln.prev_b + b)
+        ln.prev_b = b
+    ln.J = J
+    if peak and grew and swing <= sim.swing_limit:
+        ln.swing_cost = cost.swing_weight * barrier(sim.swing_limit - swing, 0.0, cost.swing_band)
+    if clear < margin or (sim.ground and below_ground(s, veh, sim.ground_tolerance)):
+        ln.status = COLLISION
+    elif sw > sim.swing_limit:
+        ln.status = SWING
+    elif J + ln.swing_cost > ln.bound:
+        ln.status = PRUNED
+    if ln.status != REACHED or k == ln.steps:
+        return False
+    if lp.feedback == 1:
+        fx_, fy_ = s[0], s[1]
+    else:
+        fx_, fy_ = lead[0], lead[1]
+    ln.travel_f += abs(fx_ - ln.pfx) + abs(fy_ - ln.pfy)
+    ln.pfx = fx_
+    ln.pfy = fy_
+    if paper_leader:
+        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader_paper(lead, F, gains, obs, t, target, lp, dt, s,
+                                                                         veh.cable_length, key_f[:K], spd[:K],
+                                                                         ln.travel_f)
+    else:
+        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k,
+                                                                   work[:K * (1 + 2 * n)], hist, ref0, ref,
+                                                                   key_f[:K], spd[:K], ln.travel_f)
+    ndist = dist.shape[0]
+    di = k if k < ndist else ndist - 1
+    f, tx, ty, tz, phi_d, theta_d = control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, p.position,
+                                                 p.attitude, veh, integ, dt)
+    tx += dist[di, 3]
+    ty += dist[di, 4]
+    tz += dist[di, 5]
+    if rec.shape[0] > 0 and k % sim.record_stride == 0 and ln.nrec < rec.shape[0]:
+        record_step(rec[ln.nrec], t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear)
+        ln.nrec += 1
+    u[0] = f
+    u[1] = tx
+    u[2] = ty
+    u[3] = tz
+    u[4] = dist[di, 0]
+    u[5] = dist[di, 1]
+    u[6] = dist[di, 2]
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def after_plant(ln, s, lead, p, target, cos_tilt):
+    """kernel.fly's termination tests after the plant step (diverged, stuck, settled with J completed);
+    False if the flight ends at t = (k + 1) dt, else True with k advanced."""
+    veh, sim, lp = p.vehicle, p.sim, p.leader
+    dt = sim.dt
+    if diverged(s, sim, 6 + 6 * veh.n, cos_tilt):
+        ln.status = DIVERGED
+        ln.t = ln.t + dt
+        return False
+    slow = stuck_timer(lead, target, lp, ln.slow, dt)
+    ln.slow = slow
+    if slow >= lp.stuck_time:
+        ln.status = STUCK
+        ln.t = ln.t + dt
+        return False
+    if sim.early_stop and ln.e < sim.stop_radius and payload_speed(s, veh) < sim.stop_speed:
+        ln.hold += dt
+        if ln.hold >= sim.stop_hold:
+            t = ln.t + dt
+            ln.t = t
+            px, py, pz = payload_position(s, veh)
+            e = math.sqrt((target[0] - px) ** 2 + (target[1] - py) ** 2 + (target[2] - pz) ** 2)
+            J = trapezoid(ln.J, dt, t, ln.prev_e, e)
+            T = ln.T
+            J += e * (T * T - t * t) / 2.0
+            ln.J = J
+            ln.prev_e = e
+            return False
+    else:
+        ln.hold = 0.0
+    ln.k += 1
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def finish(ln, p, o):
+    """kernel.fly's end: the failure and timeout penalties, the lane's FLIGHT_DTYPE record ``o``; the lane is empty."""
+    sim, cost = p.sim, p.cost
+    status = ln.status
+    J = ln.J + ln.swing_cost
+    t = ln.t
+    T = ln.T
+    prev_e = ln.prev_e
+    if status == PRUNED:
+        pass
+    elif status != REACHED:
+        J += prev_e * (T * T - t * t) / 2.0 + sim.penalty_scale * ln.e0 * T * T / 2.0
+    elif prev_e > sim.settle_radius:
+        status = TIMEOUT
+        if cost.kind == DELIVERY:
+            J += sim.penalty_scale * (ln.e0 + prev_e) * T * T / 2.0
+    o.J = J
+    o.status = status
+    o.t_end = t
+    o.min_clearance = ln.clear
+    o.settling_time = ln.last_out if status == REACHED else np.nan
+    o.max_swing = ln.swing
+    o.final_error = prev_e
+    o.max_tilt = ln.tilt_max
+    o.n_rec = ln.nrec
+    o.path_length = ln.path
+    o.barrier = ln.B
+    o.swing_cost = ln.swing_cost
+    ln.flight = -1
