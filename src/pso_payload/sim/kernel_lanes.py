@@ -38,30 +38,23 @@ def shares_for(flights: int) -> int:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rows(rec, slot):
-    """The recording rows of a flight's slot (none for slot -1), as kernel.fly_batch passes them."""
-    row = rec[slot if slot >= 0 else 0]
-    return row[:row.shape[0] if slot >= 0 else 0]
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _lane_arrays(lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, l):
-    """Lane l's rows of the per-lane arrays (lane_steps' ``A``)."""
+def _lane_arrays(P, l):
+    """Lane l's rows of the per-lane arrays P (lane_steps' ``A``)."""
+    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref = P
     return (lead[l], F[l], integ[l], key_q[l], key_f[l], spd[l], work[l], hist[l], ref0[l], ref[l])
 
 
 @njit(cache=True, error_model="numpy")
-def _start(l, nxt, step, total, N, lanes, S, U, arrays, gains, p, obs, n_obs, start, target, init, dist, horizon,
+def _start(l, nxt, step, total, N, lanes, S, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon,
            bound, slot, rec, out, consts):
     """Lane l takes flights nxt, nxt + step, ... until one flies past its first step; returns the next flight
     (>= total: none left) and whether lane l flies."""
     while nxt < total:
         ln = lanes[l]
-        begin(ln, nxt, N, S[l], arrays, start, target, init, horizon, bound, slot, obs, n_obs, p)
+        begin(ln, nxt, N, S[l], _lane_arrays(P, l), start, target, init, horizon, bound, slot, obs, n_obs, p)
         nxt += step
         j = ln.j
-        if before_plant(ln, S[l], arrays, U[l], gains[ln.i], p, obs[j, :n_obs[j]], target[j], dist[j],
-                        _rows(rec, ln.slot), consts):
+        if before_plant(ln, l, S[l], P[0][l], P, U, gains[ln.i], p, obs[j, :n_obs[j]], target[j], dist, rec, consts):
             return nxt, True
         finish(ln, p, out[j, ln.i])
     return nxt, False
@@ -103,9 +96,9 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     nxt = np.int64(c)
     step = np.int64(C)
     active = 0
+    P = (lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref)
     for l in range(L):
-        arrays = _lane_arrays(lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, l)
-        nxt, flies = _start(l, nxt, step, total, N, lanes, S, U, arrays, gains, p, obs, n_obs, start, target, init,
+        nxt, flies = _start(l, nxt, step, total, N, lanes, S, U, P, gains, p, obs, n_obs, start, target, init,
                             dist, horizon, bound, slot, rec, out, consts)
         active += flies
     while active > 0:
@@ -130,15 +123,16 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
             ln = lanes[l]
             if ln.flight < 0:
                 continue
-            arrays = _lane_arrays(lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, l)
             j = ln.j
-            if after_plant(ln, S[l], lead[l], p, target[j], cos_tilt) and before_plant(
-                    ln, S[l], arrays, U[l], gains[ln.i], p, obs[j, :n_obs[j]], target[j], dist[j], _rows(rec, ln.slot),
-                    consts):
+            s = S[l]
+            lead_l = lead[l]
+            tg = target[j]
+            if after_plant(ln, s, lead_l, p, tg, cos_tilt) and before_plant(
+                    ln, l, s, lead_l, P, U, gains[ln.i], p, obs[j, :n_obs[j]], tg, dist, rec, consts):
                 continue
             finish(ln, p, out[j, ln.i])
             active -= 1
-            nxt, flies = _start(l, nxt, step, total, N, lanes, S, U, arrays, gains, p, obs, n_obs, start, target,
+            nxt, flies = _start(l, nxt, step, total, N, lanes, S, U, P, gains, p, obs, n_obs, start, target,
                                 init, dist, horizon, bound, slot, rec, out, consts)
             active += flies
 

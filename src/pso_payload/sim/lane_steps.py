@@ -4,8 +4,8 @@
 is ``fly``'s loop body from the fitness to the recording (the plant inputs out), :func:`after_plant` its
 termination tests after the RK4 step, :func:`finish` its end (penalties, the FLIGHT_DTYPE record). The same
 calls of steps.py in the same order with the same arithmetic as ``kernel.fly``, so a flight flown lane by lane
-is bitwise the scalar kernel's (tests/sim/test_lanes.py). ``A``, a lane's arrays: (lead, F, integ, key_q, key_f,
-spd, work, hist, ref0, ref), as ``fly`` names them.
+is bitwise the scalar kernel's (tests/sim/test_lanes.py). ``A``, a lane's arrays, and ``P``, the per-lane arrays
+(a row a lane): (lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref), as ``fly`` names them.
 """
 
 from __future__ import annotations
@@ -122,11 +122,14 @@ def begin(ln, fl, N, S, A, start, target, init, horizon, bound, slot, obs, n_obs
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def before_plant(ln, s, A, u, gains, p, obs, target, dist, rec, consts):
+def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts):
     """kernel.fly's step k up to the plant (fitness, barrier, metrics, failure tests, leader, control, recording)
-    for one lane; False if its flight ends at t = k dt, else True with the plant inputs in ``u`` (7,). ``consts``:
-    :func:`flight_consts`."""
-    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref = A
+    for lane l (record ``ln``, state ``s``, leader ``lead``); False if its flight ends at t = k dt, else True with
+    the plant inputs in U[l] (7,). ``P``: the per-lane arrays, one row a lane (rows taken only where a step reads
+    them: each row view costs a reference count); ``dist`` and ``rec`` the flight's scenario's and the batch's,
+    indexed here; ``consts``: :func:`flight_consts`."""
+    _, F2, integ2, key_q2, key_f2, spd2, work2, hist2, ref02, ref2 = P
+    spd = spd2[l]
     veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost
     n = veh.n
     iR = 6 + 6 * n
@@ -161,7 +164,7 @@ def before_plant(ln, s, A, u, gains, p, obs, target, dist, rec, consts):
     ln.pqx = s[0]
     ln.pqy = s[1]
     K = obs.shape[0]
-    d = clearance_culled(obs, t, s, veh, max(ln.clear, reach), broad, key_q[:K], spd[:K], ln.travel_q)
+    d = clearance_culled(obs, t, s, veh, max(ln.clear, reach), broad, key_q2[l], spd, ln.travel_q)
     clear = min(ln.clear, d)
     ln.clear = clear
     if safe:
@@ -191,30 +194,30 @@ def before_plant(ln, s, A, u, gains, p, obs, target, dist, rec, consts):
     ln.pfx = fx_
     ln.pfy = fy_
     if paper_leader:
-        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader_paper(lead, F, gains, obs, t, target, lp, dt, s,
-                                                                         veh.cable_length, key_f[:K], spd[:K],
-                                                                         ln.travel_f)
+        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader_paper(lead, F2[l], gains, obs, t, target, lp, dt, s,
+                                                                         veh.cable_length, key_f2[l], spd, ln.travel_f)
     else:
-        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k,
-                                                                   work[:K * (1 + 2 * n)], hist, ref0, ref,
-                                                                   key_f[:K], spd[:K], ln.travel_f)
-    ndist = dist.shape[0]
+        lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F2[l], gains, obs, t, target, lp, dt, s, veh, k,
+                                                                   work2[l, :K * (1 + 2 * n)], hist2[l], ref02[l],
+                                                                   ref2[l], key_f2[l], spd, ln.travel_f)
+    j = ln.j
+    ndist = dist.shape[1]
     di = k if k < ndist else ndist - 1
     f, tx, ty, tz, phi_d, theta_d = control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, p.position,
-                                                 p.attitude, veh, integ, dt)
-    tx += dist[di, 3]
-    ty += dist[di, 4]
-    tz += dist[di, 5]
-    if rec.shape[0] > 0 and k % sim.record_stride == 0 and ln.nrec < rec.shape[0]:
-        record_step(rec[ln.nrec], t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear)
+                                                 p.attitude, veh, integ2[l], dt)
+    tx += dist[j, di, 3]
+    ty += dist[j, di, 4]
+    tz += dist[j, di, 5]
+    if ln.slot >= 0 and k % sim.record_stride == 0 and ln.nrec < rec.shape[1]:  # fly_batch: rec[slot] or no rows
+        record_step(rec[ln.slot, ln.nrec], t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear)
         ln.nrec += 1
-    u[0] = f
-    u[1] = tx
-    u[2] = ty
-    u[3] = tz
-    u[4] = dist[di, 0]
-    u[5] = dist[di, 1]
-    u[6] = dist[di, 2]
+    U[l, 0] = f
+    U[l, 1] = tx
+    U[l, 2] = ty
+    U[l, 3] = tz
+    U[l, 4] = dist[j, di, 0]
+    U[l, 5] = dist[j, di, 1]
+    U[l, 6] = dist[j, di, 2]
     return True
 
 
