@@ -3,8 +3,11 @@
     python -m pytest benchmarks/bench_breakdown.py --benchmark-only -s
 
 Default settings, the 50 gain vectors of bench_closed_loop.py on `paper`, 1 numba thread (per core).
-The total is the whole step: ``closed_loop.simulate`` of the batch (``kernel.fly_batch``), wall time
-per particle-step. The parts are kernel.fly's named steps, each timed alone in a numba loop over
+The total is the whole step: ``closed_loop.simulate`` of the batch, wall time per particle-step, with the lane
+kernel (the default: kernel_lanes.fly_lanes, the plant of 16 flights one vectorised call) and the scalar one
+(``kernel.fly_batch``, the reference). The plant is timed both ways: plant.rk4_step from each state, and
+plant_lanes.rk4_lanes_3 on the same states 16 at a time (per state); the rest is by difference from each
+kernel's total with its own plant. The parts are kernel.fly's named steps, each timed alone in a numba loop over
 realistic states: every 5th step of the batch's own 50 flights, captured by flying them once with
 recording. What no part holds (kernel.fly's loop, its branches and inline arithmetic: the error
 norm, path length, early-stop and termination tests, and fly_batch's parallel loop) is the rest,
@@ -33,6 +36,7 @@ from pso_payload.sim.kernel import FLIGHT_DTYPE, fly_batch, record_dtype
 from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.leader import iapf_force_culled
 from pso_payload.sim.plant import plant_work, rk4_step
+from pso_payload.sim.plant_lanes import LANES, rk4_lanes_3
 from pso_payload.sim.steps import (
     advance_leader, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
     stuck_timer, swing_and_tilt, trapezoid,
@@ -73,6 +77,31 @@ def rk4_loop(S, U, p, reps, step):
             if step:
                 rk4_step(s, U[i, 0], U[i, 1], U[i, 2], U[i, 3], 0.0, 0.0, 0.0, veh, p.sim.dt, ws)
             acc += s[0]
+    return acc
+
+
+@njit
+def rk4_lanes_loop(S, U, p, reps, step):
+    """Plant in lanes: rk4_lanes_3 on the states LANES at a time (``step`` False: the same packing without it)."""
+    veh = p.vehicle
+    m = S.shape[1]
+    X = np.zeros(m * LANES)
+    Y = np.zeros(m * LANES)
+    Uf = np.zeros(7 * LANES)
+    acc = 0.0
+    for _ in range(reps):
+        for b in range(0, S.shape[0] - LANES + 1, LANES):
+            for j in range(m):
+                for l in range(LANES):
+                    X[j * LANES + l] = S[b + l, j]
+            for r in range(4):
+                for l in range(LANES):
+                    Uf[r * LANES + l] = U[b + l, r]
+            if step:
+                rk4_lanes_3(X, Uf, veh, p.sim.dt, Y, LANES)
+            else:
+                Y[:] = X
+            acc += Y[0]
     return acc
 
 
@@ -232,7 +261,10 @@ CONTROL = "position + attitude control (control.control_step)"
 COLLISION = "collision and clearance (clearance_culled, barrier, below_ground)"
 BOOKKEEPING = "bookkeeping (payload_position, trapezoid, swing_and_tilt, diverged, stuck_timer)"
 REST = "rest of kernel.fly: loop, branches, inline arithmetic (by difference)"
-TOTAL = "total: one closed-loop step (simulate -> kernel.fly_batch)"
+TOTAL = "total: one closed-loop step, scalar kernel (simulate -> kernel.fly_batch)"
+RK4_LANES = "plant RK4 in lanes (plant_lanes.rk4_lanes_3, per flight)"
+REST_LANES = "rest of the lane kernel: its loop, lane records, row views (by difference)"
+TOTAL_LANES = "total: one closed-loop step, lane kernel (simulate -> kernel_lanes.fly_lanes)"
 RECORD = "recording one row (steps.record_step; only recorded flights, none in a fitness batch)"
 
 
@@ -249,9 +281,12 @@ def breakdown(setup: Setup, reps: int = 2) -> tuple[dict[str, float], int, float
     res = simulate(SCENARIO, GAINS, setup=setup, packed=packed)
     steps = float(np.sum(np.round(res.t_end / setup.sim.dt)))
     ns = interleaved({
-        TOTAL: lambda: simulate(SCENARIO, GAINS, setup=setup, packed=packed),
+        TOTAL: lambda: simulate(SCENARIO, GAINS, setup=setup, packed=packed, kernel="scalar"),
+        TOTAL_LANES: lambda: simulate(SCENARIO, GAINS, setup=setup, packed=packed, kernel="lanes"),
         "baseline": lambda: rk4_loop(S, U, p, reps, False),
         RK4: lambda: rk4_loop(S, U, p, reps, True),
+        "lanes baseline": lambda: rk4_lanes_loop(S, U, p, reps, False),
+        RK4_LANES: lambda: rk4_lanes_loop(S, U, p, reps, True),
         LEADER: lambda: leader_loop(S, L, T, P, GAINS, obs, target, p, reps, False),
         FIELD: lambda: leader_loop(S, L, T, P, GAINS, obs, target, p, reps, True),
         CONTROL: lambda: control_loop(S, L, A, p, reps),
@@ -261,19 +296,28 @@ def breakdown(setup: Setup, reps: int = 2) -> tuple[dict[str, float], int, float
     })
     calls = reps * S.shape[0]
     out = {name: v / calls for name, v in ns.items()}
+    out[RK4_LANES] = (ns[RK4_LANES] - ns["lanes baseline"]) / (reps * (S.shape[0] // LANES * LANES))
+    out.pop("lanes baseline")
     out[TOTAL] = ns[TOTAL] / steps
+    out[TOTAL_LANES] = ns[TOTAL_LANES] / steps
     out[RK4] -= out.pop("baseline")  # the state copy is not part of the step
-    out[REST] = out[TOTAL] - sum(out[k] for k in (RK4, LEADER, CONTROL, COLLISION, BOOKKEEPING))
+    others = sum(out[k] for k in (LEADER, CONTROL, COLLISION, BOOKKEEPING))
+    out[REST] = out[TOTAL] - out[RK4] - others
+    out[REST_LANES] = out[TOTAL_LANES] - out[RK4_LANES] - others
     return out, S.shape[0], steps
 
 
 def table(ns: dict[str, float], states: int, steps: float) -> str:
     names = (RK4, LEADER, FIELD, CONTROL, COLLISION, BOOKKEEPING, REST, TOTAL)
-    width = max(len(k) for k in names)
+    lanes = (RK4_LANES, LEADER, FIELD, CONTROL, COLLISION, BOOKKEEPING, REST_LANES, TOTAL_LANES)
+    width = max(len(k) for k in names + lanes)
     lines = [f"one closed-loop step, default settings, 50 gain vectors on 'paper', 1 numba thread ({steps:.0f} "
-             f"particle-steps a batch; the parts timed alone over {states} states of its flights)",
-             f"{'part':<{width}}  {'ns/step':>8}  {'share':>6}"]
-    lines += [f"{k:<{width}}  {ns[k]:8.1f}  {100 * ns[k] / ns[TOTAL]:5.1f} %" for k in names]
+             f"particle-steps a batch; the parts timed alone over {states} states of its flights)"]
+    for total, rows in ((TOTAL, names), (TOTAL_LANES, lanes)):
+        lines.append(f"{'part':<{width}}  {'ns/step':>8}  {'share':>6}")
+        lines += [f"{k:<{width}}  {ns[k]:8.1f}  {100 * ns[k] / ns[total]:5.1f} %" for k in rows]
+    lines.append(f"lane kernel over scalar kernel: {ns[TOTAL] / ns[TOTAL_LANES]:.2f}x; plant in lanes over rk4_step: "
+                 f"{ns[RK4] / ns[RK4_LANES]:.2f}x")
     lines.append(f"{RECORD}: {ns[RECORD]:.1f} ns")
     lines.append("load average (1, 5, 15 min) after the run: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return "\n".join(lines)
