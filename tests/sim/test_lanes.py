@@ -18,8 +18,10 @@ from pso_payload.sim.cost import CostConfig
 from pso_payload.sim.kernel_lanes import lanes_fly, shares_for
 from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.leader import LeaderParams
+from pso_payload.sim.obstacles import Obstacles
 from pso_payload.sim.plant import VehicleParams, hanging_state, plant_work, project, rk4_step
 from pso_payload.sim.plant_lanes import GENERATED, LANES, rk4_lanes_3
+from pso_payload.sim.scenario import Scenario
 from pso_payload.sim.scenario_draws import ScenarioConfig, draw
 from pso_payload.sim.sim_config import SimConfig
 from pso_payload.sim.statuses import STATUS
@@ -124,3 +126,10 @@ def test_kernel_choice_and_coverage():
     assert shares_for(1) == 1 and 1 <= shares_for(1000)
     with pytest.raises(ValueError, match="kernel must be one of lanes, scalar"):
         simulate(make_layout("paper"), GAINS[:1], kernel="simd")
+
+
+def test_scenarios_without_obstacles_and_of_different_obstacle_counts_fly_the_same():
+    empty = Scenario(name="empty", start=np.zeros(3), target=np.array([10.0, 5.0, -3.0]), obstacles=Obstacles.empty())
+    for scens in ([empty], [empty, make_layout("paper"), make_layout("sparse")]):
+        _same(simulate(scens, GAINS[:21], record=(3,), kernel="scalar"),
+              simulate(scens, GAINS[:21], record=(3,), kernel="lanes"), f"{len(scens)} scenario(s)")
