@@ -2,11 +2,12 @@
 
 ``python -m pso_payload.sim.lanes_source > src/pso_payload/sim/plant_lanes.py`` (tests/sim/test_lanes.py
 checks the committed file is this module's output). For each generated n the step is one loop over the
-LANES lanes whose body is the whole RK4 step of one lane with every loop over links unrolled: the state,
-the four stages, the tensions and the projection are local scalars, the lane's state is read once and
-written once. The loop has a constant trip count of LANES >= 16 (LLVM does not vectorise a loop known to
-run fewer than 16 times) and reads and writes one flat array each at constant offsets (row j of lane l at
-j LANES + l), so the vectoriser needs no aliasing check within an array and runs 4 lanes per AVX2 op.
+first L <= LANES lanes whose body is the whole RK4 step of one lane with every loop over links unrolled: the
+state, the four stages, the tensions and the projection are local scalars, the lane's state is read once and
+written once. The loop reads one flat array and writes another at constant offsets (row j of lane l at
+j LANES + l), so LLVM's loop vectoriser needs one aliasing check between the arrays and runs 4 lanes per
+AVX2 op. Its trip count L is a runtime value: a loop whose trip count LLVM knows to be below 16 is not
+vectorised at all (the first version, 8 lanes in a constant loop, ran scalar).
 Every lane goes through the operations of :func:`plant.derivative`, :func:`plant.project` and
 :func:`plant.rk4_step` in the same order (no fastmath: vectorising does not reassociate), so each lane's
 result is bitwise the scalar step's (docs/model.md §15).
@@ -14,7 +15,7 @@ result is bitwise the scalar step's (docs/model.md §15).
 
 from __future__ import annotations
 
-LANES = 16  # flights a lane step advances at once (>= 16: LLVM's minimum trip count for vectorising)
+LANES = 16  # flights a lane step can advance at once: four AVX2 vectors of float64
 GENERATED = (3,)  # link counts with a lane step (the paper's n = 3); other n fly the scalar kernel
 INPUTS = ("f", "tx", "ty", "tz", "fdx", "fdy", "fdz")  # U's rows: thrust [N], torque [N m], F_dis [N]
 
