@@ -22,13 +22,11 @@ from numba import njit, prange
 
 from .control import control_step
 from .plant import plant_work, rk4_step
-from .cost import DELIVERY, SAFE
 from .obstacles import cull_speeds
-from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
+from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
-    advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
-    payload_speed, record_step,
-    stuck_timer, swing_and_tilt, trapezoid,
+    advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, final_cost, flight_consts,
+    payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_and_tilt, trapezoid,
 )
 
 # one row per flight
@@ -78,26 +76,20 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     lead[2] = start[2]
     F = np.zeros(3)
     # the planner options' work arrays (issue 20): CBF constraint rows, the ZV shaper's history
-    work = np.zeros((obs.shape[0] * (1 + 2 * n) if lp.cbf else 0, 4))
-    hist = np.zeros((int(math.floor(math.pi / (veh.swing_omega * dt))) + 2 if lp.shaper == 1 else 0, 9))
+    cbf_rows, shaper_rows = planner_rows(obs.shape[0], p)
+    work = np.zeros((cbf_rows, 4))
+    hist = np.zeros((shaper_rows, 9))
     ref0 = np.zeros(9)
     ref0[0] = start[0]
     ref0[1] = start[1]
     ref0[2] = start[2]
     ref = np.zeros(9)
-    paper_leader = not lp.whole_body and not lp.cbf and lp.shaper == 0  # no planner option of issue 20
     integ = np.zeros(3)
     ws = plant_work(n)
     e0 = math.sqrt((target[0] - start[0]) ** 2 + (target[1] - start[1]) ** 2 + (target[2] - start[2]) ** 2)
     margin = sim.collision_margin
     cos_tilt = math.cos(sim.tilt_limit)
-    safe = cost.kind >= SAFE  # the clearance barrier: safe and delivery
-    swing_int = cost.kind == SAFE and sim.swing_limit < np.inf  # safe: the swing barrier integrated over time
-    peak = cost.kind == DELIVERY and sim.swing_limit < np.inf  # delivery: the barrier on the peak swing
-    reach = margin + cost.band if safe else -np.inf  # the barrier needs clearances below this [m]
-    broad = veh.cable_length + veh.body_radius + margin + 0.5  # farther obstacles cannot touch the cable ...
-    if safe:
-        broad = max(broad, veh.cable_length + reach)  # ... nor come within the barrier's reach
+    safe, swing_int, peak, reach, broad, paper_leader = flight_consts(p)
     J = 0.0
     B = 0.0
     prev_b = 0.0
@@ -210,16 +202,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
                 break
         else:
             hold = 0.0
-    J += swing_cost  # 0 unless delivery
-    if status == PRUNED:
-        pass  # J is the running value, a lower bound above ``bound``
-    elif status != REACHED:
-        # failure: the error is frozen for the rest of the horizon, plus the do-nothing cost
-        J += prev_e * (T * T - t * t) / 2.0 + sim.penalty_scale * e0 * T * T / 2.0
-    elif prev_e > sim.settle_radius:
-        status = TIMEOUT  # not at the target when the horizon ended: time / safe no penalty; delivery a failure
-        if cost.kind == DELIVERY:  # the do-nothing cost + the remaining error held over the horizon (cost.py)
-            J += sim.penalty_scale * (e0 + prev_e) * T * T / 2.0
+    J, status = final_cost(J + swing_cost, status, prev_e, e0, t, T, sim, cost)  # swing_cost 0 unless delivery
     out.J = J
     out.status = status
     out.t_end = t

@@ -20,8 +20,9 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from .lane_steps import LANE_DTYPE, after_plant, before_plant, begin, finish, flight_consts
+from .lane_steps import LANE_DTYPE, after_plant, before_plant, begin, finish
 from .plant_lanes import LANES, rk4_lanes_3
+from .steps import flight_consts, planner_rows
 
 VECTOR = 4  # lanes per AVX2 vector of float64: the lane step runs the flying lanes rounded up to a multiple
 LANE_LINKS = 3  # the link count plant_lanes has a lane step for (plant_lanes.GENERATED)
@@ -84,9 +85,9 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     key_q = np.zeros((L, Kmax))
     key_f = np.zeros((L, Kmax))
     spd = np.zeros((L, Kmax))
-    work = np.zeros((L, Kmax * (1 + 2 * n) if p.leader.cbf else 0, 4))
-    H = int(math.floor(math.pi / (veh.swing_omega * p.sim.dt))) + 2 if p.leader.shaper == 1 else 0
-    hist = np.zeros((L, H, 9))
+    cbf_rows, shaper_rows = planner_rows(Kmax, p)
+    work = np.zeros((L, cbf_rows, 4))
+    hist = np.zeros((L, shaper_rows, 9))
     ref0 = np.zeros((L, 9))
     ref = np.zeros((L, 9))
     idx = np.zeros(L, dtype=np.int64)

@@ -16,12 +16,11 @@ import numpy as np
 from numba import njit
 
 from .control import control_step
-from .cost import DELIVERY, SAFE
 from .obstacles import cull_speeds
-from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
+from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
     advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
-    payload_speed, record_step, stuck_timer, swing_and_tilt, trapezoid,
+    final_cost, payload_speed, planner_rows, record_step, stuck_timer, swing_and_tilt, trapezoid,
 )
 
 # kernel.fly's per-flight locals, one record per lane
@@ -35,22 +34,6 @@ LANE_DTYPE = np.dtype([
     ("e0", np.float64), ("T", np.float64), ("bound", np.float64), ("travel_q", np.float64),
     ("travel_f", np.float64), ("pqx", np.float64), ("pqy", np.float64), ("pfx", np.float64), ("pfy", np.float64),
 ])
-
-
-@njit(cache=True, error_model="numpy")
-def flight_consts(p):
-    """kernel.fly's per-flight constants: (safe, swing_int, peak, reach, broad, paper_leader), as fly derives them."""
-    veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost
-    margin = sim.collision_margin
-    safe = cost.kind >= SAFE
-    swing_int = cost.kind == SAFE and sim.swing_limit < np.inf
-    peak = cost.kind == DELIVERY and sim.swing_limit < np.inf
-    reach = margin + cost.band if safe else -np.inf
-    broad = veh.cable_length + veh.body_radius + margin + 0.5
-    if safe:
-        broad = max(broad, veh.cable_length + reach)
-    paper_leader = not lp.whole_body and not lp.cbf and lp.shaper == 0
-    return safe, swing_int, peak, reach, broad, paper_leader
 
 
 @njit(cache=True, error_model="numpy")
@@ -127,7 +110,7 @@ def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts)
     for lane l (record ``ln``, state ``s``, leader ``lead``); False if its flight ends at t = k dt, else True with
     the plant inputs in U[l] (7,). ``P``: the per-lane arrays, one row a lane (rows taken only where a step reads
     them: each row view costs a reference count); ``dist`` and ``rec`` the flight's scenario's and the batch's,
-    indexed here; ``consts``: :func:`flight_consts`."""
+    indexed here; ``consts``: :func:`steps.flight_consts`."""
     _, F2, integ2, key_q2, key_f2, spd2, work2, hist2, ref02, ref2 = P
     spd = spd2[l]
     veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost
@@ -198,7 +181,7 @@ def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts)
                                                                          veh.cable_length, key_f2[l], spd, ln.travel_f)
     else:
         lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F2[l], gains, obs, t, target, lp, dt, s, veh, k,
-                                                                   work2[l, :K * (1 + 2 * n)], hist2[l], ref02[l],
+                                                                   work2[l, :planner_rows(K, p)[0]], hist2[l], ref02[l],
                                                                    ref2[l], key_f2[l], spd, ln.travel_f)
     j = ln.j
     ndist = dist.shape[1]
@@ -259,20 +242,9 @@ def after_plant(ln, s, lead, p, target, cos_tilt):
 @njit(cache=True, error_model="numpy")
 def finish(ln, p, o):
     """kernel.fly's end: the failure and timeout penalties, the lane's FLIGHT_DTYPE record ``o``; the lane is empty."""
-    sim, cost = p.sim, p.cost
-    status = ln.status
-    J = ln.J + ln.swing_cost
+    J, status = final_cost(ln.J + ln.swing_cost, ln.status, ln.prev_e, ln.e0, ln.t, ln.T, p.sim, p.cost)
     t = ln.t
-    T = ln.T
     prev_e = ln.prev_e
-    if status == PRUNED:
-        pass
-    elif status != REACHED:
-        J += prev_e * (T * T - t * t) / 2.0 + sim.penalty_scale * ln.e0 * T * T / 2.0
-    elif prev_e > sim.settle_radius:
-        status = TIMEOUT
-        if cost.kind == DELIVERY:
-            J += sim.penalty_scale * (ln.e0 + prev_e) * T * T / 2.0
     o.J = J
     o.status = status
     o.t_end = t

@@ -15,6 +15,8 @@ result is bitwise the scalar step's (docs/model.md §15).
 
 from __future__ import annotations
 
+import re
+
 LANES = 16  # flights a lane step can advance at once: four AVX2 vectors of float64
 GENERATED = (3,)  # link counts with a lane step (the paper's n = 3); other n fly the scalar kernel
 INPUTS = ("f", "tx", "ty", "tz", "fdx", "fdy", "fdz")  # U's rows: thrust [N], torque [N m], F_dis [N]
@@ -124,11 +126,13 @@ def step_source(n: int) -> str:
     s = [f"s{j}" for j in range(m)]
     tmp = [f"t{j}" for j in range(m)]
     lines, k1 = _derivative(n, s, "ka")
-    body += lines + [f"t{j} = s{j} + 0.5 * dt * {k1[j]}" for j in range(m)]
+    # a stage's input only where the derivative reads it (not the position: the dynamics do not depend on it)
+    reads = [j for j in range(m) if re.search(rf"\bt{j}\b", "\n".join(_derivative(n, tmp, "k")[0]))]
+    body += lines + [f"t{j} = s{j} + 0.5 * dt * {k1[j]}" for j in reads]
     lines, k2 = _derivative(n, tmp, "kb")
-    body += lines + [f"t{j} = s{j} + 0.5 * dt * {k2[j]}" for j in range(m)]
+    body += lines + [f"t{j} = s{j} + 0.5 * dt * {k2[j]}" for j in reads]
     lines, k3 = _derivative(n, tmp, "kc")
-    body += lines + [f"t{j} = s{j} + dt * {k3[j]}" for j in range(m)]
+    body += lines + [f"t{j} = s{j} + dt * {k3[j]}" for j in reads]
     lines, k4 = _derivative(n, tmp, "kd")
     body += lines + [f"s{j} += dt / 6.0 * ({k1[j]} + 2.0 * {k2[j]} + 2.0 * {k3[j]} + {k4[j]})" for j in range(m)]
     body += _project(n) + [f"Y[{j * LANES} + l] = s{j}" for j in range(m)]

@@ -161,9 +161,6 @@ def rk4_lanes_3(X, U, veh, dt, Y, L):
         ka33 = (tx - (s34 * Jz * s35 - s35 * Jy * s34)) / Jx
         ka34 = (ty - (s35 * Jx * s33 - s33 * Jz * s35)) / Jy
         ka35 = (tz - (s33 * Jy * s34 - s34 * Jx * s33)) / Jz
-        t0 = s0 + 0.5 * dt * ka0
-        t1 = s1 + 0.5 * dt * ka1
-        t2 = s2 + 0.5 * dt * ka2
         t3 = s3 + 0.5 * dt * ka3
         t4 = s4 + 0.5 * dt * ka4
         t5 = s5 + 0.5 * dt * ka5
@@ -287,9 +284,6 @@ def rk4_lanes_3(X, U, veh, dt, Y, L):
         kb33 = (tx - (t34 * Jz * t35 - t35 * Jy * t34)) / Jx
         kb34 = (ty - (t35 * Jx * t33 - t33 * Jz * t35)) / Jy
         kb35 = (tz - (t33 * Jy * t34 - t34 * Jx * t33)) / Jz
-        t0 = s0 + 0.5 * dt * kb0
-        t1 = s1 + 0.5 * dt * kb1
-        t2 = s2 + 0.5 * dt * kb2
         t3 = s3 + 0.5 * dt * kb3
         t4 = s4 + 0.5 * dt * kb4
         t5 = s5 + 0.5 * dt * kb5
@@ -413,9 +407,6 @@ def rk4_lanes_3(X, U, veh, dt, Y, L):
         kc33 = (tx - (t34 * Jz * t35 - t35 * Jy * t34)) / Jx
         kc34 = (ty - (t35 * Jx * t33 - t33 * Jz * t35)) / Jy
         kc35 = (tz - (t33 * Jy * t34 - t34 * Jx * t33)) / Jz
-        t0 = s0 + dt * kc0
-        t1 = s1 + dt * kc1
-        t2 = s2 + dt * kc2
         t3 = s3 + dt * kc3
         t4 = s4 + dt * kc4
         t5 = s5 + dt * kc5

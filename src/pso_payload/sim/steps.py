@@ -11,11 +11,14 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
+from .cost import DELIVERY, SAFE
 from .obstacles import cull_key, lower_bound, segment_distance, signed_distance
 from .leader import iapf_force_culled, leader_step
 from .planner import field, reference, step_with
+from .statuses import PRUNED, REACHED, TIMEOUT
 from .tuned import cbf_gamma, cbf_margin
 
 BARRIER_FLOOR = 1e-6  # smallest (clearance - margin) / band the barrier uses
@@ -273,3 +276,47 @@ def trapezoid(J, dt, t, prev_e, e):
     return J + 0.5 * dt * ((t - dt) * prev_e + t * e)
 
 
+
+
+@njit(cache=True, error_model="numpy")
+def flight_consts(p):
+    """A flight's constants from the parameters ``p``: (safe, swing_int, peak, reach, broad, paper_leader) = the
+    clearance barrier on (safe, delivery), the swing barrier integrated (safe) or on the peak swing (delivery),
+    the barrier's reach [m], the broad-phase radius [m] beyond which an obstacle cannot touch the vehicle or come
+    within that reach, and whether every planner option is off (the paper's leader)."""
+    veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost
+    margin = sim.collision_margin
+    safe = cost.kind >= SAFE
+    swing_int = cost.kind == SAFE and sim.swing_limit < np.inf
+    peak = cost.kind == DELIVERY and sim.swing_limit < np.inf
+    reach = margin + cost.band if safe else -np.inf
+    broad = veh.cable_length + veh.body_radius + margin + 0.5
+    if safe:
+        broad = max(broad, veh.cable_length + reach)
+    paper_leader = not lp.whole_body and not lp.cbf and lp.shaper == 0
+    return safe, swing_int, peak, reach, broad, paper_leader
+
+
+@njit(cache=True, error_model="numpy")
+def planner_rows(K, p):
+    """Rows of the planner options' work arrays for K obstacles: (CBF constraint rows, ZV shaper history rows)."""
+    veh, lp = p.vehicle, p.leader
+    cbf = K * (1 + 2 * veh.n) if lp.cbf else 0
+    shaper = int(math.floor(math.pi / (veh.swing_omega * p.sim.dt))) + 2 if lp.shaper == 1 else 0
+    return cbf, shaper
+
+
+@njit(cache=True, error_model="numpy")
+def final_cost(J, status, prev_e, e0, t, T, sim, cost):
+    """The flight's J and status at its end (t [s] of horizon T): a failure adds its error frozen for the rest of T
+    plus the do-nothing cost (eq 25's penalty); a flight not at the target when T ended is a timeout, a failure
+    with the remaining error under the delivery cost (cost.py); a pruned J stays the lower bound it is."""
+    if status == PRUNED:
+        pass
+    elif status != REACHED:
+        J += prev_e * (T * T - t * t) / 2.0 + sim.penalty_scale * e0 * T * T / 2.0
+    elif prev_e > sim.settle_radius:
+        status = TIMEOUT
+        if cost.kind == DELIVERY:
+            J += sim.penalty_scale * (e0 + prev_e) * T * T / 2.0
+    return J, status
