@@ -38,7 +38,7 @@ from pso_payload.sim.leader import iapf_force_culled
 from pso_payload.sim.plant import plant_work, rk4_step
 from pso_payload.sim.plant_lanes import LANES, rk4_lanes_3
 from pso_payload.sim.steps import (
-    advance_leader, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
+    advance_leader, flight_consts, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
     stuck_timer, swing_and_tilt, trapezoid,
 )
 
@@ -178,12 +178,7 @@ def collision_loop(S, T, C, SW, P, obs, p, reps):
     the barriers, below_ground."""
     veh, sim, cost = p.vehicle, p.sim, p.cost
     margin = sim.collision_margin
-    safe = cost.kind >= 1  # safe and delivery: the clearance barrier
-    swing_int = cost.kind == 1 and sim.swing_limit < np.inf
-    reach = margin + cost.band if safe else -np.inf
-    broad = veh.cable_length + veh.body_radius + margin + 0.5
-    if safe:
-        broad = max(broad, veh.cable_length + reach)
+    safe, swing_int, _, reach, broad, _ = flight_consts(p)  # as kernel.fly derives them
     spd, key = _cull_state(obs)
     acc = 0.0
     for _ in range(reps):
