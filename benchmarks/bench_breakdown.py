@@ -38,7 +38,7 @@ from pso_payload.sim.leader import iapf_force_culled
 from pso_payload.sim.plant import plant_work, rk4_step
 from pso_payload.sim.plant_lanes import LANES, rk4_lanes_3
 from pso_payload.sim.steps import (
-    advance_leader, flight_consts, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
+    advance_leader, advance_leader_paper, flight_consts, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
     stuck_timer, swing_and_tilt, trapezoid,
 )
 
@@ -115,8 +115,9 @@ def _cull_state(obs):
 
 @njit
 def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
-    """Leader: steps.advance_leader (IAPF field with the cull + leader step), or the field alone (iapf_force_culled at the same
-    point). The cull's keys start afresh with each flight's captured states and the field point's L1 path over
+    """Leader: what the kernels fly, steps.advance_leader_paper where every planner option is off (the default) and
+    steps.advance_leader otherwise (IAPF field with the cull + leader step), or the field alone (iapf_force_culled at
+    the same point). The cull's keys start afresh with each flight's captured states and the field point's L1 path over
     them (every 5th step: the cull skips a little less than in the kernel)."""
     lp = p.leader
     cable = p.vehicle.cable_length
@@ -128,6 +129,7 @@ def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
     ref0 = np.zeros(9)
     ref = np.zeros(9)
     spd, key = _cull_state(obs)
+    paper_leader = flight_consts(p)[5]  # as kernel.fly picks its leader step
     acc = 0.0
     for _ in range(reps):
         travel = 0.0
@@ -151,8 +153,12 @@ def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
                 acc += fx + fy + fz
             else:
                 lead[:] = L[i]
-                r = advance_leader(lead, F, gains[P[i]], obs, T[i], target, lp, p.sim.dt, s, p.vehicle, 0, work,
-                                   hist, ref0, ref, key, spd, travel)
+                if paper_leader:
+                    r = advance_leader_paper(lead, F, gains[P[i]], obs, T[i], target, lp, p.sim.dt, s, cable, key, spd,
+                                             travel)
+                else:
+                    r = advance_leader(lead, F, gains[P[i]], obs, T[i], target, lp, p.sim.dt, s, p.vehicle, 0, work,
+                                       hist, ref0, ref, key, spd, travel)
                 A[i, 0], A[i, 1], A[i, 2] = r[6], r[7], r[8]
                 acc += r[6]
     return acc, A
@@ -250,7 +256,7 @@ def interleaved(runs: dict, rounds: int = ROUNDS) -> dict[str, float]:
     return {name: float(np.median(t)) for name, t in times.items()}
 
 
-RK4, LEADER, FIELD = "plant RK4 (plant.rk4_step)", "IAPF field + leader step (steps.advance_leader)", \
+RK4, LEADER, FIELD = "plant RK4 (plant.rk4_step)", "IAPF field + leader step (steps.advance_leader_paper)", \
     "  of which the obstacle field (leader.iapf_force_culled)"
 CONTROL = "position + attitude control (control.control_step)"
 COLLISION = "collision and clearance (clearance_culled, barrier, below_ground)"

@@ -5,9 +5,10 @@ Same arguments and results as ``kernel.fly_batch``. Each lane flies one flight t
 steps.py exactly as :func:`kernel.fly` does (same calls, same order, same arithmetic); only the RK4 step of
 the lanes is one ``plant_lanes.rk4_lanes_<n>`` call, which gives each lane bitwise ``plant.rk4_step``'s
 result. So every output is bitwise the scalar kernel's (tests/sim/test_lanes.py). ``fly``'s locals live in
-a named record per lane (:data:`LANE_DTYPE`), its arrays in one row per lane. A lane whose flight ends
-(failed, pruned, settled, horizon) takes the next flight of its thread's share at once; once the share has
-none left, the lane step advances only the lanes still flying (rounded up to a multiple of VECTOR). Share c
+a named record per lane (:data:`LANE_DTYPE`), its arrays in one row per lane, its state in a column of the lane
+plant's own flat arrays (no copy in or out of the plant step). A lane whose flight ends (failed, pruned, settled,
+horizon) takes the next flight of its thread's share at once; once the share has none left, the flying lanes
+move to the first columns and the lane step advances only those (rounded up to a multiple of VECTOR). Share c
 of C flies flights c, c + C, c + 2C, ... of the batch (flight f = (j, i) = (f // N, f % N)). The lane
 functions themselves are in lane_steps.py.
 """
@@ -46,24 +47,63 @@ def _lane_arrays(P, l):
 
 
 @njit(cache=True, error_model="numpy")
-def _start(l, nxt, step, total, N, lanes, S, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon,
+def _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon,
            bound, slot, rec, out, consts):
     """Lane l takes flights nxt, nxt + step, ... until one flies past its first step; returns the next flight
     (>= total: none left) and whether lane l flies."""
     while nxt < total:
         ln = lanes[l]
-        begin(ln, nxt, N, S[l], _lane_arrays(P, l), start, target, init, horizon, bound, slot, obs, n_obs, p)
+        s = X2[:, l]
+        begin(ln, nxt, N, s, _lane_arrays(P, l), start, target, init, horizon, bound, slot, obs, n_obs, p)
         nxt += step
         j = ln.j
-        if before_plant(ln, l, S[l], P[0][l], P, U, gains[ln.i], p, obs[j, :n_obs[j]], target[j], dist, rec, consts):
+        if before_plant(ln, l, s, P[0][l], P, U, gains[ln.i], p, obs[j, :n_obs[j]], target[j], dist, rec, consts):
             return nxt, True
         finish(ln, p, out[j, ln.i])
     return nxt, False
 
 
 @njit(cache=True, error_model="numpy")
+def _move(a, b, lanes, X2, U, P):
+    """Lane a's flight moves to the empty lane b: its record, state column, plant inputs and per-lane rows."""
+    lanes[b] = lanes[a]
+    lanes[a].flight = -1
+    X2[:, b] = X2[:, a]
+    for r in range(7):
+        U[r * LANES + b] = U[r * LANES + a]
+    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref = P
+    lead[b] = lead[a]
+    F[b] = F[a]
+    integ[b] = integ[a]
+    key_q[b] = key_q[a]
+    key_f[b] = key_f[a]
+    spd[b] = spd[a]
+    work[b] = work[a]
+    hist[b] = hist[a]
+    ref0[b] = ref0[a]
+    ref[b] = ref[a]
+
+
+@njit(cache=True, error_model="numpy")
+def _compact(lanes, nl, X2, U, P):
+    """Move the flying lanes of lanes 0..nl-1 into the first columns (the lane plant steps only those)."""
+    lo = 0
+    hi = nl - 1
+    while True:
+        while lo < hi and lanes[lo].flight >= 0:
+            lo += 1
+        while hi > lo and lanes[hi].flight < 0:
+            hi -= 1
+        if lo >= hi:
+            return
+        _move(hi, lo, lanes, X2, U, P)
+
+
+@njit(cache=True, error_model="numpy")
 def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out):
-    """Flights c, c + C, c + 2C, ... of the batch, LANES at a time."""
+    """Flights c, c + C, c + 2C, ... of the batch, LANES at a time. The lanes' states live in the lane plant's flat
+    arrays (entry j of lane l at j LANES + l; each step writes the other of two and the two swap), so that no step
+    copies them; the flying lanes are kept in the first columns (_compact)."""
     veh = p.vehicle
     n = veh.n
     N = gains.shape[0]
@@ -74,11 +114,11 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     lanes = np.zeros(L, dtype=LANE_DTYPE)
     for l in range(L):
         lanes[l].flight = -1
-    S = np.zeros((L, m))
-    U = np.zeros((L, 7))
     X = np.zeros(m * L)
     Y = np.zeros(m * L)
-    Uf = np.zeros(7 * L)
+    U = np.zeros(7 * L)
+    X2 = X.reshape((m, L))
+    Y2 = Y.reshape((m, L))
     lead = np.zeros((L, 6))
     F = np.zeros((L, 3))
     integ = np.zeros((L, 3))
@@ -90,7 +130,6 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     hist = np.zeros((L, shaper_rows, 9))
     ref0 = np.zeros((L, 9))
     ref = np.zeros((L, 9))
-    idx = np.zeros(L, dtype=np.int64)
     dt = p.sim.dt
     cos_tilt = math.cos(p.sim.tilt_limit)
     consts = flight_consts(p)
@@ -98,34 +137,21 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     step = np.int64(C)
     active = 0
     P = (lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref)
-    for l in range(L):
-        nxt, flies = _start(l, nxt, step, total, N, lanes, S, U, P, gains, p, obs, n_obs, start, target, init,
+    for l in range(L):  # lanes fill in order: the flying ones are the first
+        nxt, flies = _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init,
                             dist, horizon, bound, slot, rec, out, consts)
         active += flies
     while active > 0:
-        # the flying lanes side by side in X's first columns, rounded up to whole vectors of VECTOR lanes (the
+        # the flying lanes are 0..active-1; the plant runs them rounded up to whole vectors of VECTOR lanes (the
         # columns past them hold stale states; their results are not read)
-        col = 0
-        for l in range(L):
-            if lanes[l].flight >= 0:
-                idx[col] = l
-                col += 1
-        for j in range(m):
-            for col in range(active):
-                X[j * L + col] = S[idx[col], j]
-        for r in range(7):
-            for col in range(active):
-                Uf[r * L + col] = U[idx[col], r]
-        rk4_lanes_3(X, Uf, veh, dt, Y, min(L, (active + VECTOR - 1) // VECTOR * VECTOR))
-        for col in range(active):
-            for j in range(m):
-                S[idx[col], j] = Y[j * L + col]
-        for l in range(L):
+        nl = active
+        rk4_lanes_3(X, U, veh, dt, Y, min(L, (nl + VECTOR - 1) // VECTOR * VECTOR))
+        X, Y = Y, X
+        X2, Y2 = Y2, X2
+        for l in range(nl):
             ln = lanes[l]
-            if ln.flight < 0:
-                continue
             j = ln.j
-            s = S[l]
+            s = X2[:, l]
             lead_l = lead[l]
             tg = target[j]
             if after_plant(ln, s, lead_l, p, tg, cos_tilt) and before_plant(
@@ -133,9 +159,11 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
                 continue
             finish(ln, p, out[j, ln.i])
             active -= 1
-            nxt, flies = _start(l, nxt, step, total, N, lanes, S, U, P, gains, p, obs, n_obs, start, target,
+            nxt, flies = _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target,
                                 init, dist, horizon, bound, slot, rec, out, consts)
             active += flies
+        if active < nl:
+            _compact(lanes, nl, X2, U, P)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")

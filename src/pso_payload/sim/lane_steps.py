@@ -17,6 +17,7 @@ from numba import njit
 
 from .control import control_step
 from .obstacles import cull_speeds
+from .plant_lanes import LANES
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
     advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
@@ -108,7 +109,7 @@ def begin(ln, fl, N, S, A, start, target, init, horizon, bound, slot, obs, n_obs
 def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts):
     """kernel.fly's step k up to the plant (fitness, barrier, metrics, failure tests, leader, control, recording)
     for lane l (record ``ln``, state ``s``, leader ``lead``); False if its flight ends at t = k dt, else True with
-    the plant inputs in U[l] (7,). ``P``: the per-lane arrays, one row a lane (rows taken only where a step reads
+    the plant inputs in U[r * LANES + l], r = 0..6 (the lane plant's flat input). ``P``: the per-lane arrays, one row a lane (rows taken only where a step reads
     them: each row view costs a reference count); ``dist`` and ``rec`` the flight's scenario's and the batch's,
     indexed here; ``consts``: :func:`steps.flight_consts`."""
     _, F2, integ2, key_q2, key_f2, spd2, work2, hist2, ref02, ref2 = P
@@ -194,13 +195,13 @@ def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts)
     if ln.slot >= 0 and k % sim.record_stride == 0 and ln.nrec < rec.shape[1]:  # fly_batch: rec[slot] or no rows
         record_step(rec[ln.slot, ln.nrec], t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear)
         ln.nrec += 1
-    U[l, 0] = f
-    U[l, 1] = tx
-    U[l, 2] = ty
-    U[l, 3] = tz
-    U[l, 4] = dist[j, di, 0]
-    U[l, 5] = dist[j, di, 1]
-    U[l, 6] = dist[j, di, 2]
+    U[0 * LANES + l] = f
+    U[1 * LANES + l] = tx
+    U[2 * LANES + l] = ty
+    U[3 * LANES + l] = tz
+    U[4 * LANES + l] = dist[j, di, 0]
+    U[5 * LANES + l] = dist[j, di, 1]
+    U[6 * LANES + l] = dist[j, di, 2]
     return True
 
 
