@@ -285,3 +285,25 @@ def test_a_process_reads_only_the_cache_entries_it_loads(tmp_path):
     p = run(src, both, NUMBA_CACHE_DIR=str(cache))
     assert p.returncode == 0 and p.stdout.split() == ["1.5", "4.0"], p.stderr
     assert "did not match its checksum" in p.stderr and other.name in p.stderr
+
+
+def test_a_second_copy_of_the_cache_module_wraps_numbas_methods_not_the_first_copys(tmp_path):
+    """A module loaded twice (here under another name) used to wrap the first copy's wrappers: its save took the
+    lock file twice through two descriptors and waited on itself for ever."""
+    import importlib.util
+
+    from numba.core import caching
+
+    from pso_payload.sim import jit_cache
+
+    spec = importlib.util.spec_from_file_location("jit_cache_copy", jit_cache.__file__)
+    copy = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = copy  # its dataclasses look their module up
+    try:
+        spec.loader.exec_module(copy)
+    finally:
+        del sys.modules[spec.name]
+    assert caching.IndexDataCacheFile.save is jit_cache._save_locked  # the first copy's patch is in place
+    for name in ("_NUMBA_SAVE", "_NUMBA_OPEN_FOR_WRITE", "_NUMBA_LOAD_INDEX", "_NUMBA_LOAD_DATA"):
+        assert getattr(copy, name) is getattr(jit_cache, name), name  # numba's own, not the first copy's wrapper
+    assert copy._NUMBA_SAVE not in (jit_cache._save_locked, copy._save_locked)

@@ -218,10 +218,19 @@ def seal_entry(entry: Path) -> None:
         STATE.matched[entry] = stamp
 
 
-_NUMBA_OPEN_FOR_WRITE = caching.IndexDataCacheFile._open_for_write
-_NUMBA_SAVE = caching.IndexDataCacheFile.save
-_NUMBA_LOAD_INDEX = caching.IndexDataCacheFile._load_index
-_NUMBA_LOAD_DATA = caching.IndexDataCacheFile._load_data
+ORIGINALS = "_pso_payload_numba_methods"  # numba's own methods, kept on the class by the first copy loaded
+
+
+def numba_methods(cls=caching.IndexDataCacheFile):
+    """Numba's (_open_for_write, save, _load_index, _load_data) of ``cls``, as they were before any copy of this
+    module patched them: a second copy (a module loaded twice, under two names) wraps numba's methods, not the
+    first copy's wrappers (which would take the save lock twice and wait on itself)."""
+    if ORIGINALS not in vars(cls):
+        setattr(cls, ORIGINALS, (cls._open_for_write, cls.save, cls._load_index, cls._load_data))
+    return getattr(cls, ORIGINALS)
+
+
+_NUMBA_OPEN_FOR_WRITE, _NUMBA_SAVE, _NUMBA_LOAD_INDEX, _NUMBA_LOAD_DATA = numba_methods()
 LOCK_SUFFIX = ".lock"
 
 
