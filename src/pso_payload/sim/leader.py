@@ -180,7 +180,7 @@ def iapf_force(px, py, pz, tx, ty, tz, gains, obs, t, lp):
     return Fx, Fy, Fz
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def iapf_force_culled(px, py, pz, tx, ty, tz, gains, obs, t, lp, key, spd, travel):
     """:func:`iapf_force` (the same force, bitwise) with the obstacle cull (obstacles.cull_key): obstacle k is
     skipped without computing its lower bound while ``key[k] - spd[k] t - travel`` > rho_0; else its lower

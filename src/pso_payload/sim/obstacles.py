@@ -223,7 +223,7 @@ def _sd(packed, k, t, ax, ay, az, bx, by, bz, s):
     return signed_distance(packed, k, t, ax + s * (bx - ax), ay + s * (by - ay), az + s * (bz - az))[0]
 
 
-@njit(cache=True, fastmath=False, error_model="numpy")
+@njit(cache=True, fastmath=False, error_model="numpy", _nrt=False)
 def segment_distance(packed, k, t, ax, ay, az, bx, by, bz):
     """Minimum signed distance [m] from segment a-b to obstacle k at time t [s].
 

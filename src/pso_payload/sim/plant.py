@@ -170,7 +170,7 @@ def plant_work(n):
                      np.zeros(3 * n))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def derivative(s, f, tx, ty, tz, fdx, fdy, fdz, veh, ds, tens, work):
     """ds/dt of the state for thrust f [N], body torque (tx,ty,tz) [N m] incl. tau_dis and
     quadrotor force disturbance F_dis [N]; ``veh`` a VehicleParams record. ``tens`` and ``work`` are scratch arrays of size >= 3n.
@@ -339,7 +339,7 @@ def project(s, n):
     s[iR + 8] = c0x * c1y - c0y * c1x
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rk4_step(s, f, tx, ty, tz, fdx, fdy, fdz, veh, dt, ws):
     """One classical RK4 step of length dt [s] with inputs held (zero-order hold), then project.
 

@@ -108,7 +108,7 @@ def clearance(obs, t, s, veh, cutoff, broad):
     return clear
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def clearance_culled(obs, t, s, veh, cutoff, broad, key, spd, travel):
     """:func:`clearance` (the same value, bitwise) with the obstacle cull: obstacle j is skipped without
     computing its lower bound while its bound ``key[j] - spd[j] t - travel`` (cull_key) passes the skip test
@@ -207,7 +207,7 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist
     return ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], ref[6], ref[7], ref[8]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def advance_leader_paper(lead, F, gains, obs, t, target, lp, dt, s, cable_length, key, spd, travel):
     """:func:`advance_leader` with every planner option off (the paper's leader; the same values, bitwise):
     the culled IAPF field (leader.iapf_force_culled) and leader.leader_step, without the options' branches and
