@@ -38,8 +38,8 @@ from pso_payload.sim.leader import iapf_force_culled
 from pso_payload.sim.plant import plant_work, rk4_step
 from pso_payload.sim.plant_lanes import LANES, rk4_lanes_3
 from pso_payload.sim.steps import (
-    advance_leader, advance_leader_paper, flight_consts, barrier, below_ground, clearance_culled, diverged, payload_position, record_step,
-    stuck_timer, swing_and_tilt, trapezoid,
+    advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, flight_consts,
+    payload_position, record_step, stuck_timer, swing_and_tilt, trapezoid,
 )
 
 SCENARIO = make_layout("paper")

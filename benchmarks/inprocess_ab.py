@@ -38,42 +38,44 @@ def main() -> None:
     if not os.path.isdir(src):
         sys.exit(f"inprocess_ab.py: tree_b must be a checkout with src/pso_payload/sim, got {args.tree_b!r}")
     tmp = tempfile.mkdtemp(prefix="inprocess_ab-")
-    shutil.copytree(src, os.path.join(tmp, "sim_b"), ignore=shutil.ignore_patterns("__pycache__"))
-    sys.path.insert(0, tmp)
-    import numba
-    from numba.core import caching
+    try:
+        shutil.copytree(src, os.path.join(tmp, "sim_b"), ignore=shutil.ignore_patterns("__pycache__"))
+        sys.path.insert(0, tmp)
+        import numba
+        from numba.core import caching
 
-    cls = caching.IndexDataCacheFile  # numba's own cache methods, where sim/jit_cache.py (a3dfe35 on) finds them:
-    setattr(cls, "_pso_payload_numba_methods", (cls._open_for_write, cls.save, cls._load_index, cls._load_data))
+        cls = caching.IndexDataCacheFile  # numba's own cache methods, where sim/jit_cache.py (a3dfe35 on) finds them:
+        setattr(cls, "_pso_payload_numba_methods", (cls._open_for_write, cls.save, cls._load_index, cls._load_data))
 
-    import pso_payload.sim.closed_loop as a_loop
-    import pso_payload.sim.layouts as a_layouts
-    import sim_b.closed_loop as b_loop
-    import sim_b.layouts as b_layouts
+        import pso_payload.sim.closed_loop as a_loop
+        import pso_payload.sim.layouts as a_layouts
+        import sim_b.closed_loop as b_loop
+        import sim_b.layouts as b_layouts
 
-    numba.set_num_threads(args.threads)
-    kw = {} if args.kernel is None else {"kernel": args.kernel}
-    sa, sb = a_layouts.make_layout("paper"), b_layouts.make_layout("paper")
-    gains = np.random.default_rng(0).uniform(0.001, 1.0, (args.flights, 6))  # = bench_closed_loop.GAINS for 50
-    ra, rb = a_loop.simulate(sa, gains, **kw), b_loop.simulate(sb, gains, **kw)
-    for name in ("J", "status", "t_end"):
-        if not np.array_equal(getattr(ra, name), getattr(rb, name)):
-            sys.exit(f"inprocess_ab.py: A and B differ in {name}: not the same flights")
-    steps = float(np.sum(np.round(ra.t_end / 0.01)))
-    ta, tb = [], []
-    for _ in range(args.rounds):
-        t0 = time.process_time()
-        a_loop.simulate(sa, gains, **kw)
-        t1 = time.process_time()
-        b_loop.simulate(sb, gains, **kw)
-        t2 = time.process_time()
-        ta.append(t1 - t0)
-        tb.append(t2 - t1)
-    r = np.array(ta) / np.array(tb)
-    print(f"{args.flights} flights on 'paper', {args.threads} numba thread(s), {args.rounds} rounds: "
-          f"A {np.median(ta) / steps * 1e9:.0f} ns, B {np.median(tb) / steps * 1e9:.0f} ns CPU a particle-step; "
-          f"B is {np.median(r):.3f}x A (per round {r.min():.3f}-{r.max():.3f}); the same J, status, t_end")
-    shutil.rmtree(tmp, ignore_errors=True)
+        numba.set_num_threads(args.threads)
+        kw = {} if args.kernel is None else {"kernel": args.kernel}
+        sa, sb = a_layouts.make_layout("paper"), b_layouts.make_layout("paper")
+        gains = np.random.default_rng(0).uniform(0.001, 1.0, (args.flights, 6))  # = bench_closed_loop.GAINS for 50
+        ra, rb = a_loop.simulate(sa, gains, **kw), b_loop.simulate(sb, gains, **kw)
+        for name in ("J", "status", "t_end"):
+            if not np.array_equal(getattr(ra, name), getattr(rb, name)):
+                sys.exit(f"inprocess_ab.py: A and B differ in {name}: not the same flights")
+        steps = float(np.sum(np.round(ra.t_end / a_loop.Setup().sim.dt)))  # the default step both fly
+        ta, tb = [], []
+        for _ in range(args.rounds):
+            t0 = time.process_time()
+            a_loop.simulate(sa, gains, **kw)
+            t1 = time.process_time()
+            b_loop.simulate(sb, gains, **kw)
+            t2 = time.process_time()
+            ta.append(t1 - t0)
+            tb.append(t2 - t1)
+        r = np.array(ta) / np.array(tb)
+        print(f"{args.flights} flights on 'paper', {args.threads} numba thread(s), {args.rounds} rounds: "
+              f"A {np.median(ta) / steps * 1e9:.0f} ns, B {np.median(tb) / steps * 1e9:.0f} ns CPU a particle-step; "
+              f"B is {np.median(r):.3f}x A (per round {r.min():.3f}-{r.max():.3f}); the same J, status, t_end")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":
