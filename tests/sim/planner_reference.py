@@ -3,7 +3,10 @@
 ``python tests/sim/planner_reference.py --write`` (run on the commit before issue 20) wrote
 ``tests/data/planner_default_reference.npz``; tests/sim/test_planners.py flies the same cases with the
 default planner and with ``planner=paper`` and compares J, status and every recorded trajectory (SHA-256
-of its float64 bytes) bitwise.
+of its float64 bytes) bitwise. Rewritten once since, for a deliberate change of results (2026-12-18: under
+cost=delivery a failure also pays the timeout penalty of its held error, and a collision one do-nothing cost
+more; docs/model.md §14): only the J of the 7 colliding flights changed, every status and trajectory hash is
+the one stored before issue 20.
 """
 
 from __future__ import annotations

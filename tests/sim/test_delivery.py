@@ -13,7 +13,7 @@ from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.limits import min_flight_time
 from pso_payload.sim.scenario import Scenario
 from pso_payload.sim.sim_config import SimConfig
-from pso_payload.sim.statuses import PRUNED, REACHED, SWING, TIMEOUT
+from pso_payload.sim.statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING, TIMEOUT
 from pso_payload.sim.steps import barrier
 
 GOOD = np.array([0.006, 0.046, 0.936, 0.229, 0.995, 0.652])  # arrives on `paper` with the defaults
@@ -45,9 +45,13 @@ def _e0(sc):
 def test_delivery_J_is_time_J_plus_clearance_barrier_peak_swing_and_timeout_penalty(paper, flights):
     _, d, t = flights
     np.testing.assert_array_equal(d.status, t.status)  # the cost does not change a flight (no bound)
-    T, e0, ps = d.horizon, _e0(paper), DELIVERY.sim.penalty_scale
+    T, e0, ps, sp = d.horizon, _e0(paper), DELIVERY.sim.penalty_scale, DELIVERY.cost.safety_penalty
     timeout = d.status == TIMEOUT
+    failed = np.isin(d.status, (COLLISION, DIVERGED, STUCK, SWING))  # eq 25's penalty is in t.J already
+    unsafe = failed & (d.status != STUCK)
+    assert timeout.any() and unsafe.any()
     P = np.where(timeout, ps * (e0 + d.final_error) * T * T / 2.0, 0.0)
+    P += np.where(failed, ps * d.final_error * T * T / 2.0, 0.0) + np.where(unsafe, sp * ps * e0 * T * T / 2.0, 0.0)
     np.testing.assert_allclose(d.J, t.J + DELIVERY.cost.weight * d.barrier + d.swing_cost + P, rtol=1e-12)
     assert np.all(t.swing_cost == 0) and np.all(t.barrier == 0)
     lim, band = DELIVERY.sim.swing_limit, DELIVERY.cost.swing_band
@@ -66,6 +70,62 @@ def test_a_timeout_costs_more_than_any_arriving_flight_below_the_do_nothing_cost
     assert d.J[d.status == TIMEOUT].min() > D > arriving.max()  # ... and every timeout costs more
     # under cost=time nothing separates them: a timeout costs less than the do-nothing cost, only its integral
     assert t.J[t.status == TIMEOUT].min() < D
+
+
+# final flights of the paper study on `dense` (f6f1271, log box [1e-4, 10]): under eq 25's penalty alone the
+# stuck ones (10.5 m short) cost ~182,300, less than this timeout 4.35 m short (196,004.5)
+DENSE_TIMEOUT = np.array([0.0209176, 0.809931, 0.0175189, 0.0422324, 0.0904472, 4.15345])  # classic seed 0
+DENSE_STUCK = np.array([[0.927179, 1.06465, 0.0926358, 0.0607958, 0.0606466, 0.0874397],  # DE seed 1
+                        [0.732991, 0.909932, 0.00484758, 0.0542995, 0.0583436, 0.084576]])  # classic seed 6
+DENSE_SWING = np.array([0.890641, 0.00407598, 0.008976, 0.369209, 0.513144, 0.000537142])  # SAPSO seed 7
+WIDE = np.array([[1e-4] * 6, [10.0] * 6])
+
+
+@pytest.fixture(scope="module")
+def dense_final():
+    sc = make_layout("dense")
+    G = np.vstack([DENSE_TIMEOUT, DENSE_STUCK, DENSE_SWING])
+    r = simulate(sc, G, setup=DELIVERY, gain_bounds=WIDE)
+    np.testing.assert_array_equal(r.status, [TIMEOUT, STUCK, STUCK, SWING])  # the cases this is about
+    return sc, G, r
+
+
+def test_a_stuck_flight_costs_what_flying_on_to_the_horizon_costs(dense_final):
+    """stuck (the leader cannot progress) is a safe failure: ended early, it costs the timeout of its held error,
+    which is what the same flight costs flown on to the horizon without the stuck test (there it hovers)."""
+    sc, G, r = dense_final
+    on = simulate(sc, G[1:3], setup=dataclasses.replace(DELIVERY, planner=dataclasses.replace(
+        DELIVERY.planner, stuck_time=1e9)), gain_bounds=WIDE)
+    np.testing.assert_array_equal(on.status, [TIMEOUT, TIMEOUT])
+    np.testing.assert_allclose(on.final_error, r.final_error[1:3], rtol=2e-3)  # it stayed where it got stuck
+    np.testing.assert_allclose(r.J[1:3], on.J, rtol=1e-3)
+    assert np.all(r.J[1:3] > r.J[0])  # 10.5 m short costs more than 4.35 m short, both safe
+    T, e0, ps = r.horizon[0], _e0(sc), DELIVERY.sim.penalty_scale
+    eq25 = r.J[1:3] - ps * r.final_error[1:3] * T * T / 2  # without the held error's timeout penalty ...
+    assert np.all(eq25 < r.J[0])  # ... the stuck flights were the cheaper ones: a failure beat a timeout
+
+
+def test_a_safety_failure_costs_safety_penalty_do_nothing_costs_more(dense_final):
+    sc, G, r = dense_final
+    T, e0, ps = r.horizon[0], _e0(sc), DELIVERY.sim.penalty_scale
+    D = ps * e0 * T * T / 2
+    J = {}
+    for sp in (0.0, 1.0, 2.5):
+        c = simulate(sc, G, setup=dataclasses.replace(DELIVERY, cost=dataclasses.replace(
+            DELIVERY.cost, safety_penalty=sp)), gain_bounds=WIDE)
+        np.testing.assert_array_equal(c.status, r.status)  # the cost does not change a flight
+        np.testing.assert_array_equal(c.J[:3], r.J[:3])  # safe flights: no safety penalty
+        J[sp] = c.J[3]
+    assert J[1.0] == r.J[3]  # the default
+    assert J[1.0] - J[0.0] == pytest.approx(D, rel=1e-12) and J[2.5] - J[0.0] == pytest.approx(2.5 * D, rel=1e-12)
+    # at safety_penalty = 0 the swing failure costs what a safe failure at its time and error would
+    assert J[0.0] > r.J[0] and r.J[3] > r.J[:3].max() + D  # and by default more than every safe flight here
+
+
+@pytest.mark.parametrize("value", [-1.0, math.inf, math.nan, True, "1"])
+def test_safety_penalty_is_validated(value):
+    with pytest.raises(ValueError, match=r"cost\.safety_penalty"):
+        CostConfig(safety_penalty=value)
 
 
 def test_timeout_penalty_is_continuous_and_increasing_in_the_remaining_error(paper):

@@ -18,7 +18,7 @@ from .cost import DELIVERY, SAFE
 from .obstacles import cull_key, lower_bound, segment_distance, signed_distance
 from .leader import iapf_force_culled, leader_step
 from .planner import field, reference, step_with
-from .statuses import PRUNED, REACHED, TIMEOUT
+from .statuses import PRUNED, REACHED, STUCK, TIMEOUT
 from .tuned import cbf_gamma, cbf_margin
 
 BARRIER_FLOOR = 1e-6  # smallest (clearance - margin) / band the barrier uses
@@ -310,11 +310,17 @@ def planner_rows(K, p):
 def final_cost(J, status, prev_e, e0, t, T, sim, cost):
     """The flight's J and status at its end (t [s] of horizon T): a failure adds its error frozen for the rest of T
     plus the do-nothing cost (eq 25's penalty); a flight not at the target when T ended is a timeout, a failure
-    with the remaining error under the delivery cost (cost.py); a pruned J stays the lower bound it is."""
+    with the remaining error under the delivery cost, which also charges an early failure that timeout penalty of
+    its held error, and a safety failure safety_penalty do-nothing costs more (cost.py); a pruned J stays the lower
+    bound it is."""
     if status == PRUNED:
         pass
     elif status != REACHED:
         J += prev_e * (T * T - t * t) / 2.0 + sim.penalty_scale * e0 * T * T / 2.0
+        if cost.kind == DELIVERY:
+            J += sim.penalty_scale * prev_e * T * T / 2.0  # as a timeout with the held error (cost.py)
+            if status != STUCK:  # collision, swing, diverged: unsafe
+                J += cost.safety_penalty * sim.penalty_scale * e0 * T * T / 2.0
     elif prev_e > sim.settle_radius:
         status = TIMEOUT
         if cost.kind == DELIVERY:
