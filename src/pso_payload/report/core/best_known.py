@@ -106,6 +106,7 @@ class BestKnown:
     best_run_variant: str
     best_run_seed: int
     settings_note: str = ""  # '' or why the reference may not be the same problem (settings_check)
+    best_run_error: float = math.nan  # the best run's J error against dt = 1 ms (J_rel_error; NaN: not known)
 
     @property
     def beaten(self) -> bool:
@@ -125,8 +126,13 @@ class BestKnown:
         if self.settings_note:
             ref += f" [{self.settings_note}]"
         if self.beaten:
-            return (f"J* = {self.J_star:.1f} m s^2: {run} **beat** {ref} (J = {self.J_reference:.1f}) by "
-                    f"{100 * (self.J_reference - self.best_run_J) / abs(self.J_reference):.3g} %, so J* is that run's J")
+            lead = (self.J_reference - self.best_run_J) / abs(self.J_reference)
+            text = (f"J* = {self.J_star:.1f} m s^2: {run} **beat** {ref} (J = {self.J_reference:.1f}) by "
+                    f"{100 * lead:.3g} %, so J* is that run's J")
+            if math.isfinite(self.best_run_error) and self.best_run_error > lead:
+                text += (f"; the lead is smaller than that run's own J error against dt = 1 ms "
+                         f"({100 * self.best_run_error:.3g} %), so it is within numerical error, not a better optimum")
+            return text
         return (f"J* = {self.J_star:.1f} m s^2 is {ref}; the best run in this report, {run}, is "
                 f"{100 * (self.best_run_J - self.J_star) / abs(self.J_star):.3g} % above it")
 
@@ -152,10 +158,11 @@ def best_known(df: pd.DataFrame, reference: dict[str, dict] | None, file=None,
         note = settings_check(ref, file, ours[lay]) if ref and ours and lay in ours else ""
         # a reference of another (or an unverifiable) problem is not this report's J*: the best run is
         use_ref = math.isfinite(J_ref) and J_ref <= run_J and usable(note)
+        err = pd.to_numeric(pd.Series([best.get("J_rel_error", math.nan)]), errors="coerce").iloc[0]
         out[lay] = BestKnown(lay, J_ref if use_ref else run_J, "reference" if use_ref else "runs", J_ref,
                              _by(ref) if ref else "", run_J,
                              f"{LABEL.get(best['variant'], best['variant'])} seed {int(best['seed'])}",
-                             str(best["variant"]), int(best["seed"]), note)
+                             str(best["variant"]), int(best["seed"]), note, float(err))
     return out
 
 
