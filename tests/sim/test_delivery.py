@@ -118,8 +118,9 @@ def test_a_safety_failure_costs_safety_penalty_do_nothing_costs_more(dense_final
         J[sp] = c.J[3]
     assert J[1.0] == r.J[3]  # the default
     assert J[1.0] - J[0.0] == pytest.approx(D, rel=1e-12) and J[2.5] - J[0.0] == pytest.approx(2.5 * D, rel=1e-12)
-    # at safety_penalty = 0 the swing failure costs what a safe failure at its time and error would
-    assert J[0.0] > r.J[0] and r.J[3] > r.J[:3].max() + D  # and by default more than every safe flight here
+    # even at safety_penalty = 0 this swing failure (16 m short) costs more than the timeout 4.35 m short, and by
+    # default more than every safe flight here by more than D
+    assert J[0.0] > r.J[0] and r.J[3] > r.J[:3].max() + D
 
 
 @pytest.mark.parametrize("value", [-1.0, math.inf, math.nan, True, "1"])

@@ -158,7 +158,7 @@ def best_known(df: pd.DataFrame, reference: dict[str, dict] | None, file=None,
         note = settings_check(ref, file, ours[lay]) if ref and ours and lay in ours else ""
         # a reference of another (or an unverifiable) problem is not this report's J*: the best run is
         use_ref = math.isfinite(J_ref) and J_ref <= run_J and usable(note)
-        err = pd.to_numeric(pd.Series([best.get("J_rel_error", math.nan)]), errors="coerce").iloc[0]
+        err = pd.to_numeric(best.get("J_rel_error", math.nan), errors="coerce")  # NaN: not known
         out[lay] = BestKnown(lay, J_ref if use_ref else run_J, "reference" if use_ref else "runs", J_ref,
                              _by(ref) if ref else "", run_J,
                              f"{LABEL.get(best['variant'], best['variant'])} seed {int(best['seed'])}",
