@@ -36,6 +36,13 @@ def fine_step_setup(setup: Setup, dt: float = FINE_DT) -> Setup:
     return dataclasses.replace(setup, sim=dataclasses.replace(setup.sim, dt=dt, early_stop=False))
 
 
+def fine_plant_setup(setup: Setup, substeps: int = round(0.01 / FINE_DT)) -> Setup:
+    """The setup with the plant at sim.dt / ``substeps`` (10: 1 ms) and the controllers and the leader still at sim.dt,
+    without early stop: the same digital controller integrated more finely, so J's change is the integration error
+    alone (docs/model.md §10; not in summary.json: benchmarks/study_control_rate.py)."""
+    return dataclasses.replace(setup, substeps=substeps, sim=dataclasses.replace(setup.sim, early_stop=False))
+
+
 def objective(res, n_scenarios: int, aggregate: str, alpha: float) -> float:
     J = np.atleast_2d(res.J)
     return float(J[0, 0] if n_scenarios == 1 else aggregate_costs(J, aggregate, alpha)[0])

@@ -41,10 +41,17 @@ class Setup:
     planner: LeaderParams = field(default_factory=LeaderParams)
     sim: SimConfig = field(default_factory=SimConfig)
     cost: CostConfig = field(default_factory=CostConfig)
+    # plant RK4 steps per control step of sim.dt, the controllers and the leader held over all of them: 1 in every
+    # job; > 1 only to measure the integration error alone (assess.fine_plant_setup, docs/model.md §10)
+    substeps: int = 1
+
+    def __post_init__(self):
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) or self.substeps < 1:
+            raise ValueError(f"substeps must be an integer >= 1 (plant steps per control step), got {self.substeps!r}")
 
     def params(self) -> np.ndarray:
         """The kernel's nested named record (records.kernel_params)."""
-        return kernel_params(self.vehicle, self.control, self.planner, self.sim, self.cost)
+        return kernel_params(self.vehicle, self.control, self.planner, self.sim, self.cost, int(self.substeps))
 
 
 @dataclass(frozen=True)

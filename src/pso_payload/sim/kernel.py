@@ -68,6 +68,8 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     n = veh.n
     iR = 6 + 6 * n
     dt = sim.dt
+    sub = p.substeps
+    h = dt / sub  # the plant's step [s]
     steps = int(round(T / dt))
     s = init.copy()
     lead = np.zeros(6)
@@ -178,8 +180,9 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         if rec.shape[0] > 0 and k % sim.record_stride == 0 and nrec < rec.shape[0]:
             record_step(rec[nrec], t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear)
             nrec += 1
-        # ---- plant
-        rk4_step(s, f, tx, ty, tz, dist[di, 0], dist[di, 1], dist[di, 2], veh, dt, ws)
+        # ---- plant: p.substeps RK4 steps of dt / p.substeps with the inputs held (1 in every job: one step of dt)
+        for _ in range(sub):
+            rk4_step(s, f, tx, ty, tz, dist[di, 0], dist[di, 1], dist[di, 2], veh, h, ws)
         # ---- termination: diverged, stuck, settled (early stop)
         if diverged(s, sim, iR, cos_tilt):
             status = DIVERGED

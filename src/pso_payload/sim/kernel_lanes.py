@@ -130,7 +130,8 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     hist = np.zeros((L, shaper_rows, 9))
     ref0 = np.zeros((L, 9))
     ref = np.zeros((L, 9))
-    dt = p.sim.dt
+    sub = p.substeps
+    h = p.sim.dt / sub  # the plant's step [s]
     cos_tilt = math.cos(p.sim.tilt_limit)
     consts = flight_consts(p)
     nxt = np.int64(c)
@@ -145,9 +146,10 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
         # the flying lanes are 0..active-1; the plant runs them rounded up to whole vectors of VECTOR lanes (the
         # columns past them hold stale states; their results are not read)
         nl = active
-        rk4_lanes_3(X, U, veh, dt, Y, min(L, (nl + VECTOR - 1) // VECTOR * VECTOR))
-        X, Y = Y, X
-        X2, Y2 = Y2, X2
+        for _ in range(sub):  # p.substeps RK4 steps of dt / p.substeps, the inputs held (1 in every job)
+            rk4_lanes_3(X, U, veh, h, Y, min(L, (nl + VECTOR - 1) // VECTOR * VECTOR))
+            X, Y = Y, X
+            X2, Y2 = Y2, X2
         for l in range(nl):
             ln = lanes[l]
             j = ln.j

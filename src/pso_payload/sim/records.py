@@ -85,12 +85,14 @@ def record_values(obj) -> list[tuple[str, object]]:
             for attr, rec, _, _, convert in _spec(type(obj))]
 
 
-def kernel_params(vehicle, control, planner, sim, cost) -> np.ndarray:
+def kernel_params(vehicle, control, planner, sim, cost, substeps: int = 1) -> np.ndarray:
     """(1,) array of the nested record of everything a flight reads besides the gains and the scenario
-    (kernels read element 0)."""
+    (kernels read element 0); ``substeps``: the plant's RK4 steps per control step of sim.dt (``p.substeps``)."""
     parts = {"vehicle": vehicle, "position": control.position, "attitude": control.attitude, "leader": planner,
              "sim": sim, "cost": cost}
-    out = np.zeros(1, dtype=np.dtype([(name, dtype_of(obj)) for name, obj in parts.items()], align=True))
+    out = np.zeros(1, dtype=np.dtype([*((name, dtype_of(obj)) for name, obj in parts.items()), ("substeps", I8)],
+                                     align=True))
     for name, obj in parts.items():
         out[0][name] = obj.record()
+    out[0]["substeps"] = substeps
     return out
