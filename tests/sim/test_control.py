@@ -1,6 +1,8 @@
 """Sliding-mode position control (§III.B) and PID attitude control (§III.C)."""
 
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -34,21 +36,21 @@ def test_smc_gives_the_reaching_law_on_the_lumped_model(e, ev, ap):
 
 
 def test_hover_thrust_and_level_attitude():
-    f, phi, theta = thrust_and_attitude(0.0, 0.0, -MT * G, 0.0, 0.6, 50.0, 0.0, 0.0, 1.0)
+    f, phi, theta = thrust_and_attitude(0.0, 0.0, -MT * G, 0.0, math.tan(0.6), 50.0, 0.0, 0.0, 1.0)
     assert f == pytest.approx(MT * G) and phi == 0.0 and theta == 0.0
 
 
 @settings(max_examples=100, deadline=None)
 @given(ux=st.floats(-3, 3), uy=st.floats(-3, 3), uz=st.floats(-20, -5))
 def test_desired_attitude_points_thrust_along_U(ux, uy, uz):
-    f, phi, theta = thrust_and_attitude(ux, uy, uz, 0.0, 1.2, 1e3, 0.0, 0.0, 1.0)
+    f, phi, theta = thrust_and_attitude(ux, uy, uz, 0.0, math.tan(1.2), 1e3, 0.0, 0.0, 1.0)
     R = Rotation.from_euler("ZYX", [0.0, theta, phi]).as_matrix()
     U = np.array([ux, uy, uz])
     np.testing.assert_allclose(-R @ [0, 0, 1.0], U / np.linalg.norm(U), atol=1e-12)
 
 
 def test_tilt_limit_keeps_the_vertical_component():
-    f, phi, theta = thrust_and_attitude(100.0, 0.0, -MT * G, 0.0, 0.5, 1e3, 0.0, 0.0, 1.0)
+    f, phi, theta = thrust_and_attitude(100.0, 0.0, -MT * G, 0.0, math.tan(0.5), 1e3, 0.0, 0.0, 1.0)
     assert abs(theta) == pytest.approx(0.5)
 
 

@@ -26,7 +26,7 @@ from .obstacles import cull_speeds
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
     advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, final_cost, flight_consts,
-    payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_and_tilt, trapezoid,
+    payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_and_cos_tilt, trapezoid,
 )
 
 # one row per flight
@@ -100,7 +100,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     clear = sim.clearance_cap
     last_out = 0.0
     swing = 0.0
-    tilt_max = 0.0
+    cos_tilt_min = 1.0  # the largest tilt is acos of the smallest cos(tilt) (taken at the end)
     path = 0.0
     hold = 0.0
     slow = 0.0
@@ -135,10 +135,10 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         prev_px, prev_py, prev_pz = px, py, pz
         if e > sim.settle_radius:
             last_out = t
-        sw, tl = swing_and_tilt(s, px, py, pz, iR)
+        sw, ct = swing_and_cos_tilt(s, px, py, pz, iR)
         grew = k == 0 or sw > swing  # the peak-swing term changes only when the running maximum does
         swing = sw if sw > swing else swing
-        tilt_max = tl if tl > tilt_max else tilt_max
+        cos_tilt_min = ct if ct < cos_tilt_min else cos_tilt_min
         travel_q += abs(s[0] - pqx) + abs(s[1] - pqy)
         pqx, pqy = s[0], s[1]
         d = clearance_culled(obs, t, s, veh, max(clear, reach), broad, key_q, spd, travel_q)
@@ -213,7 +213,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     out.settling_time = last_out if status == REACHED else np.nan
     out.max_swing = swing
     out.final_error = prev_e
-    out.max_tilt = tilt_max
+    out.max_tilt = math.acos(cos_tilt_min)
     out.n_rec = nrec
     out.path_length = path
     out.barrier = B

@@ -21,7 +21,7 @@ from .plant_lanes import LANES
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
     advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
-    final_cost, payload_speed, planner_rows, record_step, stuck_timer, swing_and_tilt, trapezoid,
+    final_cost, payload_speed, planner_rows, record_step, stuck_timer, swing_and_cos_tilt, trapezoid,
 )
 
 # kernel.fly's per-flight locals, one record per lane
@@ -29,7 +29,7 @@ LANE_DTYPE = np.dtype([
     ("flight", np.int64), ("j", np.int64), ("i", np.int64), ("k", np.int64), ("steps", np.int64),
     ("status", np.int64), ("nrec", np.int64), ("slot", np.int64),
     ("J", np.float64), ("B", np.float64), ("prev_b", np.float64), ("swing_cost", np.float64),
-    ("clear", np.float64), ("last_out", np.float64), ("swing", np.float64), ("tilt_max", np.float64),
+    ("clear", np.float64), ("last_out", np.float64), ("swing", np.float64), ("cos_tilt_min", np.float64),
     ("path", np.float64), ("hold", np.float64), ("slow", np.float64), ("e", np.float64), ("prev_e", np.float64),
     ("prev_px", np.float64), ("prev_py", np.float64), ("prev_pz", np.float64), ("t", np.float64),
     ("e0", np.float64), ("T", np.float64), ("bound", np.float64), ("travel_q", np.float64),
@@ -80,7 +80,7 @@ def begin(ln, fl, N, S, A, start, target, init, horizon, bound, slot, obs, n_obs
     ln.clear = p.sim.clearance_cap
     ln.last_out = 0.0
     ln.swing = 0.0
-    ln.tilt_max = 0.0
+    ln.cos_tilt_min = 1.0
     ln.path = 0.0
     ln.hold = 0.0
     ln.slow = 0.0
@@ -139,11 +139,11 @@ def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts)
     ln.prev_pz = pz
     if e > sim.settle_radius:
         ln.last_out = t
-    sw, tl = swing_and_tilt(s, px, py, pz, iR)
+    sw, ct = swing_and_cos_tilt(s, px, py, pz, iR)
     grew = k == 0 or sw > ln.swing
     swing = sw if sw > ln.swing else ln.swing
     ln.swing = swing
-    ln.tilt_max = tl if tl > ln.tilt_max else ln.tilt_max
+    ln.cos_tilt_min = ct if ct < ln.cos_tilt_min else ln.cos_tilt_min
     ln.travel_q += abs(s[0] - ln.pqx) + abs(s[1] - ln.pqy)
     ln.pqx = s[0]
     ln.pqy = s[1]
@@ -253,7 +253,7 @@ def finish(ln, p, o):
     o.settling_time = ln.last_out if status == REACHED else np.nan
     o.max_swing = ln.swing
     o.final_error = prev_e
-    o.max_tilt = ln.tilt_max
+    o.max_tilt = math.acos(ln.cos_tilt_min)
     o.n_rec = ln.nrec
     o.path_length = ln.path
     o.barrier = ln.B

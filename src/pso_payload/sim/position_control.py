@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from .records import KernelRecord, kernel_field
+from .records import F8, KernelRecord, kernel_field
 
 
 def vec3(name: str, v, allow_zero: bool = False) -> tuple[float, float, float]:
@@ -36,6 +36,8 @@ def vec3(name: str, v, allow_zero: bool = False) -> tuple[float, float, float]:
 class PositionControlParams(KernelRecord):
     """Sliding-mode gains: Lambda [1/s], K [m/s^2], boundary layer phi [m/s], tilt limit [rad]."""
 
+    KERNEL_DERIVED = (("tan_max_tilt", F8),)
+
     lam: tuple[float, float, float] = kernel_field((0.8, 0.8, 1.2), shape=(3,))  # Lambda [1/s]
     k_switch: tuple[float, float, float] = kernel_field((1.5, 1.5, 3.0), shape=(3,))  # K [m/s^2]
     phi: tuple[float, float, float] = kernel_field((1.0, 1.0, 1.0), shape=(3,))  # boundary layer [m/s]
@@ -47,6 +49,11 @@ class PositionControlParams(KernelRecord):
         object.__setattr__(self, "phi", vec3("control.position.phi", self.phi))
         if not (0 < self.max_tilt < math.pi / 2):
             raise ValueError(f"control.position.max_tilt must be in (0, pi/2) rad, got {self.max_tilt}")
+
+    @property
+    def tan_max_tilt(self) -> float:
+        """tan(max_tilt) [-], once per flight instead of every control step (the same libm tan, the same bits)."""
+        return math.tan(self.max_tilt)
 
 
 @njit(cache=True, error_model="numpy")
@@ -68,16 +75,16 @@ def smc_force(ex, ey, ez, evx, evy, evz, apx, apy, apz, cp, MT, g):
 
 
 @njit(cache=True, error_model="numpy")
-def thrust_and_attitude(ux, uy, uz, psi, max_tilt, f_max, b3x, b3y, b3z):
+def thrust_and_attitude(ux, uy, uz, psi, tan_max_tilt, f_max, b3x, b3y, b3z):
     """From U = -f R e3 to (f, phi_d, theta_d) with psi_d = 0 (ZYX Euler angles).
 
-    The tilt of U is limited to max_tilt keeping its vertical part; f = -U . (R e3), clipped to
+    The tilt of U is limited to max_tilt (given as ``tan_max_tilt``) keeping its vertical part; f = -U . (R e3), clipped to
     [0, f_max] (thrust along the body axis the vehicle actually has). With R = Rz Ry(theta) Rx(phi)
     the body axis R e3 = [cos(phi) sin(theta), -sin(phi), cos(phi) cos(theta)] for psi = 0.
     """
     up = -uz if -uz > 1e-9 else 1e-9  # upward component of U (e3 points down)
     h = math.sqrt(ux * ux + uy * uy)
-    hmax = up * math.tan(max_tilt)
+    hmax = up * tan_max_tilt
     if h > hmax:
         ux *= hmax / h
         uy *= hmax / h

@@ -58,14 +58,15 @@ def payload_speed(s, veh):
 
 
 @njit(cache=True, error_model="numpy")
-def swing_and_tilt(s, px, py, pz, iR):
-    """Swing (quadrotor->payload from the vertical) and tilt (body z from the vertical) [rad]."""
+def swing_and_cos_tilt(s, px, py, pz, iR):
+    """Swing (quadrotor->payload from the vertical) [rad] and the cosine of the tilt (body z from the vertical),
+    clipped to [-1, 1]: the flight keeps the smallest cosine and takes its acos once at the end (acos is
+    decreasing, so that is the largest tilt, bitwise the largest acos)."""
     dx = px - s[0]
     dy = py - s[1]
     dz = pz - s[2]
     sw = math.atan2(math.sqrt(dx * dx + dy * dy), dz)
-    tl = math.acos(min(1.0, max(-1.0, s[iR + 8])))
-    return sw, tl
+    return sw, min(1.0, max(-1.0, s[iR + 8]))
 
 
 @njit(cache=True, error_model="numpy")
