@@ -1,6 +1,6 @@
 """Study (not a timed benchmark): how much of a final flight's J error is integration error, how much the controller's rate.
 
-    python benchmarks/study_control_rate.py SWEEP_DIR [SWEEP_DIR ...] [--csv FILE] [--substeps 10]
+    python benchmarks/study_control_rate.py SWEEP_DIR [SWEEP_DIR ...] [--csv FILE] [--substeps K]
 
 Every complete job under the sweep directories has its best gains flown again on its training scenarios four ways:
 ``prod`` as the job flew them (summary.json's objective, checked); ``no_stop`` the same without early stop;
@@ -38,7 +38,7 @@ def jobs(dirs):
                 yield s.parent, summ
 
 
-def fly(job: Path, summ, substeps: int) -> dict:
+def fly(job: Path, summ, substeps: int | None) -> dict:
     spec = job_spec(job, summ)
     setup = spec.setup()
     scen = spec.training_scenarios()
@@ -68,7 +68,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("dirs", nargs="+", help="sweep directories (every complete job under them)")
     ap.add_argument("--csv", help="write one row per job here")
-    ap.add_argument("--substeps", type=int, default=10, help="plant steps per control step for 'plant' (10: 1 ms)")
+    ap.add_argument("--substeps", type=int, help="plant steps per control step for 'plant' (default: dt / 1 ms)")
     a = ap.parse_args(argv)
     import pandas as pd
 

@@ -73,3 +73,10 @@ def test_a_final_flights_j_error_is_the_controllers_rate_not_the_integration():
     assert abs(no_stop - fine_plant) / fine_plant < 1e-5
     assert abs(prod - fine_plant) / fine_plant < 1e-4  # with the early-stop tail
     assert abs(prod - fine_all) / fine_all > 0.03
+
+
+def test_the_fine_plant_step_is_1_ms_at_any_control_step():
+    for dt, k in ((0.01, 10), (0.005, 5), (0.02, 20), (0.0004, 1)):
+        st = fine_plant_setup(Setup(sim=SimConfig(dt=dt)))
+        assert st.substeps == k and st.sim.dt == dt and not st.sim.early_stop
+    assert fine_plant_setup(Setup(), substeps=4).substeps == 4

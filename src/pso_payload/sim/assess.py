@@ -36,11 +36,13 @@ def fine_step_setup(setup: Setup, dt: float = FINE_DT) -> Setup:
     return dataclasses.replace(setup, sim=dataclasses.replace(setup.sim, dt=dt, early_stop=False))
 
 
-def fine_plant_setup(setup: Setup, substeps: int = round(0.01 / FINE_DT)) -> Setup:
-    """The setup with the plant at sim.dt / ``substeps`` (10: 1 ms) and the controllers and the leader still at sim.dt,
-    without early stop: the same digital controller integrated more finely, so J's change is the integration error
-    alone (docs/model.md §10; not in summary.json: benchmarks/study_control_rate.py)."""
-    return dataclasses.replace(setup, substeps=substeps, sim=dataclasses.replace(setup.sim, early_stop=False))
+def fine_plant_setup(setup: Setup, substeps: int | None = None) -> Setup:
+    """The setup with the plant at sim.dt / ``substeps`` (None: the whole number nearest sim.dt / FINE_DT, at least 1;
+    10 at the default 10 ms) and the controllers and the leader still every sim.dt, without early stop: the same
+    sampled controller integrated more finely, so J's change is the integration error alone (docs/model.md §10;
+    not in summary.json: benchmarks/study_control_rate.py)."""
+    k = max(1, round(setup.sim.dt / FINE_DT)) if substeps is None else substeps
+    return dataclasses.replace(setup, substeps=k, sim=dataclasses.replace(setup.sim, early_stop=False))
 
 
 def objective(res, n_scenarios: int, aggregate: str, alpha: float) -> float:
