@@ -26,7 +26,7 @@ from .obstacles import cull_speeds
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
     advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, final_cost, flight_consts,
-    payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_and_cos_tilt, trapezoid,
+    payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_legs, below_peak, cos_tilt as cos_tilt_of, trapezoid,
 )
 
 # one row per flight
@@ -101,6 +101,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     last_out = 0.0
     swing = 0.0
     cos_tilt_min = 1.0  # the largest tilt is acos of the smallest cos(tilt) (taken at the end)
+    peak_h, peak_v = 0.0, 1.0  # the swing legs (steps.swing_legs) of the running peak swing
     path = 0.0
     hold = 0.0
     slow = 0.0
@@ -135,7 +136,14 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         prev_px, prev_py, prev_pz = px, py, pz
         if e > sim.settle_radius:
             last_out = t
-        sw, ct = swing_and_cos_tilt(s, px, py, pz, iR)
+        sh, sv = swing_legs(s, px, py, pz)
+        if not swing_int and k > 0 and below_peak(sh, sv, peak_h, peak_v):
+            sw = swing  # certainly no new peak: its atan2 is not needed (the swing barrier of safe needs every one)
+        else:
+            sw = math.atan2(sh, sv)
+            if sw > swing:
+                peak_h, peak_v = sh, sv
+        ct = cos_tilt_of(s, iR)
         grew = k == 0 or sw > swing  # the peak-swing term changes only when the running maximum does
         swing = sw if sw > swing else swing
         cos_tilt_min = ct if ct < cos_tilt_min else cos_tilt_min

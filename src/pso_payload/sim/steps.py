@@ -57,16 +57,32 @@ def payload_speed(s, veh):
     return math.sqrt(vx_ * vx_ + vy_ * vy_ + vz_ * vz_)
 
 
+SWING_MARGIN = 1e-9  # relative margin of :func:`below_peak`'s test, far above atan2's and the products' rounding
+
+
 @njit(cache=True, error_model="numpy")
-def swing_and_cos_tilt(s, px, py, pz, iR):
-    """Swing (quadrotor->payload from the vertical) [rad] and the cosine of the tilt (body z from the vertical),
-    clipped to [-1, 1]: the flight keeps the smallest cosine and takes its acos once at the end (acos is
-    decreasing, so that is the largest tilt, bitwise the largest acos)."""
+def swing_legs(s, px, py, pz):
+    """The swing's legs: horizontal and downward distance from the quadrotor to the payload [m]; the swing
+    angle from the vertical is atan2(horizontal, down) [rad]."""
     dx = px - s[0]
     dy = py - s[1]
-    dz = pz - s[2]
-    sw = math.atan2(math.sqrt(dx * dx + dy * dy), dz)
-    return sw, min(1.0, max(-1.0, s[iR + 8]))
+    return math.sqrt(dx * dx + dy * dy), pz - s[2]
+
+
+@njit(cache=True, error_model="numpy")
+def below_peak(h, v, hp, vp):
+    """True only if atan2(h, v) is certainly below atan2(hp, vp), the running peak, without computing it: both
+    below the horizontal (v, vp > 0) and h vp < hp v (1 - SWING_MARGIN), i.e. tan(swing) below tan(peak) by
+    far more than the rounding of the products and of atan2 (at most an ulp or two), so the computed atan2 could
+    not exceed the peak either; the flight then needs no atan2 (the peak is unchanged, the limit not crossed)."""
+    return v > 0.0 and vp > 0.0 and h * vp < hp * v * (1.0 - SWING_MARGIN)
+
+
+@njit(cache=True, error_model="numpy")
+def cos_tilt(s, iR):
+    """The cosine of the tilt (body z from the vertical), clipped to [-1, 1]: the flight keeps the smallest and
+    takes its acos once at the end (acos is decreasing, so that is the largest tilt, bitwise the largest acos)."""
+    return min(1.0, max(-1.0, s[iR + 8]))
 
 
 @njit(cache=True, error_model="numpy")
