@@ -39,7 +39,7 @@ from pso_payload.sim.plant import plant_work, rk4_step
 from pso_payload.sim.plant_lanes import LANES, rk4_lanes_3
 from pso_payload.sim.steps import (
     advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, flight_consts,
-    payload_position, record_step, stuck_timer, swing_legs, cos_tilt, trapezoid,
+    payload_position, record_step, stuck_timer, swing_legs, tilt_cosine, trapezoid,
 )
 
 SCENARIO = make_layout("paper")
@@ -209,7 +209,7 @@ def collision_loop(S, T, C, SW, P, obs, p, reps):
 
 @njit
 def bookkeeping_loop(S, L, T, target, p, reps):
-    """Metrics and termination: payload_position, trapezoid (eq 24), swing_legs + atan2, cos_tilt, diverged, stuck_timer.
+    """Metrics and termination: payload_position, trapezoid (eq 24), swing_legs + atan2, tilt_cosine, diverged, stuck_timer.
     Also returns the swing of every state (collision_loop's swing barrier)."""
     veh, sim, lp = p.vehicle, p.sim, p.leader
     iR = 6 + 6 * veh.n
@@ -227,7 +227,7 @@ def bookkeeping_loop(S, L, T, target, p, reps):
             prev_e = e
             sh, sv = swing_legs(s, px, py, pz)
             SW[i] = math.atan2(sh, sv)
-            tl = cos_tilt(s, iR)
+            tl = tilt_cosine(s, iR)
             if diverged(s, sim, iR, cos_tilt):
                 J += 1.0
             slow = stuck_timer(L[i], target, lp, slow, sim.dt)
@@ -262,7 +262,7 @@ RK4, LEADER, FIELD = "plant RK4 (plant.rk4_step)", "IAPF field + leader step (st
     "  of which the obstacle field (leader.iapf_force_culled)"
 CONTROL = "position + attitude control (control.control_step)"
 COLLISION = "collision and clearance (clearance_culled, barrier, below_ground)"
-BOOKKEEPING = "bookkeeping (payload_position, trapezoid, swing_legs, cos_tilt, diverged, stuck_timer)"
+BOOKKEEPING = "bookkeeping (payload_position, trapezoid, swing_legs, tilt_cosine, diverged, stuck_timer)"
 REST = "rest of kernel.fly: loop, branches, inline arithmetic (by difference)"
 TOTAL = "total: one closed-loop step, scalar kernel (simulate -> kernel.fly_batch)"
 RK4_LANES = "plant RK4 in lanes (plant_lanes.rk4_lanes_3, per flight)"

@@ -48,7 +48,8 @@ def control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, pos, att, veh, int
     phi, theta, psi = euler_zyx(s, iR)
     ux, uy, uz = smc_force(lx - s[0], ly - s[1], lz - veh.cable_length - s[2], lvx - s[3], lvy - s[4], lvz - s[5],
                            lax, lay, laz, pos, veh.total_mass, veh.g)
-    f, phi_d, theta_d = thrust_and_attitude(ux, uy, uz, psi, pos.tan_max_tilt, veh.f_max, s[iR + 2], s[iR + 5], s[iR + 8])
+    f, phi_d, theta_d = thrust_and_attitude(ux, uy, uz, psi, pos.tan_max_tilt, veh.f_max, s[iR + 2], s[iR + 5],
+                                            s[iR + 8])
     dphi, dth, dpsi = euler_rates(phi, theta, s[iO], s[iO + 1], s[iO + 2])
     tx, ty, tz = pid_torque(phi, theta, psi, phi_d, theta_d, 0.0, dphi, dth, dpsi, integ, att, veh.inertia, dt)
     return f, tx, ty, tz, phi_d, theta_d

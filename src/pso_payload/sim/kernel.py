@@ -25,8 +25,9 @@ from .plant import plant_work, rk4_step
 from .obstacles import cull_speeds
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
-    advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, final_cost, flight_consts,
-    payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_legs, below_peak, cos_tilt as cos_tilt_of, trapezoid,
+    advance_leader, advance_leader_paper, barrier, below_ground, below_peak, clearance_culled, diverged, final_cost,
+    flight_consts, payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_legs, tilt_cosine,
+    trapezoid,
 )
 
 # one row per flight
@@ -143,7 +144,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
             sw = math.atan2(sh, sv)
             if sw > swing:
                 peak_h, peak_v = sh, sv
-        ct = cos_tilt_of(s, iR)
+        ct = tilt_cosine(s, iR)
         grew = k == 0 or sw > swing  # the peak-swing term changes only when the running maximum does
         swing = sw if sw > swing else swing
         cos_tilt_min = ct if ct < cos_tilt_min else cos_tilt_min

@@ -20,8 +20,9 @@ from .obstacles import cull_speeds
 from .plant_lanes import LANES
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
-    advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
-    final_cost, payload_speed, planner_rows, record_step, stuck_timer, swing_legs, below_peak, cos_tilt as cos_tilt_of, trapezoid,
+    advance_leader, advance_leader_paper, barrier, below_ground, below_peak, clearance_culled, diverged,
+    payload_position, final_cost, payload_speed, planner_rows, record_step, stuck_timer, swing_legs, tilt_cosine,
+    trapezoid,
 )
 
 # kernel.fly's per-flight locals, one record per lane
@@ -29,7 +30,8 @@ LANE_DTYPE = np.dtype([
     ("flight", np.int64), ("j", np.int64), ("i", np.int64), ("k", np.int64), ("steps", np.int64),
     ("status", np.int64), ("nrec", np.int64), ("slot", np.int64),
     ("J", np.float64), ("B", np.float64), ("prev_b", np.float64), ("swing_cost", np.float64),
-    ("clear", np.float64), ("last_out", np.float64), ("swing", np.float64), ("cos_tilt_min", np.float64), ("peak_h", np.float64), ("peak_v", np.float64),
+    ("clear", np.float64), ("last_out", np.float64), ("swing", np.float64), ("cos_tilt_min", np.float64),
+    ("peak_h", np.float64), ("peak_v", np.float64),
     ("path", np.float64), ("hold", np.float64), ("slow", np.float64), ("e", np.float64), ("prev_e", np.float64),
     ("prev_px", np.float64), ("prev_py", np.float64), ("prev_pz", np.float64), ("t", np.float64),
     ("e0", np.float64), ("T", np.float64), ("bound", np.float64), ("travel_q", np.float64),
@@ -149,7 +151,7 @@ def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts)
         if sw > ln.swing:
             ln.peak_h = sh
             ln.peak_v = sv
-    ct = cos_tilt_of(s, iR)
+    ct = tilt_cosine(s, iR)
     grew = k == 0 or sw > ln.swing
     swing = sw if sw > ln.swing else ln.swing
     ln.swing = swing

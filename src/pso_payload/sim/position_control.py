@@ -78,8 +78,8 @@ def smc_force(ex, ey, ez, evx, evy, evz, apx, apy, apz, cp, MT, g):
 def thrust_and_attitude(ux, uy, uz, psi, tan_max_tilt, f_max, b3x, b3y, b3z):
     """From U = -f R e3 to (f, phi_d, theta_d) with psi_d = 0 (ZYX Euler angles).
 
-    The tilt of U is limited to max_tilt (given as ``tan_max_tilt``) keeping its vertical part; f = -U . (R e3), clipped to
-    [0, f_max] (thrust along the body axis the vehicle actually has). With R = Rz Ry(theta) Rx(phi)
+    The tilt of U is limited to max_tilt (given as ``tan_max_tilt``) keeping its vertical part; f = -U . (R e3),
+    clipped to [0, f_max] (thrust along the body axis the vehicle actually has). With R = Rz Ry(theta) Rx(phi)
     the body axis R e3 = [cos(phi) sin(theta), -sin(phi), cos(phi) cos(theta)] for psi = 0.
     """
     up = -uz if -uz > 1e-9 else 1e-9  # upward component of U (e3 points down)

@@ -79,7 +79,7 @@ def below_peak(h, v, hp, vp):
 
 
 @njit(cache=True, error_model="numpy")
-def cos_tilt(s, iR):
+def tilt_cosine(s, iR):
     """The cosine of the tilt (body z from the vertical), clipped to [-1, 1]: the flight keeps the smallest and
     takes its acos once at the end (acos is decreasing, so that is the largest tilt, bitwise the largest acos)."""
     return min(1.0, max(-1.0, s[iR + 8]))
