@@ -2,8 +2,9 @@
 
     PYTHONPATH=src python benchmarks/reflight_identity.py SWEEP_DIR [SWEEP_DIR ...]
 
-Every complete job under the sweep directories has its best gains flown once on its training scenarios with its own
-resolved config (pipeline.evaluate.job_spec: the config hash must match) and the result compared with its
+Every complete job under the sweep directories (pipeline.jobdir.iter_jobs: manifest verified) has its best gains
+(pipeline.evaluate.tuned_gains) flown once on its training scenarios with its own resolved config
+(pipeline.evaluate.job_spec: the config hash must match) and the result compared with its
 summary.json, bit for bit: the objective, max tilt, max swing, min clearance and end time. One flight per job instead
 of job_identity.py's whole optimisation, so it checks a kernel change on every final flight of every study in
 minutes; it does not check the optimiser's path (job_identity.py does). Prints every difference and exits 1 if any.
@@ -16,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pso_payload.pipeline.evaluate import job_spec
-from pso_payload.pipeline.jobdir import read_summary
+from pso_payload.pipeline.evaluate import job_spec, tuned_gains
+from pso_payload.pipeline.jobdir import iter_jobs
 from pso_payload.sim.assess import objective
 from pso_payload.sim.closed_loop import simulate
 
@@ -25,15 +26,11 @@ FIELDS = {"max_tilt_rad": "max_tilt", "max_swing_rad": "max_swing", "min_clearan
           "t_end_s": "t_end"}  # summary.json key -> BatchResult field (of the first training scenario)
 
 
-def differences(job: Path) -> list[str]:
-    """The outputs of ``job`` that its best gains, flown again, do not reproduce bit for bit."""
-    summ = read_summary(job)
+def differences(job: Path, summ) -> list[str]:
+    """The outputs of ``job`` (its summary ``summ``) that its best gains, flown again, do not reproduce bit for bit."""
     spec = job_spec(job, summ)
     scen = spec.training_scenarios()
-    names = summ.gain_names or list(summ.gains)
-    g = np.array([[summ.gains[k] for k in names]])
-    kw = {"gain_bounds": (np.asarray(summ.gain_lower), np.asarray(summ.gain_upper))} if summ.gain_lower else {}
-    r = simulate(scen, g, setup=spec.setup(), **kw)
+    r = simulate(scen, tuned_gains(job, summ, spec), setup=spec.setup(), gain_bounds=spec.space.gain_bounds)
     got = {"objective": objective(r, len(scen), spec.scenario_config.aggregate, spec.scenario_config.alpha)}
     got.update({key: float(np.atleast_2d(getattr(r, f))[0, 0]) for key, f in FIELDS.items()})
     return [f"{job}: {key} stored {getattr(summ, key)!r}, flown {v!r}" for key, v in got.items()
@@ -45,9 +42,8 @@ def main(argv=None) -> int:
     if not dirs:
         print(__doc__.split("\n\n")[1], file=sys.stderr)
         return 2
-    jobs = [s.parent for d in dirs for s in sorted(Path(d).rglob("summary.json"))]
-    jobs = [j for j in jobs if (s := read_summary(j)).complete and s.gains]
-    bad = [line for j in jobs for line in differences(j)]
+    jobs = [(rec.dir, rec.summary) for rec in iter_jobs(dirs) if rec.complete and rec.summary.gains]
+    bad = [line for j, summ in jobs for line in differences(j, summ)]
     for line in bad:
         print(line)
     print(f"{len(jobs)} jobs, {len(bad)} differences")

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pso_payload.pipeline.evaluate import job_spec
-from pso_payload.pipeline.jobdir import read_summary
+from pso_payload.pipeline.evaluate import job_spec, tuned_gains
+from pso_payload.pipeline.jobdir import iter_jobs
 from pso_payload.sim.assess import fine_plant_setup, fine_step_setup, objective
 from pso_payload.sim.closed_loop import simulate
 from pso_payload.sim.statuses import STATUS
@@ -30,28 +30,17 @@ from pso_payload.sim.statuses import STATUS
 WAYS = ("prod", "no_stop", "plant", "fine")
 
 
-def jobs(dirs):
-    for d in dirs:
-        for s in sorted(Path(d).rglob("summary.json")):
-            summ = read_summary(s.parent)
-            if summ.complete and summ.gains:
-                yield s.parent, summ
-
-
 def fly(job: Path, summ, substeps: int | None) -> dict:
     spec = job_spec(job, summ)
     setup = spec.setup()
     scen = spec.training_scenarios()
-    names = summ.gain_names or list(summ.gains)
-    g = np.array([[summ.gains[k] for k in names]])
-    bounds = (np.asarray(summ.gain_lower), np.asarray(summ.gain_upper)) if summ.gain_lower else None
-    kw = {} if bounds is None else {"gain_bounds": bounds}
+    g = tuned_gains(job, summ, spec)
     setups = {"prod": setup, "no_stop": dataclasses.replace(setup, sim=dataclasses.replace(setup.sim, early_stop=False)),
               "plant": fine_plant_setup(setup, substeps), "fine": fine_step_setup(setup)}
     sc = spec.scenario_config
     row = {"job": str(job), "variant": summ.variant, "layout": summ.layout, "seed": summ.seed}
     for w, st in setups.items():
-        r = simulate(scen, g, setup=st, **kw)
+        r = simulate(scen, g, setup=st, gain_bounds=spec.space.gain_bounds)
         row[w] = objective(r, len(scen), sc.aggregate, sc.alpha)
         row[f"status_{w}"] = STATUS[int(np.atleast_2d(r.status)[0, 0])]
         row[f"swing_{w}"] = float(np.atleast_2d(r.max_swing)[0, 0])
@@ -72,7 +61,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     import pandas as pd
 
-    rows = [fly(job, summ, a.substeps) for job, summ in jobs(a.dirs)]
+    rows = [fly(rec.dir, rec.summary, a.substeps) for rec in iter_jobs(a.dirs) if rec.complete and rec.summary.gains]
     if not rows:
         print("no complete jobs found", file=sys.stderr)
         return 1

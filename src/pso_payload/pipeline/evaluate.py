@@ -108,6 +108,19 @@ def job_spec(job: Path, summary: JobSummary):
     return build(cfg)
 
 
+def tuned_gains(job: Path, summary: JobSummary, spec) -> np.ndarray:
+    """The job's best gains (D,) in its config's column order: the six, then the planner parameters it tuned
+    (sim/tuned.py); ValueError if the summary's gain names differ from the config's. The box they were searched in
+    is ``spec.space.gain_bounds``."""
+    from ..sim.gains import GAIN_NAMES
+    from ..sim.tuned import gain_names
+
+    names = gain_names(spec.planner.tune)
+    if tuple(summary.gain_names or GAIN_NAMES) != names:  # a job written before gain_names: the six
+        raise ValueError(f"{job}: summary gain_names {summary.gain_names} differ from its config's {list(names)}")
+    return np.array([summary.gains[g] for g in names], dtype=np.float64)
+
+
 def is_current(job: Path, summary: JobSummary, m: int, distribution: str, record: bool) -> dict | None:
     """The job's evaluation.json if it matches the job and the request (module docstring), else None."""
     path = job / EVALUATION_SUMMARY
@@ -214,9 +227,7 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     summary = rec.summary
     spec = job_spec(job, summary)
     names = gain_names(spec.planner.tune)  # the six gains, then the tuned planner parameters (flown with them)
-    if tuple(summary.gain_names or GAIN_NAMES) != names:  # a job written before gain_names: the six
-        raise ValueError(f"{job}: summary gain_names {summary.gain_names} differ from its config's {list(names)}")
-    gains = np.array([summary.gains[g] for g in names], dtype=np.float64)
+    gains = tuned_gains(job, summary, spec)
     cfg = dataclasses.replace(spec.scenario_config, distribution=distribution)
     m = int(m or cfg.held_out)
     if not force and (old := is_current(job, summary, m, distribution, record)) is not None:
