@@ -37,6 +37,20 @@ def test_numerical_error_column_equals_a_direct_reflight(job):
     assert s.barrier_s == prod.barrier[0]
 
 
+def test_integration_error_column_equals_a_direct_reflight(job):
+    """J_fine_plant: the plant alone at 1 ms (10 RK4 steps per 10 ms control step), the controllers still at 10 ms;
+    a different flight from J_fine_step's (where the controllers run at 1 ms too) and from production."""
+    s, spec = job
+    gains = np.array([[s.gains[g] for g in GAIN_NAMES]])
+    setup = spec.setup()
+    assert setup.sim.dt == 0.01 and s.fine_step_s == 1e-3
+    plant = dataclasses.replace(setup, substeps=10, sim=dataclasses.replace(setup.sim, early_stop=False))
+    ref = simulate(spec.scenario(), gains, setup=plant, gain_bounds=spec.space.gain_bounds)
+    assert s.J_fine_plant == ref.J[0] and s.status_fine_plant == ref.status_names[0]
+    assert s.J_fine_plant_rel_error == pytest.approx(abs(s.J - ref.J[0]) / ref.J[0], rel=1e-12)
+    assert s.J_fine_plant not in (s.J, s.J_fine_step)
+
+
 def test_speed_floor_share(job):
     s, spec = job
     D = float(np.linalg.norm(np.asarray(s.target) - np.asarray(s.start)))

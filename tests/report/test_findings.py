@@ -223,3 +223,30 @@ def test_wrap_keeps_list_items_and_tables():
     assert not any(re.match(r"^\s*([*+-]|\d+[.)])\s", x) for x in out[1:])
     table = "| " + " | ".join(["cell"] * 100) + " |"
     assert wrap_markdown(table, 80) == table and math.isfinite(len(table))
+
+
+def test_the_error_split_is_not_claimed_for_jobs_that_did_not_record_it(study):
+    readme = unwrap_markdown((study / "README.md").read_text())
+    assert "These jobs did not record J with the plant alone at 1 ms" in readme
+
+
+def test_the_error_split_counts_the_integration_share_from_the_recorded_columns():
+    """3 flights above 1 % against everything at 1 ms; with the plant alone at 1 ms one of them (2.5 %) and one
+    other flight changes status; a job without the columns is not counted in the split."""
+    df = pd.DataFrame({
+        "status": ["reached", "reached", "timeout", "reached", "reached"],
+        "status_fine_step": ["reached", "reached", "timeout", "reached", None],
+        "J_rel_error": [0.05, 0.03, 0.02, 0.001, 0.002],
+        "J_plant_rel_error": [0.025, 0.0001, 0.00002, 0.0003, np.nan],
+        "status_fine_plant": ["reached", "reached", "swing", "reached", None],
+        "objective": [1.0] * 5,
+    })
+    h = dl.honesty(df)
+    assert (h["large_error"], h["plant_known"], h["plant_large"], h["plant_changed"]) == (3, 4, 1, 1)
+    assert h["plant_max"] == 0.025
+    s = pf.split_sentence(h)
+    assert "1 of 4 final flights have a J error above 1 % (largest 2.50 %) and 1 end with another status" in s
+    assert h["sampling_only"] == 2
+    assert "2 of the 3 flights above 1 % against everything at 1 ms are not above it here" in s
+    h0 = dl.honesty(df.assign(J_rel_error=0.001))  # no flight above 1 % against everything at 1 ms
+    assert h0["sampling_only"] == 0 and "are not above it here" not in pf.split_sentence(h0)

@@ -349,6 +349,8 @@ def _execute(spec: JobSpec, chash: str, out_dir: Path, record: bool, progress: b
         objective=assessment["objective"], J_fine_step=assessment["J_ref"],
         J_fine_step_rel_error=assessment["J_rel_error"], fine_step_s=assessment["reference_dt_s"],
         status_fine_step=assessment["status_fine_step"], swing_cost=assessment["swing_cost"],
+        J_fine_plant=assessment["J_fine_plant"], J_fine_plant_rel_error=assessment["J_fine_plant_rel_error"],
+        status_fine_plant=assessment["status_fine_plant"],
         train_status_fine_step=assessment.get("train_status_fine_step"),
         train_horizon_s=assessment.get("train_horizon_s"),
         J_time=assessment["J_time"], barrier_s=assessment["barrier_s"], J_floor=assessment["J_floor"],

@@ -5,14 +5,13 @@ A job directory holds (docs/pipeline.md, Output schemas)::
     summary.json  trajectory.parquet  convergence.parquet  particles.parquet  obstacles.parquet
     recording.rrd (when job.record)  .hydra/config.yaml (+ hydra.yaml, overrides.yaml)  manifest.json  .lock
 
-``manifest.json`` is written last (pipeline/jobfiles.py: ``write_manifest``) and lists the size and
-SHA-256 of ``summary.json``, every output and, from manifest version 2 on, ``.hydra/config.yaml``.
+``manifest.json`` is written last (pipeline/jobfiles.py: ``write_manifest``) and lists the size and SHA-256 of
+``summary.json``, every output and, from manifest version 2 on, ``.hydra/config.yaml``.
 
-Every reader (resume, console summary, runs table, evaluation, viewer, reports, studies) finds
-jobs with :func:`iter_jobs` and reads summaries as :class:`JobSummary`, so a job is complete,
-incomplete, failed or damaged by one rule (:class:`JobRecord`). Light on purpose (standard
-library only; pyarrow is imported when a complete job's ``convergence.parquet`` is cross-checked):
-the CLI imports this before any job runs.
+Every reader (resume, console summary, runs table, evaluation, viewer, reports, studies) finds jobs with
+:func:`iter_jobs` and reads summaries as :class:`JobSummary`, so a job is complete, incomplete, failed or damaged
+by one rule (:class:`JobRecord`). Light on purpose (standard library only; pyarrow is imported when a complete
+job's ``convergence.parquet`` is cross-checked): the CLI imports this before any job runs.
 """
 
 from __future__ import annotations
@@ -117,6 +116,9 @@ class JobSummary:
     J_fine_step_rel_error: float | None = None  # |objective - J_fine_step| / J_fine_step [-] (v1: J_rel_error)
     fine_step_s: float | None = None  # the fine step, 1 ms [s] (v1: reference_dt_s)
     status_fine_step: str | None = None  # the status of the recorded flight flown again at fine_step_s, no early stop
+    J_fine_plant: float | None = None  # the same, only the plant at fine_step_s (the integration's error)
+    J_fine_plant_rel_error: float | None = None  # |objective - J_fine_plant| / J_fine_plant [-]
+    status_fine_plant: str | None = None  # that flight's status
     J_time: float | None = None  # eq (24) part of J [m s^2]
     barrier_s: float | None = None  # barrier integral [s] (safe / delivery: J = J_time + weight x barrier (+ swing_cost))
     swing_cost: float | None = None  # delivery: swing_weight x b(peak swing) [m s^2]
@@ -144,9 +146,7 @@ class JobSummary:
         if version not in (1, SUMMARY_VERSION):
             raise ValueError(f"{SUMMARY}: version {version!r} is not one this code reads (1, {SUMMARY_VERSION})")
         if version == 1:
-            for old, new in _V1_RENAMED.items():
-                if old in d:
-                    d[new] = d.pop(old)
+            d = {_V1_RENAMED.get(k, k): v for k, v in d.items()}
             if d.get("complete") is True and d.get("collision_margin_m") is None:
                 d["collision_margin_m"] = 0.0  # written before sim.collision_margin existed: flown without one
         known = {f.name for f in dataclasses.fields(cls)} - {"extra", "version"}

@@ -7,6 +7,9 @@
 * ``status_fine_step`` (and ``train_status_fine_step`` per training scenario when K > 1): how
   that 1 ms flight ended; a flight whose status differs from the production one sits on a cliff
   of J (docs/model.md §10), and the 1 ms status is the one the rates count.
+* ``J_fine_plant`` (``J_fine_plant_rel_error``, ``status_fine_plant``): the objective with
+  only the plant at 1 ms (:func:`fine_plant_setup`), the controllers and the leader still sampled every dt: J_ref's
+  error split into the integration's share (this one) and the controllers' sampling (the rest; docs/model.md §10).
 * ``J_time``, ``barrier_s`` and ``swing_cost``: J split into the paper's eq (24) (with any failure
   penalty), the barrier integral and the peak-swing term (safe: J = J_time + weight x barrier;
   delivery: J = J_time + weight x barrier + swing_cost).
@@ -40,7 +43,7 @@ def fine_plant_setup(setup: Setup, substeps: int | None = None) -> Setup:
     """The setup with the plant at sim.dt / ``substeps`` (None: the whole number nearest sim.dt / FINE_DT, at least 1;
     10 at the default 10 ms) and the controllers and the leader still every sim.dt, without early stop: the same
     sampled controller integrated more finely, so J's change is the integration error alone (docs/model.md §10;
-    not in summary.json: benchmarks/study_control_rate.py)."""
+    summary.json ``J_fine_plant``; benchmarks/study_control_rate.py for a whole sweep)."""
     k = max(1, round(setup.sim.dt / FINE_DT)) if substeps is None else substeps
     return dataclasses.replace(setup, substeps=k, sim=dataclasses.replace(setup.sim, early_stop=False))
 
@@ -59,7 +62,9 @@ def assess(gains, scenarios, setup: Setup, aggregate: str = "mean", alpha: float
     k = len(scenarios)
     prod = simulate(scenarios, g, setup=setup, gain_bounds=gain_bounds)
     fine = simulate(scenarios, g, setup=fine_step_setup(setup), gain_bounds=gain_bounds)
+    plant = simulate(scenarios, g, setup=fine_plant_setup(setup), gain_bounds=gain_bounds)
     J, J_ref = objective(prod, k, aggregate, alpha), objective(fine, k, aggregate, alpha)
+    J_plant = objective(plant, k, aggregate, alpha)
     weight = setup.cost.weight if setup.cost.kind in ("safe", "delivery") else 0.0
     swing_cost = np.atleast_2d(prod.swing_cost)[:, 0]
     J_time = np.atleast_2d(prod.J)[:, 0] - weight * np.atleast_2d(prod.barrier)[:, 0] - swing_cost
@@ -73,7 +78,9 @@ def assess(gains, scenarios, setup: Setup, aggregate: str = "mean", alpha: float
         "reference_dt_s": FINE_DT, "status_fine_step": fine_status[0], "J_time": float(J_time[0]),
         "barrier_s": float(np.atleast_2d(prod.barrier)[0, 0]), "swing_cost": float(swing_cost[0]),
         "J_floor": floor, "floor_share": floor / float(J_time[0]) if J_time[0] > 0 else float("nan"),
-        "horizon_s": float(horizon[0]),
+        "horizon_s": float(horizon[0]), "J_fine_plant": J_plant,
+        "J_fine_plant_rel_error": abs(J - J_plant) / abs(J_plant) if J_plant else float("nan"),
+        "status_fine_plant": STATUS[int(np.atleast_2d(plant.status)[0, 0])],
     }
     if k > 1:
         out["train_J"] = [float(x) for x in np.atleast_2d(prod.J)[:, 0]]

@@ -93,15 +93,27 @@ def honesty(df: pd.DataFrame) -> dict:
     error above :data:`LARGE_ERROR`; ``recorded``: the jobs that recorded a 1 ms status. ``large_by_status``: the
     flights above it per counted status (most first); ``delivered_known`` / ``delivered_large``: the same count
     among the delivered flights alone (a failed flight's J holds its error from the moment of failure for the rest
-    of the horizon, so a failure declared at another time at 1 ms moves J far more than the integration does)."""
+    of the horizon, so a failure declared at another time at 1 ms moves J far more than the integration does).
+    ``plant_known`` / ``plant_large`` / ``plant_max`` / ``plant_changed``: the same for the jobs that recorded
+    J with the plant alone at 1 ms (``J_plant_rel_error``, summary ``J_fine_plant_rel_error``: the integration's
+    share of the error, the controllers still sampled at the job's dt) and how many of them end with another status
+    there (``status_fine_plant``); ``sampling_only``: flights above LARGE_ERROR against everything at 1 ms but not
+    with the plant alone (their error is the controllers' sampling)."""
     changed = changed_at_fine_step(df)
     how = (df.loc[changed, "status"].astype(str) + " -> " + counted_status(df)[changed]).value_counts()
     err = pd.to_numeric(_col(df, "J_rel_error"), errors="coerce").astype(float)
     fine = _col(df, "status_fine_step")
     large, known, done = err > LARGE_ERROR, err.notna(), delivered(df)
     by = counted_status(df)[large].value_counts()
+    plant = pd.to_numeric(_col(df, "J_plant_rel_error"), errors="coerce").astype(float)
+    plant_status = _col(df, "status_fine_plant")
+    plant_set = plant_status.map(lambda s: isinstance(s, str) and s != "")
     return {"n": len(df), "recorded": int(fine.map(lambda s: isinstance(s, str) and s != "").sum()),
             "changed": int(changed.sum()), "how": {k: int(v) for k, v in how.items()},
             "error_known": int(known.sum()), "large_error": int(large.sum()),
             "large_by_status": {k: int(v) for k, v in sorted(by.items(), key=lambda kv: (-kv[1], kv[0]))},
-            "delivered_known": int((known & done).sum()), "delivered_large": int((large & done).sum())}
+            "delivered_known": int((known & done).sum()), "delivered_large": int((large & done).sum()),
+            "plant_known": int(plant.notna().sum()), "plant_large": int((plant > LARGE_ERROR).sum()),
+            "plant_max": float(plant.max()) if plant.notna().any() else math.nan,
+            "plant_changed": int((plant_set & (plant_status != df["status"].astype(str))).sum()),
+            "sampling_only": int((large & plant.notna() & (plant <= LARGE_ERROR)).sum())}

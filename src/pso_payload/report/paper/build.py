@@ -67,7 +67,7 @@ from .collect import Inputs, Job, discover, jobs_frame, load, not_used_frame, re
 from .fig3 import fig3
 from .fig4 import fig4
 from .fig_errors import fig_errors
-from .findings import findings, findings_table, large_error_detail
+from .findings import findings, findings_table, large_error_detail, split_sentence
 from .numbers import STATUS_LEGEND, gains_table, layouts_table, results_table, stats_table, wall_times
 from .show import show_bounds, show_gains, show_layouts, show_results, show_stats, show_wall_times
 from .summary import SUMMARY_FILE, narrative_gains, narrative_stats, summary_against_paper, summary_md
@@ -75,7 +75,7 @@ from .text import narrative_layout
 
 PROVENANCE = "PROVENANCE.md"
 LITERAL_TESTS = "tests/sim/test_regression.py, tests/pipeline/test_paper_literal.py"
-JOB_COLUMNS = ["layout", "variant", "seed", "status", "status_fine_step", "J", "J_rel_error", "floor_share", "settling_time_s",
+JOB_COLUMNS = ["layout", "variant", "seed", "status", "status_fine_step", "J", "J_rel_error", "J_plant_rel_error", "floor_share", "settling_time_s",
                "min_clearance_m", "collision_margin_m", "max_swing_rad", "final_error_m", "pruned_evaluations", *GAINS,
                "path"]
 
@@ -247,7 +247,7 @@ def write(inp: Inputs, out: Path, reference: dict | None = None, file: str | Non
         h=header(inp, df) if len(df) else None, reference_file=ref.REFERENCE_FILE, tolerance=f"{100 * ref.TOLERANCE:g}",
         kinds=", ".join(f"{n} {k}" for k, n in kinds.items()), sections=sections, summary=summary,
         summary_file=SUMMARY_FILE, tables=written, findings=found, findings_table=found_table, honest=honest,
-        honest_detail=large_error_detail(honest) if honest else "",
+        honest_detail=large_error_detail(honest) if honest else "", honest_split=split_sentence(honest) if honest else "",
         bounds_line=bounds_line, bounds_body=next((t["body"] for t in written if t["stem"] == "bounds"), ""))))
     write_provenance(out, df)
     return {"jobs": len(df), "not_used": len(inp.not_used), "figures": [n for s in sections for n in s["names"]],

@@ -19,18 +19,19 @@ from ..core.style import GAINS, variant_rank
 
 OPTIONAL_TRAJECTORY = ("quad_z_m", "payload_z_m", "clearance_m")
 NOT_USED_COLUMNS = ["kind", "layout", "variant", "seed", "path", "reason"]
-FLOAT_COLUMNS = ("J", "objective", "J_ref", "J_rel_error", "J_time", "barrier_s", "J_floor", "floor_share",
+FLOAT_COLUMNS = ("J", "objective", "J_ref", "J_rel_error", "J_plant_rel_error", "J_time", "barrier_s", "J_floor", "floor_share",
                  "settling_time_s", "min_clearance_m", "max_swing_rad", "final_error_m", "path_length_m", "wall_time_s",
                  "horizon_s", "dt_s", "collision_margin_m", "flight_steps", "pruned_flight_steps", "pruned_evaluations",
                  "evaluations")
-SUMMARY_COLUMNS = ("layout", "variant", "seed", "status", "J", "objective", "J_ref", "J_rel_error", "J_time",
+SUMMARY_COLUMNS = ("layout", "variant", "seed", "status", "J", "objective", "J_ref", "J_rel_error", "J_plant_rel_error",
+                   "status_fine_plant", "J_time",
                    "barrier_s", "J_floor", "floor_share", "settling_time_s", "min_clearance_m", "collision_margin_m",
                    "max_swing_rad", "final_error_m", "path_length_m", "wall_time_s", "evaluations",
                    "pruned_evaluations", "flight_steps", "pruned_flight_steps", "particles", "iterations", "horizon_s",
                    "dt_s", "package_version", "git_commit", "config_hash", "cost", "status_fine_step", "search_space",
                    "gain_lower", "gain_upper")
 # column -> summary key, where they differ
-FROM_SUMMARY = {"J_ref": "J_fine_step", "J_rel_error": "J_fine_step_rel_error"}
+FROM_SUMMARY = {"J_ref": "J_fine_step", "J_rel_error": "J_fine_step_rel_error", "J_plant_rel_error": "J_fine_plant_rel_error"}
 
 
 @dataclass
@@ -107,7 +108,8 @@ def jobs_frame(inp: Inputs) -> pd.DataFrame:
     """One row per used job: the summary's scalars and gains (values exactly as in summary.json).
 
     ``objective`` is the J the optimiser minimised (core.jobs.summary_dict); ``J_ref``, ``J_rel_error``: J at the
-    fine step and its relative error (summary ``J_fine_step``, ``J_fine_step_rel_error``);
+    fine step and its relative error (summary ``J_fine_step``, ``J_fine_step_rel_error``); ``J_plant_rel_error``
+    and ``status_fine_plant`` those of the plant alone at 1 ms (``J_fine_plant_rel_error``, ``status_fine_plant``);
     the numerical-error, floor and pruning columns are NaN for jobs that did not record them; ``status_fine_step``
     (the status at 1 ms), ``search_space``, ``gain_lower`` and ``gain_upper`` (the searched box) are None for jobs
     written before those fields (core/delivery.py and core/bounds.py read them with their fallbacks).

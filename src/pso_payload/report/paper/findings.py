@@ -154,6 +154,27 @@ def large_error_detail(h: dict) -> str:
     return " (by status: " + ", ".join(f"{k} {v}" for k, v in by.items()) + among + why + ")"
 
 
+def split_sentence(h: dict) -> str:
+    """Where the J errors come from: the same flights with the plant alone at 1 ms (the controllers and the leader
+    still sampled at the job's dt), i.e. the integration's share; the rest is the controllers' sampling, which the
+    target counts too (docs/model.md §10)."""
+    n = h.get("plant_known", 0)
+    if not n:
+        return ("These jobs did not record J with the plant alone at 1 ms (written before J_fine_plant), so the "
+                "split of the error between the integration and the controllers' sampling is not in this report "
+                "(benchmarks/study_control_rate.py measures it from the same jobs).")
+    k, top = h["plant_large"], h["plant_max"]
+    moved = h.get("plant_changed", 0)
+    rest = h.get("sampling_only", 0)
+    tail = (f"; {rest} of the {h['large_error']} flights above 1 % against everything at 1 ms are not above it here: "
+            f"their error is the controllers' and the leader's sampling at the job's step, which a faster controller "
+            f"changes, and the target counts them, as the paper's control laws are continuous (docs/model.md §10)"
+            if rest > 0 else "")
+    return (f"With the plant alone at 1 ms (the controllers and the leader still sampled at the job's step, the "
+            f"integration's share of the error), {k} of {n} final flights have a J error above 1 % (largest "
+            f"{pct(top)}) and {moved} end with another status{tail}.")
+
+
 def honesty_sentence(h: dict) -> str:
     """How many final flights changed status at 1 ms, and how many have a J error above 1 %."""
     if h["error_known"]:
