@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from scipy import stats as sst
 
 from pso_payload.pipeline import evaluate as ev
 from pso_payload.pipeline import jobdir as jd

@@ -8,9 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from pso_payload.sim.cbf import cbf_filter, work_rows
+from pso_payload.sim.cbf import work_rows
 from pso_payload.sim.closed_loop import simulate
-from pso_payload.sim.layouts import make_layout
 from pso_payload.sim.leader import LeaderParams, force
 from pso_payload.sim.obstacles import Obstacles, distances
 from pso_payload.sim.plant import VehicleParams, hanging_state

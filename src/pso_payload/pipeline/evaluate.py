@@ -267,9 +267,10 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     if record:
         from .heldout_recording import write_heldout_recording
 
-        def recording(path):
+        def write(path):
             write_heldout_recording(path, scenarios, [res.trajectories[(j, 0)] for j in range(m)],
                                     [status[j, 0] for j in range(m)], title=f"held-out flights of {job.name}")
+        recording = write
     out["recorded"] = bool(record)
     out["wall_time_s"] = time.perf_counter() - t0
     write_unit(job, table, out, recording)

@@ -13,7 +13,6 @@ import argparse
 import math
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from ...sim.tuned import TUNABLE

@@ -7,7 +7,7 @@ not used (core/jobs.py's policy), one line per directory and reason.
 
 from __future__ import annotations
 
-from ...pipeline.best_known import SEARCH_KEYS, problem
+from ...pipeline.best_known import problem
 from ..core.jobs import rel_path, scan
 
 
