@@ -25,9 +25,8 @@ from .plant import plant_work, rk4_step
 from .obstacles import cull_speeds
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
-    advance_leader, advance_leader_paper, barrier, below_ground, below_peak, clearance_culled, diverged, final_cost,
-    flight_consts, payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_legs, tilt_cosine,
-    trapezoid,
+    advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, final_cost, flight_consts,
+    payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_step, tilt_cosine, trapezoid,
 )
 
 # one row per flight
@@ -137,13 +136,7 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
         prev_px, prev_py, prev_pz = px, py, pz
         if e > sim.settle_radius:
             last_out = t
-        sh, sv = swing_legs(s, px, py, pz)
-        if not swing_int and k > 0 and below_peak(sh, sv, peak_h, peak_v):
-            sw = swing  # certainly no new peak: its atan2 is not needed (the swing barrier of safe needs every one)
-        else:
-            sw = math.atan2(sh, sv)
-            if sw > swing:
-                peak_h, peak_v = sh, sv
+        sw, peak_h, peak_v = swing_step(s, px, py, pz, k, swing, peak_h, peak_v, swing_int)
         ct = tilt_cosine(s, iR)
         grew = k == 0 or sw > swing  # the peak-swing term changes only when the running maximum does
         swing = sw if sw > swing else swing

@@ -20,9 +20,8 @@ from .obstacles import cull_speeds
 from .plant_lanes import LANES
 from .statuses import COLLISION, DIVERGED, PRUNED, REACHED, STUCK, SWING
 from .steps import (
-    advance_leader, advance_leader_paper, barrier, below_ground, below_peak, clearance_culled, diverged,
-    payload_position, final_cost, payload_speed, planner_rows, record_step, stuck_timer, swing_legs, tilt_cosine,
-    trapezoid,
+    advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
+    final_cost, payload_speed, planner_rows, record_step, stuck_timer, swing_step, tilt_cosine, trapezoid,
 )
 
 # kernel.fly's per-flight locals, one record per lane
@@ -143,14 +142,9 @@ def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts)
     ln.prev_pz = pz
     if e > sim.settle_radius:
         ln.last_out = t
-    sh, sv = swing_legs(s, px, py, pz)
-    if not swing_int and k > 0 and below_peak(sh, sv, ln.peak_h, ln.peak_v):
-        sw = ln.swing  # kernel.fly: certainly no new peak, no atan2
-    else:
-        sw = math.atan2(sh, sv)
-        if sw > ln.swing:
-            ln.peak_h = sh
-            ln.peak_v = sv
+    sw, peak_h, peak_v = swing_step(s, px, py, pz, k, ln.swing, ln.peak_h, ln.peak_v, swing_int)
+    ln.peak_h = peak_h
+    ln.peak_v = peak_v
     ct = tilt_cosine(s, iR)
     grew = k == 0 or sw > ln.swing
     swing = sw if sw > ln.swing else ln.swing

@@ -78,6 +78,20 @@ def below_peak(h, v, hp, vp):
     return v > 0.0 and vp > 0.0 and h * vp < hp * v * (1.0 - SWING_MARGIN)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def swing_step(s, px, py, pz, k, swing, peak_h, peak_v, every):
+    """Step k's swing angle [rad] and the legs (peak_h, peak_v) of the running peak ``swing``: atan2 of
+    :func:`swing_legs`, skipped (the peak itself returned, which changes no maximum and crosses no limit) where
+    :func:`below_peak` proves no new peak, unless ``every`` (cost=safe's swing barrier needs every angle)."""
+    sh, sv = swing_legs(s, px, py, pz)
+    if not every and k > 0 and below_peak(sh, sv, peak_h, peak_v):
+        return swing, peak_h, peak_v
+    sw = math.atan2(sh, sv)
+    if sw > swing:
+        return sw, sh, sv
+    return sw, peak_h, peak_v
+
+
 @njit(cache=True, error_model="numpy")
 def tilt_cosine(s, iR):
     """The cosine of the tilt (body z from the vertical), clipped to [-1, 1]: the flight keeps the smallest and

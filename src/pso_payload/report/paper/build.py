@@ -75,9 +75,9 @@ from .text import narrative_layout
 
 PROVENANCE = "PROVENANCE.md"
 LITERAL_TESTS = "tests/sim/test_regression.py, tests/pipeline/test_paper_literal.py"
-JOB_COLUMNS = ["layout", "variant", "seed", "status", "status_fine_step", "J", "J_rel_error", "J_plant_rel_error", "floor_share", "settling_time_s",
-               "min_clearance_m", "collision_margin_m", "max_swing_rad", "final_error_m", "pruned_evaluations", *GAINS,
-               "path"]
+JOB_COLUMNS = ["layout", "variant", "seed", "status", "status_fine_step", "J", "J_rel_error", "J_plant_rel_error",
+               "floor_share", "settling_time_s", "min_clearance_m", "collision_margin_m", "max_swing_rad", "final_error_m",
+               "pruned_evaluations", *GAINS, "path"]
 
 
 def build_report(roots, out, best_known: str | os.PathLike | None = None) -> dict:
@@ -247,7 +247,8 @@ def write(inp: Inputs, out: Path, reference: dict | None = None, file: str | Non
         h=header(inp, df) if len(df) else None, reference_file=ref.REFERENCE_FILE, tolerance=f"{100 * ref.TOLERANCE:g}",
         kinds=", ".join(f"{n} {k}" for k, n in kinds.items()), sections=sections, summary=summary,
         summary_file=SUMMARY_FILE, tables=written, findings=found, findings_table=found_table, honest=honest,
-        honest_detail=large_error_detail(honest) if honest else "", honest_split=split_sentence(honest) if honest else "",
+        honest_detail=large_error_detail(honest) if honest else "",
+        honest_split=split_sentence(honest) if honest else "",
         bounds_line=bounds_line, bounds_body=next((t["body"] for t in written if t["stem"] == "bounds"), ""))))
     write_provenance(out, df)
     return {"jobs": len(df), "not_used": len(inp.not_used), "figures": [n for s in sections for n in s["names"]],

@@ -19,10 +19,10 @@ from ..core.style import GAINS, variant_rank
 
 OPTIONAL_TRAJECTORY = ("quad_z_m", "payload_z_m", "clearance_m")
 NOT_USED_COLUMNS = ["kind", "layout", "variant", "seed", "path", "reason"]
-FLOAT_COLUMNS = ("J", "objective", "J_ref", "J_rel_error", "J_plant_rel_error", "J_time", "barrier_s", "J_floor", "floor_share",
-                 "settling_time_s", "min_clearance_m", "max_swing_rad", "final_error_m", "path_length_m", "wall_time_s",
-                 "horizon_s", "dt_s", "collision_margin_m", "flight_steps", "pruned_flight_steps", "pruned_evaluations",
-                 "evaluations")
+FLOAT_COLUMNS = ("J", "objective", "J_ref", "J_rel_error", "J_plant_rel_error", "J_time", "barrier_s", "J_floor",
+                 "floor_share", "settling_time_s", "min_clearance_m", "max_swing_rad", "final_error_m", "path_length_m",
+                 "wall_time_s", "horizon_s", "dt_s", "collision_margin_m", "flight_steps", "pruned_flight_steps",
+                 "pruned_evaluations", "evaluations")
 SUMMARY_COLUMNS = ("layout", "variant", "seed", "status", "J", "objective", "J_ref", "J_rel_error", "J_plant_rel_error",
                    "status_fine_plant", "J_time",
                    "barrier_s", "J_floor", "floor_share", "settling_time_s", "min_clearance_m", "collision_margin_m",
@@ -31,7 +31,8 @@ SUMMARY_COLUMNS = ("layout", "variant", "seed", "status", "J", "objective", "J_r
                    "dt_s", "package_version", "git_commit", "config_hash", "cost", "status_fine_step", "search_space",
                    "gain_lower", "gain_upper")
 # column -> summary key, where they differ
-FROM_SUMMARY = {"J_ref": "J_fine_step", "J_rel_error": "J_fine_step_rel_error", "J_plant_rel_error": "J_fine_plant_rel_error"}
+FROM_SUMMARY = {"J_ref": "J_fine_step", "J_rel_error": "J_fine_step_rel_error",
+                "J_plant_rel_error": "J_fine_plant_rel_error"}
 
 
 @dataclass
