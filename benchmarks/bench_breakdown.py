@@ -129,6 +129,8 @@ def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
     ref0 = np.zeros(9)
     ref = np.zeros(9)
     spd, key = _cull_state(obs)
+    key_c = key.copy()  # the CBF filter's keys (planner options only; refreshed with the field's)
+    reach_c = 0.0  # its cbf_reach: no CBF rows here (the paper's leader)
     paper_leader = flight_consts(p)[5]  # as kernel.fly picks its leader step
     acc = 0.0
     for _ in range(reps):
@@ -139,6 +141,7 @@ def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
             qx, qy = (s[0], s[1]) if lp.feedback == 1 else (L[i, 0], L[i, 1])
             if i == 0 or P[i] != P[i - 1]:
                 key[:] = -np.inf
+                key_c[:] = -np.inf
                 travel = 0.0
             else:
                 travel += abs(qx - px) + abs(qy - py)
@@ -158,7 +161,7 @@ def leader_loop(S, L, T, P, gains, obs, target, p, reps, field_only):
                                              travel)
                 else:
                     r = advance_leader(lead, F, gains[P[i]], obs, T[i], target, lp, p.sim.dt, s, p.vehicle, 0, work,
-                                       hist, ref0, ref, key, spd, travel)
+                                       hist, ref0, ref, key, spd, travel, key_c, travel, reach_c)
                 A[i, 0], A[i, 1], A[i, 2] = r[6], r[7], r[8]
                 acc += r[6]
     return acc, A

@@ -1,6 +1,7 @@
 """Where the flight kernel's time goes, per compiled function (issue 21): a sampling profile with Linux perf.
 
     python benchmarks/profile_kernel.py [--kernel lanes|scalar] [--seconds 20] [--flights 200] [--threads 1]
+                                        [--planner NAME]
 
 Runs itself under ``perf record -e cpu-clock`` (a software event, so it works in a VM without hardware
 counters) with an empty numba cache: the names of the JIT-compiled functions come from their assembly, which
@@ -10,7 +11,8 @@ flies the batch of bench_closed_loop.py (uniform random gains on `paper`) for ``
 prints each function's share of the samples in JIT code and libm, i.e. of the kernel's own time (compilation,
 Python and the rest excluded). Numba's reference-count calls (NRT_incref / NRT_decref) show as functions of
 their own. bench_breakdown.py times the kernel's named steps instead; this one also sees what they call.
-Needs ``perf`` on PATH (Debian: linux-perf).
+``--planner NAME`` flies the leader of ``conf/planner/NAME.yaml`` (e.g. ``all``: issue 20's options) instead of
+the default one. Needs ``perf`` on PATH (Debian: linux-perf).
 """
 
 from __future__ import annotations
@@ -62,6 +64,19 @@ def write_map(disp, path: str) -> int:
     return len(addrs)
 
 
+def planner(name: str):
+    """leader.LeaderParams of conf/planner/NAME.yaml (its keys are LeaderParams fields)."""
+    import yaml
+
+    from pso_payload.sim.leader import LeaderParams
+
+    path = HERE.parent / "src" / "pso_payload" / "conf" / "planner" / f"{name}.yaml"
+    if not path.is_file():
+        names = sorted(p.stem for p in path.parent.glob("*.yaml"))
+        sys.exit(f"profile_kernel.py: --planner must be one of {names}, got {name!r}")
+    return LeaderParams(**(yaml.safe_load(path.read_text()) or {}))
+
+
 def child(args) -> None:
     sys.path.insert(0, str(HERE))
     import numba
@@ -73,14 +88,15 @@ def child(args) -> None:
 
     numba.set_num_threads(args.threads)
     gains = np.random.default_rng(0).uniform(0.001, 1.0, (args.flights, 6))
-    simulate(SCENARIO, gains[:2], kernel=args.kernel)
+    lp = planner(args.planner)
+    simulate(SCENARIO, gains[:2], kernel=args.kernel, planner=lp)
     disp = kernel_lanes.fly_lanes if args.kernel == "lanes" else kernel.fly_batch
     n = write_map(disp, f"/tmp/perf-{os.getpid()}.map")
     print(f"{n} functions in the perf map", file=sys.stderr)
     t0 = time.perf_counter()
     rounds = 0
     while time.perf_counter() - t0 < args.seconds:
-        simulate(SCENARIO, gains, kernel=args.kernel)
+        simulate(SCENARIO, gains, kernel=args.kernel, planner=lp)
         rounds += 1
     print(f"{rounds} batches of {args.flights} flights in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
 
@@ -105,6 +121,7 @@ def main() -> None:
     ap.add_argument("--flights", type=int, default=200)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--top", type=int, default=25)
+    ap.add_argument("--planner", default="default", help="a conf/planner file (default: the default leader)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -117,10 +134,12 @@ def main() -> None:
         env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "numba"))
         cmd = ["perf", "record", "-q", "-e", "cpu-clock", "-F", "2000", "-o", data, "--", sys.executable,
                __file__, "--child", "--kernel", args.kernel, "--seconds", str(args.seconds), "--flights",
-               str(args.flights), "--threads", str(args.threads)]
+               str(args.flights), "--threads", str(args.threads), "--planner", args.planner]
         subprocess.run(cmd, env=env, check=True)
         rows = report(data)
-    print(f"{args.kernel} kernel, {args.flights} flights on 'paper', {args.threads} numba thread(s): share of the "
+    planner(args.planner)  # a bad name fails here, before perf runs
+    print(f"{args.kernel} kernel, {args.flights} flights on 'paper', planner={args.planner}, {args.threads} numba "
+          f"thread(s): share of the "
           f"samples in JIT code and libm")
     for share, lib, name in rows[: args.top]:
         print(f"{share:6.1f} %  {lib:4}  {name}")

@@ -17,6 +17,7 @@ from pso_payload.sim.planner import field, step
 from pso_payload.sim.scenario import Scenario
 from pso_payload.sim.shaper import pendulum_mode, zv_impulses
 
+import options_reference
 import planner_reference as ref
 
 
@@ -31,6 +32,17 @@ def test_default_and_paper_planner_are_todays_flights_bitwise(planner):
     assert sorted(got) == sorted(stored.files)
     for name in stored.files:
         assert np.array_equal(got[name], stored[name]), name
+
+
+@pytest.mark.parametrize("kernel", ["lanes", "scalar"])
+def test_the_options_flights_are_the_ones_stored_before_their_culls_bitwise(kernel):
+    """Every planner option, in both kernels: every output and recorded trajectory equals the flights stored at
+    e953ffa, before the obstacle culls of the whole-body field and the CBF filter (docs/model.md §15)."""
+    stored = np.load(options_reference.STORED)
+    got = options_reference.flights(kernel)
+    assert sorted(got) == sorted(stored.files)
+    for name in stored.files:
+        assert np.array_equal(got[name], stored[name], equal_nan=got[name].dtype.kind == "f"), name
 
 
 # --------------------------------------------------------------------------- whole-body clearance

@@ -170,7 +170,8 @@ def test_vehicle_feedback_planner_sees_a_displaced_vehicle():
         F = np.zeros(3)
         K = obs.shape[0]  # the cull's keys at -inf: the exact field; no CBF rows, no shaper history
         advance_leader(lead, F, gains, obs, 0.0, target, lp, 0.01, s, v.record(), 0, np.zeros((0, 4)),
-                       np.zeros((0, 9)), np.zeros(9), np.zeros(9), np.full(K, -np.inf), np.zeros(K), 0.0)
+                       np.zeros((0, 9)), np.zeros(9), np.zeros(9), np.full(K, -np.inf), np.zeros(K), 0.0,
+                       np.full(K, -np.inf), 0.0, 0.0)
         return F.copy()
 
     at_leader, displaced = [5.0, 0.0, -5.0], [7.5, 0.8, -5.0]

@@ -38,7 +38,7 @@ def point_radius(i, veh):
     return 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def vehicle_point(i, s, veh):
     """Body point i [m] of the vehicle's state s (plant.slices layout)."""
     x, y, z = s[0], s[1], s[2]
@@ -54,7 +54,7 @@ def vehicle_point(i, s, veh):
     return x + lf * s[6 + 3 * j], y + lf * s[7 + 3 * j], z + lf * s[8 + 3 * j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def hanging_point(i, px, py, pz, veh):
     """Body point i [m] of the chain hanging straight down to the payload point (px, py, pz)."""
     top = pz - veh.cable_length

@@ -26,12 +26,12 @@ import math
 from numba import njit
 
 from .body_points import hanging_point, n_body_points, point_radius
-from .obstacles import lower_bound, signed_distance
+from .obstacles import cull_key, lower_bound, signed_distance
 
 CBF_PASSES = 4  # cyclic projection passes over the active constraints
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def collect_constraints(work, px, py, pz, obs, t, veh, lp, gamma, m):
     """Fill work[c] = (g_x, g_y, g_z, b) for every constraint g . v >= b that any velocity within v_max
     could violate (rate ``gamma`` [1/s], margin ``m`` [m]); returns their number."""
@@ -64,11 +64,63 @@ def cbf_filter(vx, vy, vz, px, py, pz, obs, t, veh, lp, work):
     return cbf_filter_with(vx, vy, vz, px, py, pz, obs, t, veh, lp, work, lp.cbf_gamma, lp.cbf_margin)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def cbf_filter_with(vx, vy, vz, px, py, pz, obs, t, veh, lp, work, gamma, m):
     """:func:`cbf_filter` with the rate ``gamma`` [1/s] and margin ``m`` [m] given (a tuned particle's,
     tuned.cbf_gamma / tuned.cbf_margin)."""
     nc = collect_constraints(work, px, py, pz, obs, t, veh, lp, gamma, m)
+    return project(vx, vy, vz, work, nc, lp)
+
+
+@njit(cache=True, error_model="numpy")
+def cbf_reach(obs, lp, gamma):
+    """(v_max + the largest obstacle speed) / gamma [m]: at least every obstacle's horizon in
+    :func:`collect_constraints` (the same arithmetic on the largest speed, and rounding is monotone), so an
+    obstacle whose lower bound minus body radius and margin exceeds it has no constraint (the cull's test)."""
+    vmax = 0.0
+    for k in range(obs.shape[0]):
+        o = obs[k]
+        vk = math.sqrt(o.vx * o.vx + o.vy * o.vy)
+        vmax = vk if vk > vmax else vmax
+    return (lp.v_max + vmax) / gamma
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def collect_constraints_culled(work, px, py, pz, obs, t, veh, lp, gamma, m, key, spd, travel, reach):
+    """:func:`collect_constraints` (the same rows, bitwise) with the obstacle cull of the leader point
+    (obstacles.cull_key): obstacle k is skipped without computing its lower bound while ``key[k] - spd[k] t -
+    travel``, less the body radius and the margin, exceeds ``reach`` (:func:`cbf_reach`, at least its horizon:
+    then its exact test would skip it too); else its lower bound is computed as there and its key refreshed."""
+    c = 0
+    br = veh.body_radius
+    for k in range(obs.shape[0]):
+        if key[k] - spd[k] * t - travel - br - m > reach:
+            continue
+        lb = lower_bound(obs, k, t, px, py)
+        key[k] = cull_key(obs, k, t, px, py, lb, spd[k], travel)
+        o = obs[k]
+        vk = math.sqrt(o.vx * o.vx + o.vy * o.vy)
+        horizon = (lp.v_max + vk) / gamma
+        if lb - br - m > horizon:
+            continue
+        for i in range(n_body_points(veh.n)):
+            qx, qy, qz = hanging_point(i, px, py, pz, veh)
+            d, gx, gy, gz = signed_distance(obs, k, t, qx, qy, qz)
+            h = d - point_radius(i, veh)
+            if h - m > horizon or c >= work.shape[0]:
+                continue
+            work[c, 0] = gx
+            work[c, 1] = gy
+            work[c, 2] = gz
+            work[c, 3] = gx * o.vx + gy * o.vy - gamma * (h - m)
+            c += 1
+    return c
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def project(vx, vy, vz, work, nc, lp):
+    """The velocity projected onto the first ``nc`` constraint rows of ``work`` (CBF_PASSES cyclic passes), then
+    limited to v_max (module docstring)."""
     for _ in range(CBF_PASSES):
         changed = False
         for c in range(nc):
@@ -86,6 +138,14 @@ def cbf_filter_with(vx, vy, vz, px, py, pz, obs, t, veh, lp, work, gamma, m):
         f = lp.v_max / sp
         vx, vy, vz = vx * f, vy * f, vz * f
     return vx, vy, vz
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def cbf_filter_culled(vx, vy, vz, px, py, pz, obs, t, veh, lp, work, gamma, m, key, spd, travel, reach):
+    """:func:`cbf_filter_with` (the same velocity, bitwise) with the constraints collected under the obstacle cull
+    (:func:`collect_constraints_culled`)."""
+    nc = collect_constraints_culled(work, px, py, pz, obs, t, veh, lp, gamma, m, key, spd, travel, reach)
+    return project(vx, vy, vz, work, nc, lp)
 
 
 def work_rows(n_obstacles: int, n_links: int) -> int:

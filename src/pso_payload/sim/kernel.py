@@ -20,6 +20,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .cbf import cbf_reach
 from .control import control_step
 from .plant import plant_work, rk4_step
 from .obstacles import cull_speeds
@@ -28,6 +29,7 @@ from .steps import (
     advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, final_cost, flight_consts,
     payload_position, payload_speed, planner_rows, record_step, stuck_timer, swing_step, tilt_cosine, trapezoid,
 )
+from .tuned import cbf_gamma
 
 # one row per flight
 FLIGHT_DTYPE = np.dtype([
@@ -121,6 +123,11 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
     pqx, pqy = s[0], s[1]
     fb = lp.feedback == 1
     pfx, pfy = (s[0], s[1]) if fb else (lead[0], lead[1])
+    # the CBF filter's cull (planner options only): the leader point's keys and path, the flight's cbf_reach
+    key_c = np.full(K, -np.inf)
+    travel_c = 0.0
+    pcx, pcy = lead[0], lead[1]
+    reach_c = cbf_reach(obs, lp, cbf_gamma(gains, lp)) if lp.cbf else 0.0
     for k in range(steps + 1):
         t = k * dt
         # ---- fitness (eqs 24-25), safety barrier and flight metrics on the current state
@@ -171,8 +178,11 @@ def fly(gains, p, obs, start, target, init, dist, T, bound, rec, out):
             lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader_paper(lead, F, gains, obs, t, target, lp, dt, s,
                                                                              veh.cable_length, key_f, spd, travel_f)
         else:
+            travel_c += abs(lead[0] - pcx) + abs(lead[1] - pcy)
+            pcx, pcy = lead[0], lead[1]
             lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh,
-                                                                       k, work, hist, ref0, ref, key_f, spd, travel_f)
+                                                                       k, work, hist, ref0, ref, key_f, spd, travel_f,
+                                                                       key_c, travel_c, reach_c)
         di = k if k < ndist else ndist - 1
         f, tx, ty, tz, phi_d, theta_d = control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, p.position,
                                                      p.attitude, veh, integ, dt)

@@ -42,8 +42,8 @@ def shares_for(flights: int) -> int:
 @njit(cache=True, error_model="numpy", inline="always")
 def _lane_arrays(P, l):
     """Lane l's rows of the per-lane arrays P (lane_steps' ``A``)."""
-    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref = P
-    return (lead[l], F[l], integ[l], key_q[l], key_f[l], spd[l], work[l], hist[l], ref0[l], ref[l])
+    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, key_c = P
+    return (lead[l], F[l], integ[l], key_q[l], key_f[l], spd[l], work[l], hist[l], ref0[l], ref[l], key_c[l])
 
 
 @njit(cache=True, error_model="numpy")
@@ -54,7 +54,7 @@ def _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start,
     while nxt < total:
         ln = lanes[l]
         s = X2[:, l]
-        begin(ln, nxt, N, s, _lane_arrays(P, l), start, target, init, horizon, bound, slot, obs, n_obs, p)
+        begin(ln, nxt, N, s, _lane_arrays(P, l), gains, start, target, init, horizon, bound, slot, obs, n_obs, p)
         nxt += step
         j = ln.j
         if before_plant(ln, l, s, P[0][l], P, U, gains[ln.i], p, obs[j, :n_obs[j]], target[j], dist, rec, consts):
@@ -71,7 +71,7 @@ def _move(a, b, lanes, X2, U, P):
     X2[:, b] = X2[:, a]
     for r in range(7):
         U[r * LANES + b] = U[r * LANES + a]
-    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref = P
+    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, key_c = P
     lead[b] = lead[a]
     F[b] = F[a]
     integ[b] = integ[a]
@@ -82,6 +82,7 @@ def _move(a, b, lanes, X2, U, P):
     hist[b] = hist[a]
     ref0[b] = ref0[a]
     ref[b] = ref[a]
+    key_c[b] = key_c[a]
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,6 +125,7 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     integ = np.zeros((L, 3))
     key_q = np.zeros((L, Kmax))
     key_f = np.zeros((L, Kmax))
+    key_c = np.zeros((L, Kmax))
     spd = np.zeros((L, Kmax))
     cbf_rows, shaper_rows = planner_rows(Kmax, p)
     work = np.zeros((L, cbf_rows, 4))
@@ -137,7 +139,7 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     nxt = np.int64(c)
     step = np.int64(C)
     active = 0
-    P = (lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref)
+    P = (lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, key_c)
     for l in range(L):  # lanes fill in order: the flying ones are the first
         nxt, flies = _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init,
                             dist, horizon, bound, slot, rec, out, consts)

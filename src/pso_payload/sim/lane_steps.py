@@ -5,7 +5,7 @@ is ``fly``'s loop body from the fitness to the recording (the plant inputs out),
 termination tests after the RK4 step, :func:`finish` its end (penalties, the FLIGHT_DTYPE record). The same
 calls of steps.py in the same order with the same arithmetic as ``kernel.fly``, so a flight flown lane by lane
 is bitwise the scalar kernel's (tests/sim/test_lanes.py). ``A``, a lane's arrays, and ``P``, the per-lane arrays
-(a row a lane): (lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref), as ``fly`` names them.
+(a row a lane): (lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, key_c), as ``fly`` names them.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .cbf import cbf_reach
 from .control import control_step
 from .obstacles import cull_speeds
 from .plant_lanes import LANES
@@ -23,6 +24,7 @@ from .steps import (
     advance_leader, advance_leader_paper, barrier, below_ground, clearance_culled, diverged, payload_position,
     final_cost, payload_speed, planner_rows, record_step, stuck_timer, swing_step, tilt_cosine, trapezoid,
 )
+from .tuned import cbf_gamma
 
 # kernel.fly's per-flight locals, one record per lane
 LANE_DTYPE = np.dtype([
@@ -35,13 +37,15 @@ LANE_DTYPE = np.dtype([
     ("prev_px", np.float64), ("prev_py", np.float64), ("prev_pz", np.float64), ("t", np.float64),
     ("e0", np.float64), ("T", np.float64), ("bound", np.float64), ("travel_q", np.float64),
     ("travel_f", np.float64), ("pqx", np.float64), ("pqy", np.float64), ("pfx", np.float64), ("pfy", np.float64),
+    ("travel_c", np.float64), ("pcx", np.float64), ("pcy", np.float64), ("reach_c", np.float64),
 ])
 
 
 @njit(cache=True, error_model="numpy")
-def begin(ln, fl, N, S, A, start, target, init, horizon, bound, slot, obs, n_obs, p):
-    """Lane ``ln`` (its record, S its state row, A its arrays) starts flight ``fl``: kernel.fly's initial values."""
-    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref = A
+def begin(ln, fl, N, S, A, gains, start, target, init, horizon, bound, slot, obs, n_obs, p):
+    """Lane ``ln`` (its record, S its state row, A its arrays) starts flight ``fl`` (of the batch's ``gains``):
+    kernel.fly's initial values."""
+    lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, key_c = A
     j = fl // N
     i = fl - j * N
     T = horizon[j]
@@ -72,6 +76,7 @@ def begin(ln, fl, N, S, A, start, target, init, horizon, bound, slot, obs, n_obs
     spd[:K] = cull_speeds(obs[j, :K])
     key_q[:] = -np.inf
     key_f[:] = -np.inf
+    key_c[:] = -np.inf
     tg = target[j]
     e0 = math.sqrt((tg[0] - st[0]) ** 2 + (tg[1] - st[1]) ** 2 + (tg[2] - st[2]) ** 2)
     ln.J = 0.0
@@ -106,6 +111,11 @@ def begin(ln, fl, N, S, A, start, target, init, horizon, bound, slot, obs, n_obs
     else:
         ln.pfx = lead[0]
         ln.pfy = lead[1]
+    ln.travel_c = 0.0
+    ln.pcx = lead[0]
+    ln.pcy = lead[1]
+    lp = p.leader
+    ln.reach_c = cbf_reach(obs[j, :K], lp, cbf_gamma(gains[i], lp)) if lp.cbf else 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -115,7 +125,7 @@ def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts)
     the plant inputs in U[r * LANES + l], r = 0..6 (the lane plant's flat input). ``P``: the per-lane arrays, one row a lane (rows taken only where a step reads
     them: each row view costs a reference count); ``dist`` and ``rec`` the flight's scenario's and the batch's,
     indexed here; ``consts``: :func:`steps.flight_consts`."""
-    _, F2, integ2, key_q2, key_f2, spd2, work2, hist2, ref02, ref2 = P
+    _, F2, integ2, key_q2, key_f2, spd2, work2, hist2, ref02, ref2, key_c2 = P
     spd = spd2[l]
     veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost
     n = veh.n
@@ -187,9 +197,13 @@ def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts)
         lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader_paper(lead, F2[l], gains, obs, t, target, lp, dt, s,
                                                                          veh.cable_length, key_f2[l], spd, ln.travel_f)
     else:
+        ln.travel_c += abs(lead[0] - ln.pcx) + abs(lead[1] - ln.pcy)
+        ln.pcx = lead[0]
+        ln.pcy = lead[1]
         lx, ly, lz, lvx, lvy, lvz, lax, lay, laz = advance_leader(lead, F2[l], gains, obs, t, target, lp, dt, s, veh, k,
                                                                    work2[l, :planner_rows(K, p)[0]], hist2[l], ref02[l],
-                                                                   ref2[l], key_f2[l], spd, ln.travel_f)
+                                                                   ref2[l], key_f2[l], spd, ln.travel_f, key_c2[l],
+                                                                   ln.travel_c, ln.reach_c)
     j = ln.j
     ndist = dist.shape[1]
     di = k if k < ndist else ndist - 1

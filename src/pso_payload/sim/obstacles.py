@@ -142,7 +142,7 @@ def _sgn(x):
     return 1.0 if x >= 0.0 else -1.0
 
 
-@njit(cache=True, fastmath=False, error_model="numpy")
+@njit(cache=True, fastmath=False, error_model="numpy", _nrt=False)
 def signed_distance(packed, k, t, px, py, pz):
     """Signed distance [m] from (px, py, pz) to obstacle k (record ``packed[k]``) at time t [s], and its unit gradient.
 
@@ -177,7 +177,7 @@ def signed_distance(packed, k, t, px, py, pz):
     return d, gr * ux, gr * uy, gz * sz
 
 
-@njit(cache=True, fastmath=False, error_model="numpy")
+@njit(cache=True, fastmath=False, error_model="numpy", _nrt=False)
 def lower_bound(packed, k, t, px, py):
     """Cheap lower bound [m] on the distance from any point above (px, py) to obstacle k at t.
 

@@ -54,7 +54,7 @@ def history_rows(delay: float, dt: float) -> int:
     return int(math.floor(delay / dt)) + 2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def shape(hist, k, ref, init, delay_steps):
     """ZV-shaped reference at step k: 1/2 ref(t_k) + 1/2 ref(t_k - tau), ref(t - tau) interpolated
     linearly between the stored steps (tau = delay_steps x dt, fractional); before t = tau the

@@ -208,8 +208,9 @@ def below_ground(s, veh, tolerance):
     return False
 
 
-@njit(cache=True, error_model="numpy")
-def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist, init, ref, key, spd, travel):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist, init, ref, key, spd, travel, key_c,
+                   travel_c, reach_c):
     """IAPF force (eqs 14-18), then one leader step (eq 19 with damping and limits); the planner options
     of issue 20 (planner.py) where they are on.
 
@@ -218,7 +219,9 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist
     state at the start of the step and its effective acceleration (the controller's reference and
     feed-forward; ZV-shaped with ``lp.shaper`` = zv: ``hist`` the shaper's history, ``init`` the
     reference at rest, ``ref`` (9,) scratch). ``work``: the CBF filter's constraint rows. ``key``, ``spd``,
-    ``travel``: the obstacle cull of the paper's field (leader.iapf_force_culled, obstacles.cull_key).
+    ``travel``: the obstacle cull of the field's point (leader.iapf_force_culled, whole_body.whole_body_force_culled,
+    obstacles.cull_key); ``key_c``, ``travel_c``: that of the leader point for the CBF filter, ``reach_c`` its
+    cbf.cbf_reach (planner.step_with).
     ``gains`` (6 + m,): the six gains, then the tuned planner parameters (tuned.py).
     """
     if lp.feedback == 1:
@@ -230,7 +233,8 @@ def advance_leader(lead, F, gains, obs, t, target, lp, dt, s, veh, k, work, hist
     F[0] = Fx
     F[1] = Fy
     F[2] = Fz
-    lax, lay, laz = step_with(lead, F, lp, dt, obs, t, veh, work, cbf_gamma(gains, lp), cbf_margin(gains, lp))
+    lax, lay, laz = step_with(lead, F, lp, dt, obs, t, veh, work, cbf_gamma(gains, lp), cbf_margin(gains, lp), key_c,
+                              spd, travel_c, reach_c)
     if lp.shaper == 0:
         return lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
     ref[0], ref[1], ref[2], ref[3], ref[4], ref[5], ref[6], ref[7], ref[8] = lx, ly, lz, lvx, lvy, lvz, lax, lay, laz

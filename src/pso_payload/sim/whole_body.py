@@ -18,10 +18,10 @@ from numba import njit
 
 from .body_points import hanging_point, n_body_points, point_radius, vehicle_point
 from .leader import repulsion_coefficients
-from .obstacles import lower_bound, signed_distance
+from .obstacles import cull_key, lower_bound, signed_distance
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def critical_clearance(obs, k, t, s, veh, rx, ry, rz, on_vehicle):
     """(rho [m], grad) of obstacle k: the smallest d - r over the body points (the vehicle's state s if
     ``on_vehicle``, else the chain hanging to the payload point (rx, ry, rz))."""
@@ -38,7 +38,7 @@ def critical_clearance(obs, k, t, s, veh, rx, ry, rz, on_vehicle):
     return best, bx, by, bz
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def whole_body_force(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, on_vehicle):
     """IAPF force [m/s^2] at the evaluation point (px, py, pz) with whole-body repulsion (module docstring)."""
     rho0 = lp.rho0
@@ -53,6 +53,39 @@ def whole_body_force(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, on_vehic
     rz = 0.0
     for k in range(obs.shape[0]):
         if lower_bound(obs, k, t, cx, cy) > reach:
+            continue
+        d, gx, gy, gz = critical_clearance(obs, k, t, s, veh, px, py, pz, on_vehicle)
+        if d > rho0:
+            continue
+        c1, c2 = repulsion_coefficients(d, rg, lp)
+        rx += c1 * gx - c2 * ex
+        ry += c1 * gy - c2 * ey
+        rz += c1 * gz - c2 * ez
+    return gains[0] * rx - gains[3] * ex, gains[1] * ry - gains[4] * ey, gains[2] * rz - gains[5] * ez
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def whole_body_force_culled(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, on_vehicle, key, spd, travel):
+    """:func:`whole_body_force` (the same force, bitwise) with the obstacle cull of its centre (obstacles.cull_key;
+    the centre is the field's point in x-y, so the kernels pass the field's keys): obstacle k is skipped without
+    computing its lower bound while ``key[k] - spd[k] t - travel`` > the reach; else its lower bound is computed as
+    there and its key refreshed."""
+    rho0 = lp.rho0
+    ex = px - tx
+    ey = py - ty
+    ez = pz - tz
+    rg = math.sqrt(ex * ex + ey * ey + ez * ez)
+    reach = rho0 + veh.cable_length + veh.body_radius
+    cx, cy = (s[0], s[1]) if on_vehicle else (px, py)
+    rx = 0.0
+    ry = 0.0
+    rz = 0.0
+    for k in range(obs.shape[0]):
+        if key[k] - spd[k] * t - travel > reach:
+            continue
+        lb = lower_bound(obs, k, t, cx, cy)
+        key[k] = cull_key(obs, k, t, cx, cy, lb, spd[k], travel)
+        if lb > reach:
             continue
         d, gx, gy, gz = critical_clearance(obs, k, t, s, veh, px, py, pz, on_vehicle)
         if d > rho0:
