@@ -231,7 +231,8 @@ def simulate(scenario, gains, vehicle: VehicleParams | None = None, control: Con
              planner: LeaderParams | None = None, sim: SimConfig | None = None, record=(),
              gain_bounds=GAIN_BOUNDS, cost: CostConfig | None = None, bound=None, setup: Setup | None = None,
              packed: Packed | None = None, kernel: str = "lanes") -> BatchResult:
-    """Fly every gain vector of ``gains`` (N, 6 + m: the six gains, then planner.tune's m) on ``scenario`` (one Scenario: results of shape (N,);
+    """Fly every gain vector of ``gains`` (N, 6 + m: the six gains, then planner.tune's m) on ``scenario``
+    (one Scenario: results of shape (N,);
     a sequence of S: shape (S, N)); record the particles in ``record`` (on every scenario).
 
     ``bound``: per-flight pruning bounds, broadcast to (S, N) (None = inf, never pruned). ``setup``

@@ -3,7 +3,8 @@
 
 Per step of dt (zero-order hold): fitness, clearance and the safety terms on the current state
 -> IAPF leader -> sliding-mode + PID control -> RK4 plant step -> termination (diverged, stuck,
-swing, pruned, settled). Every flight is independent and flies its own horizon T (sim_config.horizon_for). Parameters arrive as one nested named record
+swing, pruned, settled). Every flight is independent and flies its own horizon T (sim_config.horizon_for).
+Parameters arrive as one nested named record
 (records.kernel_params: ``p.vehicle``, ``p.position``, ``p.attitude``, ``p.leader``, ``p.sim``,
 ``p.cost``); per-flight results go into a record of :data:`FLIGHT_DTYPE`, recorded steps into
 records of :func:`record_dtype`.
@@ -238,8 +239,8 @@ def fly_batch(gains, params, obs, n_obs, start, target, init, dist, horizon, bou
 
     gains (N, 6); params (1,) records.kernel_params; per scenario j: obs[j, :n_obs[j]] obstacles,
     start[j], target[j] (3,), init[j] the initial plant state, dist[j] (T, 6) [F_dis, tau_dis] per
-    step (T = 1: constant), horizon[j] its horizon [s]; bound (S, N) pruning bounds (inf = none); flight (j, i) records into
-    rec[slot[j, i]] if slot[j, i] >= 0; out (S, N) FLIGHT_DTYPE.
+    step (T = 1: constant), horizon[j] its horizon [s]; bound (S, N) pruning bounds (inf = none); flight (j, i)
+    records into rec[slot[j, i]] if slot[j, i] >= 0; out (S, N) FLIGHT_DTYPE.
     """
     S = start.shape[0]
     N = gains.shape[0]
