@@ -91,6 +91,15 @@ def test_evaluation_table_equals_a_direct_reflight(robust_job):
     assert saved["tuned"]["success_rate"] == fine_names.count("reached") / 4 == saved["tuned"]["delivery_rate"]
     assert saved["tuned"]["status_changed_at_fine_step"] == int(np.sum(tuned["status"] != tuned["status_fine_step"]))
     assert saved["horizon_s"] == list(direct.horizon[:, 0]) and saved["fine_step_s"] == 1e-3
+    # and once more with only the plant at 1 ms (10 RK4 sub-steps, the controllers at the job's dt): not counted
+    from pso_payload.sim.assess import fine_plant_setup
+
+    plant = simulate(scenarios, gains, setup=fine_plant_setup(spec.setup()), gain_bounds=spec.space.gain_bounds)
+    np.testing.assert_array_equal(tuned["J_fine_plant"], plant.J[:, 0])
+    assert list(tuned["status_fine_plant"]) == list(np.array(plant.status_names).reshape(4, 1)[:, 0])
+    assert not np.array_equal(plant.J[:, 0], fine.J[:, 0]) and not np.array_equal(plant.J[:, 0], direct.J[:, 0])
+    assert saved["fine_plant_substeps"] == 10
+    assert saved["tuned"]["status_changed_with_fine_plant"] == int(np.sum(tuned["status"] != tuned["status_fine_plant"]))
     # the job's own summary: the 1 ms status and the horizon of every training scenario (K = 2)
     train = spec.training_scenarios()
     tr_fine = simulate(train, gains, setup=fine_step_setup(spec.setup()), gain_bounds=spec.space.gain_bounds)

@@ -30,10 +30,11 @@ NOISE = {"distribution": "family", "train": 8, "aggregate": "cvar", "alpha": 0.7
 
 def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_coll, tuned_J, ref_coll=None,
               ref_J=None, evaluated: bool = True, commit: str = "abc1234", tuned_status=None, fine_status=None,
-              ref_status=None, train_status=None, objective=None, planner=None) -> Path:
+              ref_status=None, train_status=None, objective=None, planner=None, plant_status=None) -> Path:
     """A synthetic complete job with its held-out evaluation (M = len(tuned_coll)), files as the pipeline writes them.
     ``tuned_status`` / ``ref_status``: statuses instead of collision-or-reached; ``fine_status``: a
-    ``status_fine_step`` column (tuned flights; the references keep their status); ``planner``: the resolved
+    ``status_fine_step`` column (tuned flights; the references keep their status); ``plant_status``: likewise a
+    ``status_fine_plant`` column (only the plant at 1 ms); ``planner``: the resolved
     ``config.planner`` written into the summary (none: the paper's leader)."""
     m = len(tuned_coll)
     ref_coll = np.zeros(m, bool) if ref_coll is None else np.asarray(ref_coll, bool)
@@ -75,6 +76,8 @@ def write_job(root: Path, layout: str, variant: str, K: int, seed: int, tuned_co
     cols["status"] = np.column_stack([who[w][1] for w in who]).reshape(-1).astype(object)
     if fine_status is not None:
         cols["status_fine_step"] = np.column_stack([np.asarray(fine_status, object), ref_st, ref_st]).reshape(-1)
+    if plant_status is not None:
+        cols["status_fine_plant"] = np.column_stack([np.asarray(plant_status, object), ref_st, ref_st]).reshape(-1)
     tk.write_table(d / ev.EVALUATION, tk.table(cols, {"job": d.name}, units=True))
     out = {"job": str(d), "variant": variant, "seed": seed, "layout": layout, "train_scenarios": K,
            "scenario": {**NOISE, "train": K}, "distribution": "family", "held_out": m,
@@ -245,6 +248,27 @@ def test_the_1ms_status_is_counted_where_present(tmp_path):
     text = readme(root, tmp_path / "rep")
     assert "counted with the 1 ms status (`status_fine_step`) in 6 of 6 jobs." in text
     assert "in 0 of 6 jobs, with the 10 ms `status` in the others" in readme(old, tmp_path / "rep-old")
+
+
+def test_the_1ms_status_changes_are_split_into_integration_and_sampling(tmp_path):
+    """The report counts the held-out flights whose status changes at 1 ms and, where the evaluation re-flew them
+    with only the plant at 1 ms, how many of those change there too (the rest: the controllers' sampling)."""
+    m = 20
+    root = tmp_path / "split"
+    for seed in range(6):  # tuned: flights 0, 1 collide at 1 ms; with the plant alone only flight 0 (and 5, unchanged)
+        write_job(root, "paper", "classic", 8, seed, coll(m, []), np.ones(m), fine_status=statuses(m, collide=[0, 1]),
+                  plant_status=statuses(m, collide=[0], short=[5]))
+    text = readme(root, tmp_path / "rep")
+    n = 6 * 3 * m  # every job's 3 gain vectors x M scenarios
+    assert (f"Of the {n} held-out flights flown again at dt = 1 ms, 12 (3.3 %) end with another status there than at "
+            "the jobs' dt") in text
+    assert f"with only the plant at 1 ms (the controllers at the jobs' dt) 12 of the {n} flights that recorded it " \
+           "do, 6 of the 12 changed ones among them: the other 6 change with the controllers' sampling" in text
+    old = tmp_path / "old"
+    for seed in range(6):
+        write_job(old, "paper", "classic", 8, seed, coll(m, []), np.ones(m), fine_status=statuses(m, collide=[3]))
+    text = readme(old, tmp_path / "rep-old")
+    assert "6 (1.7 %) end with another status" in text and "only the plant at 1 ms: not recorded" in text
 
 
 def test_power_notes_follow_holm_on_six_seeds(tmp_path):

@@ -7,10 +7,13 @@ draw the M held-out scenarios of its layout family (sim/scenario_draws.py: seeds
 never used for training; distribution ``family`` with the job's noise settings, or as given) and fly
 its best gains on all of them in one parallel kernel call, next to the references: the hand-set
 gains (:data:`HAND_SET`, docs/model.md) and the paper's printed SAPSO gains; then every one of
-these flights again at dt = 1 ms without early stop (sim.assess.fine_step_setup). Writes into the
+these flights again at dt = 1 ms without early stop (sim.assess.fine_step_setup), and once more with
+only the plant at 1 ms, the controllers and the leader still at the job's dt (sim.assess.fine_plant_setup:
+the integration's share of a change, docs/model.md §10). Writes into the
 job directory, atomically: ``evaluation.parquet`` (one row per scenario and gain vector: scenario
 seed, who, J, status, min clearance, settling time, max swing, final error, end time, the
-scenario's horizon, and ``J_fine_step`` / ``status_fine_step`` of the 1 ms flight) and
+scenario's horizon, ``J_fine_step`` / ``status_fine_step`` of the 1 ms flight and ``J_fine_plant`` /
+``status_fine_plant`` of the plant-only one) and
 ``evaluation.json`` (the statistics of :func:`statistics` per gain vector, on the **1 ms status**,
 the settings, the table's SHA-256). With
 ``--record``, ``heldout.rrd``: the job's held-out flights, one entity path per scenario.
@@ -213,7 +216,7 @@ def evaluate_job(job: Path, m: int | None = None, distribution: str = "family", 
 def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, force: bool) -> dict:
     import dataclasses
 
-    from ..sim.assess import FINE_DT, fine_step_setup
+    from ..sim.assess import FINE_DT, fine_plant_setup, fine_step_setup
     from ..sim.closed_loop import simulate
     from ..sim.scenario_draws import held_out
     from ..sim.gains import GAIN_BOUNDS, GAIN_NAMES
@@ -245,6 +248,9 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     fine = simulate(scenarios, G, setup=fine_step_setup(spec.setup()), gain_bounds=box)
     status = np.array([[STATUS[int(s)] for s in row] for row in np.atleast_2d(res.status)])
     status_fine = np.array([[STATUS[int(s)] for s in row] for row in np.atleast_2d(fine.status)])
+    plant_setup = fine_plant_setup(spec.setup())  # the integration alone at 1 ms (not counted: it splits the error)
+    plant = simulate(scenarios, G, setup=plant_setup, gain_bounds=box)
+    status_plant = np.array([[STATUS[int(s)] for s in row] for row in np.atleast_2d(plant.status)])
     seeds = np.array([s.seed for s in scenarios], dtype=np.int64)
     cols = {"scenario_seed": np.repeat(seeds, len(who)), "gains": np.tile(np.array(who, dtype=object), m)}
     for name, unit in (("J", ""), ("min_clearance", "_m"), ("settling_time", "_s"), ("max_swing", "_rad"),
@@ -253,6 +259,8 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
     cols["status"] = status.reshape(-1).astype(object)
     cols["J_fine_step"] = np.asarray(fine.J, dtype=np.float64).reshape(-1)
     cols["status_fine_step"] = status_fine.reshape(-1).astype(object)
+    cols["J_fine_plant"] = np.asarray(plant.J, dtype=np.float64).reshape(-1)
+    cols["status_fine_plant"] = status_plant.reshape(-1).astype(object)
     table = jf.table(cols, {"job": str(job.name), "distribution": distribution}, units=True)
     out = {"job": str(job), "variant": summary.variant, "seed": summary.seed,
            "layout": summary.layout, "train_scenarios": summary.train_scenarios or 1,
@@ -260,9 +268,11 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
            "held_out_seeds": [int(seeds[0]), int(seeds[-1])],
            "train_J": summary.objective if summary.objective is not None else summary.J,
            "config_hash": summary.config_hash, "tuned_gains": summary.gains, "fine_step_s": FINE_DT,
+           "fine_plant_substeps": int(plant_setup.substeps),
            "horizon_s": [float(h) for h in np.atleast_2d(res.horizon)[:, 0]]}
     for i, w in enumerate(who):
         out[w] = statistics(res.J[:, i], status_fine[:, i], res.min_clearance[:, i], status[:, i])
+        out[w]["status_changed_with_fine_plant"] = int(np.sum(status_plant[:, i] != status[:, i]))
     recording = None
     if record:
         from .heldout_recording import write_heldout_recording

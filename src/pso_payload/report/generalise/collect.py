@@ -46,6 +46,7 @@ FLIGHT_COLUMNS = ("scenario_seed", "gains", "J", "status", "min_clearance_m")
 NOISE = ("position_noise", "attitude_noise", "swing_noise")
 NOT_USED_COLUMNS = ["kind", "layout", "variant", "seed", "K", "path", "reason"]
 FINE_STATUS = "status_fine_step"  # the status at dt = 1 ms (evaluations that re-fly it); else ``status``
+PLANT_STATUS = "status_fine_plant"  # the status with only the plant at 1 ms (evaluations that re-fly it; not counted)
 DELIVERED, COLLISION = "reached", "collision"
 
 
@@ -188,7 +189,8 @@ def flights_frame(jobs: list[Evaluated]) -> pd.DataFrame:
     """Every held-out flight of the used jobs: layout, variant, K, mode, seed, scenario_seed, gains, J, status, ..."""
     parts = []
     for j in jobs:
-        f = j.flights[[*FLIGHT_COLUMNS, "status_used", *(c for c in ("horizon_s",) if c in j.flights)]].copy()
+        extra = (c for c in ("horizon_s", FINE_STATUS, PLANT_STATUS) if c in j.flights)
+        f = j.flights[[*FLIGHT_COLUMNS, "status_used", *extra]].copy()
         f.insert(0, "seed", j.seed)
         f.insert(0, "K", j.K)
         f.insert(0, "variant", j.variant)

@@ -15,7 +15,7 @@ from ... import __version__
 from ..core.lines import fit_sentences
 from ..core.style import LABEL
 from ..core.tables import fmt, rate_pct
-from .collect import FINE_STATUS, mode_name
+from .collect import FINE_STATUS, PLANT_STATUS, mode_name
 from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, target_rows, training_rows, what
 
 MAX_FINDINGS = 10
@@ -220,11 +220,38 @@ def status_line(per_job: pd.DataFrame, flights: pd.DataFrame) -> list[str]:
     out = [f"Delivered = status `reached` (at the target, no failure); counted with the 1 ms status "
            f"(`{FINE_STATUS}`) in {fine} of {n} jobs" + (", with the 10 ms `status` in the others (older "
                                                          "evaluations)." if fine < n else ".")]
+    out += change_line(flights)
     if "horizon_s" in flights and flights.horizon_s.notna().any():
         h = flights.horizon_s.to_numpy(float)
         out.append(f"Held-out horizon per scenario: median {np.nanmedian(h):.0f} s ({np.nanmin(h):.0f}-"
                    f"{np.nanmax(h):.0f} s).")
     return out
+
+
+def _recorded(col: pd.Series) -> np.ndarray:
+    return (col.notna() & (col.astype(str).str.len() > 0) & (col.astype(str) != "None")).to_numpy()
+
+
+def change_line(flights: pd.DataFrame) -> list[str]:
+    """How many held-out flights end with another status at dt = 1 ms than at 10 ms, and how many of those also
+    with only the plant at 1 ms (the integration's share; the rest is the controllers' sampling, docs/model.md §10)."""
+    if FINE_STATUS not in flights or not _recorded(flights[FINE_STATUS]).any():
+        return []
+    fine = _recorded(flights[FINE_STATUS])
+    status = flights["status"].astype(str).to_numpy()
+    changed = fine & (flights[FINE_STATUS].astype(str).to_numpy() != status)
+    n, c = int(fine.sum()), int(changed.sum())
+    line = (f"Of the {n} held-out flights flown again at dt = 1 ms, {c} ({100.0 * c / n:.1f} %) end with another "
+            "status there than at the jobs' dt (the rates count the 1 ms status)")
+    plant = _recorded(flights[PLANT_STATUS]) if PLANT_STATUS in flights else np.zeros(len(flights), bool)
+    if not plant.any():
+        return [line + "; with only the plant at 1 ms: not recorded by these evaluations."]
+    p_changed = plant & (flights[PLANT_STATUS].astype(str).to_numpy() != status)
+    both = int((changed & p_changed).sum())
+    known = int((changed & plant).sum())
+    return [line + f"; with only the plant at 1 ms (the controllers at the jobs' dt) {int(p_changed.sum())} of the "
+            f"{int(plant.sum())} flights that recorded it do, {both} of the {known} changed ones among them: the other "
+            f"{known - both} change with the controllers' sampling, not with the integration."]
 
 
 def design_lines(jobs: list) -> list[str]:
