@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner_reference import TRAJ
+from planner_reference import trajectory_hash
 
 from pso_payload.sim.closed_loop import BatchResult, simulate
 from pso_payload.sim.layouts import make_layout
@@ -43,8 +43,6 @@ def gains(name: str) -> np.ndarray:
 
 def flights(kernel: str = "lanes") -> dict:
     """name -> array: every output and the trajectory hashes of every case."""
-    import hashlib
-
     out = {}
     for layout in ("paper", "dense"):
         for name, opts in OPTIONS.items():
@@ -54,10 +52,7 @@ def flights(kernel: str = "lanes") -> dict:
             for field in BatchResult.FIELDS:
                 out[f"{key}_{field}"] = np.asarray(getattr(res, field))
             for i, tr in sorted(res.trajectories.items()):
-                h = hashlib.sha256()
-                for field in TRAJ:
-                    h.update(np.ascontiguousarray(getattr(tr, field), dtype=np.float64).tobytes())
-                out[f"{key}_traj{i}"] = np.array(h.hexdigest())
+                out[f"{key}_traj{i}"] = trajectory_hash(tr)
     return out
 
 

@@ -38,11 +38,16 @@ def flights(**kwargs) -> dict:
         out[f"{layout}_J"] = np.asarray(res.J)
         out[f"{layout}_status"] = np.asarray(res.status)
         for i, tr in sorted(res.trajectories.items()):
-            h = hashlib.sha256()
-            for name in TRAJ:
-                h.update(np.ascontiguousarray(getattr(tr, name), dtype=np.float64).tobytes())
-            out[f"{layout}_traj{i}"] = np.array(h.hexdigest())
+            out[f"{layout}_traj{i}"] = trajectory_hash(tr)
     return out
+
+
+def trajectory_hash(tr) -> np.ndarray:
+    """SHA-256 of a recorded trajectory's TRAJ arrays (float64 bytes), as a 0-d array."""
+    h = hashlib.sha256()
+    for name in TRAJ:
+        h.update(np.ascontiguousarray(getattr(tr, name), dtype=np.float64).tobytes())
+    return np.array(h.hexdigest())
 
 
 if __name__ == "__main__":

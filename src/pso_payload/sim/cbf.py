@@ -31,6 +31,25 @@ from .obstacles import cull_key, lower_bound, signed_distance
 CBF_PASSES = 4  # cyclic projection passes over the active constraints
 
 
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def obstacle_rows(work, c, k, px, py, pz, obs, t, veh, gamma, m, horizon):
+    """Obstacle k's constraint rows from row c on (one per body point of the chain hanging to (px, py, pz) whose
+    h - m is within ``horizon``, while rows are left); returns the next free row."""
+    o = obs[k]
+    for i in range(n_body_points(veh.n)):
+        qx, qy, qz = hanging_point(i, px, py, pz, veh)
+        d, gx, gy, gz = signed_distance(obs, k, t, qx, qy, qz)
+        h = d - point_radius(i, veh)
+        if h - m > horizon or c >= work.shape[0]:
+            continue
+        work[c, 0] = gx
+        work[c, 1] = gy
+        work[c, 2] = gz
+        work[c, 3] = gx * o.vx + gy * o.vy - gamma * (h - m)
+        c += 1
+    return c
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def collect_constraints(work, px, py, pz, obs, t, veh, lp, gamma, m):
     """Fill work[c] = (g_x, g_y, g_z, b) for every constraint g . v >= b that any velocity within v_max
@@ -42,17 +61,7 @@ def collect_constraints(work, px, py, pz, obs, t, veh, lp, gamma, m):
         horizon = (lp.v_max + vk) / gamma  # beyond h - m > this no |v| <= v_max violates the condition
         if lower_bound(obs, k, t, px, py) - veh.body_radius - m > horizon:
             continue
-        for i in range(n_body_points(veh.n)):
-            qx, qy, qz = hanging_point(i, px, py, pz, veh)
-            d, gx, gy, gz = signed_distance(obs, k, t, qx, qy, qz)
-            h = d - point_radius(i, veh)
-            if h - m > horizon or c >= work.shape[0]:
-                continue
-            work[c, 0] = gx
-            work[c, 1] = gy
-            work[c, 2] = gz
-            work[c, 3] = gx * o.vx + gy * o.vy - gamma * (h - m)
-            c += 1
+        c = obstacle_rows(work, c, k, px, py, pz, obs, t, veh, gamma, m, horizon)
     return c
 
 
@@ -103,17 +112,7 @@ def collect_constraints_culled(work, px, py, pz, obs, t, veh, lp, gamma, m, key,
         horizon = (lp.v_max + vk) / gamma
         if lb - br - m > horizon:
             continue
-        for i in range(n_body_points(veh.n)):
-            qx, qy, qz = hanging_point(i, px, py, pz, veh)
-            d, gx, gy, gz = signed_distance(obs, k, t, qx, qy, qz)
-            h = d - point_radius(i, veh)
-            if h - m > horizon or c >= work.shape[0]:
-                continue
-            work[c, 0] = gx
-            work[c, 1] = gy
-            work[c, 2] = gz
-            work[c, 3] = gx * o.vx + gy * o.vy - gamma * (h - m)
-            c += 1
+        c = obstacle_rows(work, c, k, px, py, pz, obs, t, veh, gamma, m, horizon)
     return c
 
 

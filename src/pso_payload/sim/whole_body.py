@@ -38,6 +38,17 @@ def critical_clearance(obs, k, t, s, veh, rx, ry, rz, on_vehicle):
     return best, bx, by, bz
 
 
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def repulsion(obs, k, t, s, veh, px, py, pz, on_vehicle, rg, ex, ey, ez, lp):
+    """(whether obstacle k repels, its repulsion without k_m) at the evaluation point: eqs (16)-(18) with its
+    critical clearance (:func:`critical_clearance`), none beyond rho_0."""
+    d, gx, gy, gz = critical_clearance(obs, k, t, s, veh, px, py, pz, on_vehicle)
+    if d > lp.rho0:
+        return False, 0.0, 0.0, 0.0
+    c1, c2 = repulsion_coefficients(d, rg, lp)
+    return True, c1 * gx - c2 * ex, c1 * gy - c2 * ey, c1 * gz - c2 * ez
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def whole_body_force(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, on_vehicle):
     """IAPF force [m/s^2] at the evaluation point (px, py, pz) with whole-body repulsion (module docstring)."""
@@ -54,13 +65,11 @@ def whole_body_force(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, on_vehic
     for k in range(obs.shape[0]):
         if lower_bound(obs, k, t, cx, cy) > reach:
             continue
-        d, gx, gy, gz = critical_clearance(obs, k, t, s, veh, px, py, pz, on_vehicle)
-        if d > rho0:
-            continue
-        c1, c2 = repulsion_coefficients(d, rg, lp)
-        rx += c1 * gx - c2 * ex
-        ry += c1 * gy - c2 * ey
-        rz += c1 * gz - c2 * ez
+        hit, fx, fy, fz = repulsion(obs, k, t, s, veh, px, py, pz, on_vehicle, rg, ex, ey, ez, lp)
+        if hit:
+            rx += fx
+            ry += fy
+            rz += fz
     return gains[0] * rx - gains[3] * ex, gains[1] * ry - gains[4] * ey, gains[2] * rz - gains[5] * ez
 
 
@@ -87,11 +96,9 @@ def whole_body_force_culled(px, py, pz, tx, ty, tz, gains, obs, t, lp, s, veh, o
         key[k] = cull_key(obs, k, t, cx, cy, lb, spd[k], travel)
         if lb > reach:
             continue
-        d, gx, gy, gz = critical_clearance(obs, k, t, s, veh, px, py, pz, on_vehicle)
-        if d > rho0:
-            continue
-        c1, c2 = repulsion_coefficients(d, rg, lp)
-        rx += c1 * gx - c2 * ex
-        ry += c1 * gy - c2 * ey
-        rz += c1 * gz - c2 * ez
+        hit, fx, fy, fz = repulsion(obs, k, t, s, veh, px, py, pz, on_vehicle, rg, ex, ey, ez, lp)
+        if hit:
+            rx += fx
+            ry += fy
+            rz += fz
     return gains[0] * rx - gains[3] * ex, gains[1] * ry - gains[4] * ey, gains[2] * rz - gains[5] * ez
