@@ -241,7 +241,7 @@ def change_line(flights: pd.DataFrame) -> list[str]:
     status = flights["status"].astype(str).to_numpy()
     changed = fine & (flights[FINE_STATUS].astype(str).to_numpy() != status)
     n, c = int(fine.sum()), int(changed.sum())
-    line = (f"Of the {n} held-out flights flown again at dt = 1 ms, {c} ({100.0 * c / n:.1f} %) end with another "
+    line = (f"Of the {n:,} held-out flights flown again at dt = 1 ms, {c:,} ({100.0 * c / n:.1f} %) end with another "
             "status there than at the jobs' dt (the rates count the 1 ms status)")
     plant = _recorded(flights[PLANT_STATUS]) if PLANT_STATUS in flights else np.zeros(len(flights), bool)
     if not plant.any():
@@ -249,9 +249,9 @@ def change_line(flights: pd.DataFrame) -> list[str]:
     p_changed = plant & (flights[PLANT_STATUS].astype(str).to_numpy() != status)
     both = int((changed & p_changed).sum())
     known = int((changed & plant).sum())
-    return [line + f"; with only the plant at 1 ms (the controllers at the jobs' dt) {int(p_changed.sum())} of the "
-            f"{int(plant.sum())} flights that recorded it do, {both} of the {known} changed ones among them: the other "
-            f"{known - both} change with the controllers' sampling, not with the integration."]
+    return [line + f"; with only the plant at 1 ms (the controllers at the jobs' dt) {int(p_changed.sum()):,} of the "
+            f"{int(plant.sum()):,} flights that recorded it do, {both:,} of the {known:,} changed ones among them: the "
+            f"other {known - both:,} change with the controllers' sampling, not with the integration."]
 
 
 def design_lines(jobs: list) -> list[str]:
