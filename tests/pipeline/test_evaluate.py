@@ -99,6 +99,9 @@ def test_evaluation_table_equals_a_direct_reflight(robust_job):
     assert list(tuned["status_fine_plant"]) == list(np.array(plant.status_names).reshape(4, 1)[:, 0])
     assert not np.array_equal(plant.J[:, 0], fine.J[:, 0]) and not np.array_equal(plant.J[:, 0], direct.J[:, 0])
     assert saved["fine_plant_substeps"] == 10
+    from pso_payload.pipeline.provenance import source_commit
+
+    assert saved["evaluation_commit"] == source_commit() == summary.git_commit  # the same code made job and evaluation
     assert saved["tuned"]["status_changed_with_fine_plant"] == int(np.sum(tuned["status"] != tuned["status_fine_plant"]))
     # the job's own summary: the 1 ms status and the horizon of every training scenario (K = 2)
     train = spec.training_scenarios()

@@ -15,7 +15,7 @@ seed, who, J, status, min clearance, settling time, max swing, final error, end 
 scenario's horizon, ``J_fine_step`` / ``status_fine_step`` of the 1 ms flight and ``J_fine_plant`` /
 ``status_fine_plant`` of the plant-only one) and
 ``evaluation.json`` (the statistics of :func:`statistics` per gain vector, on the **1 ms status**,
-the settings, the table's SHA-256). With
+the settings, the table's SHA-256, the commit of the code that evaluated, ``evaluation_commit``). With
 ``--record``, ``heldout.rrd``: the job's held-out flights, one entity path per scenario.
 
 The files are written as one unit (:func:`write_unit`): all of them into a staging directory in the job
@@ -48,6 +48,7 @@ import numpy as np
 from . import jobfiles as jf
 from .jobdir import DAMAGED, HYDRA_CONFIG, TMP_PREFIX, JobSummary, iter_jobs, read_job
 from .locks import JobLock, LockHeld
+from .provenance import source_commit
 
 EVALUATION = "evaluation.parquet"
 EVALUATION_SUMMARY = "evaluation.json"
@@ -269,6 +270,7 @@ def _evaluate_locked(job: Path, m: int | None, distribution: str, record: bool, 
            "train_J": summary.objective if summary.objective is not None else summary.J,
            "config_hash": summary.config_hash, "tuned_gains": summary.gains, "fine_step_s": FINE_DT,
            "fine_plant_substeps": int(plant_setup.substeps),
+           "evaluation_commit": source_commit(),  # the code that flew these flights (the job's own: summary.json)
            "horizon_s": [float(h) for h in np.atleast_2d(res.horizon)[:, 0]]}
     for i, w in enumerate(who):
         out[w] = statistics(res.J[:, i], status_fine[:, i], res.min_clearance[:, i], status[:, i])
