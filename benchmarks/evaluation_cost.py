@@ -34,7 +34,8 @@ def main() -> None:
     G = np.array([TUNED, HAND_SET, PAPER_SAPSO])
     setup = Setup()
     times = {}
-    for name, st in (("10 ms", setup), ("1 ms", fine_step_setup(setup)), ("plant alone at 1 ms", fine_plant_setup(setup))):
+    cases = (("10 ms", setup), ("1 ms", fine_step_setup(setup)), ("plant alone at 1 ms", fine_plant_setup(setup)))
+    for name, st in cases:
         simulate(scenarios[:1], G[:1], setup=st, gain_bounds=(1e-4, 10.0))  # compile / load the kernels
         ts = []
         for _ in range(a.runs):

@@ -4,8 +4,8 @@
 cbf.collect_constraints_culled existed) wrote ``tests/data/planner_options_reference.npz``: on `paper` and `dense`,
 five gain vectors each with the whole-body field, the CBF filter, the ZV shaper, all three, all three with the field
 at the leader, and the CBF with its rate and margin tuned per particle; every output of the batch
-(closed_loop.BatchResult.FIELDS) and the trajectory hashes (SHA-256 of the float64 bytes) of two recorded particles. tests/sim/test_planners.py flies
-the same cases with both kernels and compares every one bitwise.
+(closed_loop.BatchResult.FIELDS) and the trajectory hashes (SHA-256 of the float64 bytes) of two recorded
+particles. tests/sim/test_planners.py flies the same cases with both kernels and compares every one bitwise.
 """
 
 from __future__ import annotations

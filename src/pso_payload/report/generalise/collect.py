@@ -50,14 +50,18 @@ PLANT_STATUS = "status_fine_plant"  # the status with only the plant at 1 ms (ev
 DELIVERED, COLLISION = "reached", "collision"
 
 
+def recorded(col: pd.Series) -> np.ndarray:
+    """Which rows of a re-flight's status column hold a status (older evaluations leave it missing or empty)."""
+    return col.notna().to_numpy() & (col.astype(str).str.len() > 0).to_numpy()
+
+
 def status_used(flights: pd.DataFrame) -> np.ndarray:
     """The status each flight is counted with: ``status_fine_step`` where present and set, else ``status``."""
     status = flights["status"].astype(str).to_numpy(object)
     if FINE_STATUS not in flights.columns:
         return status
     fine = flights[FINE_STATUS]
-    ok = fine.notna().to_numpy() & (fine.astype(str).str.len() > 0).to_numpy()
-    return np.where(ok, fine.astype(str).to_numpy(object), status)
+    return np.where(recorded(fine), fine.astype(str).to_numpy(object), status)
 
 
 def mode_name(k: int) -> str:

@@ -15,7 +15,7 @@ from ... import __version__
 from ..core.lines import fit_sentences
 from ..core.style import LABEL
 from ..core.tables import fmt, rate_pct
-from .collect import FINE_STATUS, PLANT_STATUS, mode_name
+from .collect import FINE_STATUS, PLANT_STATUS, mode_name, recorded
 from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, target_rows, training_rows, what
 
 MAX_FINDINGS = 10
@@ -228,22 +228,18 @@ def status_line(per_job: pd.DataFrame, flights: pd.DataFrame) -> list[str]:
     return out
 
 
-def _recorded(col: pd.Series) -> np.ndarray:
-    return (col.notna() & (col.astype(str).str.len() > 0) & (col.astype(str) != "None")).to_numpy()
-
-
 def change_line(flights: pd.DataFrame) -> list[str]:
     """How many held-out flights end with another status at dt = 1 ms than at 10 ms, and how many of those also
     with only the plant at 1 ms (the integration's share; the rest is the controllers' sampling, docs/model.md §10)."""
-    if FINE_STATUS not in flights or not _recorded(flights[FINE_STATUS]).any():
+    if FINE_STATUS not in flights or not recorded(flights[FINE_STATUS]).any():
         return []
-    fine = _recorded(flights[FINE_STATUS])
+    fine = recorded(flights[FINE_STATUS])
     status = flights["status"].astype(str).to_numpy()
     changed = fine & (flights[FINE_STATUS].astype(str).to_numpy() != status)
     n, c = int(fine.sum()), int(changed.sum())
     line = (f"Of the {n:,} held-out flights flown again at dt = 1 ms, {c:,} ({100.0 * c / n:.1f} %) end with another "
             "status there than at the jobs' dt (the rates count the 1 ms status)")
-    plant = _recorded(flights[PLANT_STATUS]) if PLANT_STATUS in flights else np.zeros(len(flights), bool)
+    plant = recorded(flights[PLANT_STATUS]) if PLANT_STATUS in flights else np.zeros(len(flights), bool)
     if not plant.any():
         return [line + "; with only the plant at 1 ms: not recorded by these evaluations."]
     p_changed = plant & (flights[PLANT_STATUS].astype(str).to_numpy() != status)
