@@ -398,10 +398,14 @@ def test_jobs_without_evaluation_are_listed_as_not_used(ten_seeds, tmp_path):
 
 
 def test_provenance_block_is_last_and_names_the_commits(ten_seeds, tmp_path):
-    write_job(ten_seeds, "paper", "cmaes", 8, 0, coll(50, []), np.ones(50), commit="def5678-dirty")
+    d = write_job(ten_seeds, "paper", "cmaes", 8, 0, coll(50, []), np.ones(50), commit="def5678-dirty")
+    s = json.loads((d / ev.EVALUATION_SUMMARY).read_text())
+    tk.write_json(d / ev.EVALUATION_SUMMARY, {**s, "evaluation_commit": "fff0000"})  # re-flown by other code
     text = readme(ten_seeds, tmp_path / "rep")
     head, prov = text.split("\n---\n\n## Provenance\n", 1)
     assert "`abc1234` (20)" in prov and "`def5678-dirty` (1)" in prov and "**(mixed code versions)**" in prov
+    flown = next(x for x in prov.splitlines() if x.startswith("* held-out evaluations flown by commit(s): "))
+    assert "`not recorded` (20)" in flown and "`fff0000` (1)" in flown
     assert "50 x 100 (21 jobs)" in prov and "`experiment=paper scenario=robust` (21)" in prov
     assert "abc1234" not in head
 

@@ -82,10 +82,12 @@ def test_provenance_names_the_jobs_commits_and_flags_mixed_code():
     from pso_payload.report.planners.build import provenance
 
     flights = pd.DataFrame({"path": ["a", "a", "b", "c"], "git_commit": ["x1", "x1", "x1", "y2"],
+                            "evaluation_commit": ["z3", "z3", "not recorded", "z3"],
                             "package_version": "0.1.0", "particles": "20", "iterations": "20", "train_scenarios": "8"})
     lines = provenance(flights, ["multirun/planners"])
     assert lines[0].startswith("* built by `python -m pso_payload.report.planners multirun/planners --out ...`")
     assert lines[1] == "* jobs from commit(s): `x1` (2); `y2` (1) **(mixed code versions)**;"
-    assert lines[3] == "* budget per job: 20 x 20 (3); K = `8` (3)."
+    assert lines[2] == "* held-out evaluations flown by commit(s): `not recorded` (1); `z3` (2);"  # per job, not flight
+    assert lines[4] == "* budget per job: 20 x 20 (3); K = `8` (3)."
     one = provenance(flights[flights.path != "c"], ["m"])
     assert one[1] == "* jobs from commit(s): `x1` (2);"

@@ -273,9 +273,13 @@ def design_lines(jobs: list) -> list[str]:
             "a difference between them is not due to K alone."]
 
 
+NOT_RECORDED = "not recorded"  # an evaluation.json written before it named the code that flew it
+
+
 def provenance(jobs: list, roots: list[str]) -> list[str]:
     """The separate provenance block: commits, versions, config hashes, budgets, scenario and held-out settings."""
     commits = Counter(str(j.summary.get("git_commit")) for j in jobs)
+    flown_by = Counter(str(j.evaluation.get("evaluation_commit") or NOT_RECORDED) for j in jobs)
     versions = Counter(str(j.summary.get("package_version")) for j in jobs)
     budgets = Counter(f"{j.summary.get('particles')} x {j.summary.get('iterations')}" for j in jobs)
     modes = Counter()
@@ -294,6 +298,8 @@ def provenance(jobs: list, roots: list[str]) -> list[str]:
              f"* built by `python -m pso_payload.report.generalise {' '.join(roots)} --out ...`, pso-payload "
              f"{__version__}, from the jobs' summary.json, evaluation.json and evaluation.parquet only;",
              "* jobs from commit(s): " + "; ".join(f"`{c}` ({n})" for c, n in commits.items()) + mixed + ";",
+             "* held-out evaluations flown by commit(s): " + "; ".join(f"`{c}` ({n})" for c, n in flown_by.items())
+             + ";",
              "* package version(s) of the jobs: " + "; ".join(f"{v} ({n})" for v, n in versions.items()) + ";",
              f"* {len({j.summary.get('config_hash') for j in jobs})} distinct config hashes over {len(jobs)} jobs;",
              "* budget (particles x iterations): " + "; ".join(f"{b} ({n} jobs)" for b, n in budgets.items()) + ";",

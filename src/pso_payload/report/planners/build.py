@@ -120,6 +120,7 @@ def provenance(flights: pd.DataFrame, dirs) -> list[str]:
     return [f"* built by `python -m pso_payload.report.planners {' '.join(map(str, dirs))} --out ...`, from the "
             "jobs' summary.json, evaluation.json and evaluation.parquet only;",
             "* jobs from commit(s): " + counts("git_commit") + (" **(mixed code versions)**" if mixed else "") + ";",
+            "* held-out evaluations flown by commit(s): " + counts("evaluation_commit") + ";",
             "* package version(s) of the jobs: " + counts("package_version") + ";",
             "* budget per job: " + "; ".join(f"{p} x {i} ({n})" for (p, i), n in
                                              jobs.groupby(["particles", "iterations"]).size().items())

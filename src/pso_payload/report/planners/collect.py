@@ -31,16 +31,16 @@ NOT_USED_COLUMNS = ["kind", "layout", "variant", "seed", "path", "reason"]
 def _evaluation(d: Path, s: dict):
     ej, ep = d / EVALUATION_SUMMARY, d / EVALUATION
     if not ej.is_file() or not ep.is_file():
-        return None, "no held-out evaluation (run python -m pso_payload.evaluate)"
+        return None, None, "no held-out evaluation (run python -m pso_payload.evaluate)"
     try:
         ev = json.loads(ej.read_text())
     except (OSError, ValueError) as exc:
         raise ReportInputError(f"{ej}: unreadable evaluation summary ({exc})") from None
     if hashlib.sha256(ep.read_bytes()).hexdigest() != ev.get("evaluation_sha256"):
-        return None, "stale evaluation (SHA-256 of evaluation.parquet)"
+        return None, None, "stale evaluation (SHA-256 of evaluation.parquet)"
     if ev.get("config_hash") not in (None, s.get("config_hash")):
-        return None, "stale evaluation: another config hash than the job's"
-    return read_parquet(ep), ""
+        return None, None, "stale evaluation: another config hash than the job's"
+    return read_parquet(ep), str(ev.get("evaluation_commit") or NOT_RECORDED), ""
 
 
 def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
@@ -48,12 +48,12 @@ def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
     found = scan(roots)
     not_used, jobs = list(found.not_used), []
     for d, s in found.jobs:
-        flights, why = _evaluation(d, s)
+        flights, flown_by, why = _evaluation(d, s)
         if flights is None:
             not_used.append(NotUsed("not evaluated", d, s, why))
             continue
         planner = job_planner(s)
-        jobs.append(_Job(d, s, planner, flights))
+        jobs.append(_Job(d, s, planner, flights.assign(evaluation_commit=flown_by)))
     best, dup = newest(jobs, lambda j: (j.summary["layout"], j.planner, int(j.summary["seed"])),
                        "layout, planner and seed")
     parts = []
@@ -74,6 +74,7 @@ def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
     return frame, [n.row(NOT_USED_COLUMNS) for n in not_used + dup]
 
 
+NOT_RECORDED = "not recorded"  # an evaluation.json written before it named the code that flew it
 PROVENANCE = ("git_commit", "package_version", "particles", "iterations", "train_scenarios")
 
 
