@@ -39,7 +39,7 @@ class AttitudeControlParams(KernelRecord):
             raise ValueError(f"control.attitude.integral_limit must be > 0 [rad s], got {self.integral_limit}")
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def euler_zyx(R, iR):
     """(phi, theta, psi) of R = Rz(psi) Ry(theta) Rx(phi), R row-major at R[iR:iR+9]."""
     r20 = R[iR + 6]
@@ -61,7 +61,7 @@ def euler_rates(phi, theta, p, q, r):
     return p + sp * tt * q + cp * tt * r, cp * q - sp * r, (sp * q + cp * r) / ct
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _pid_axis(err, rate, integ, a, ap, Ja, dt):
     lim = ap.integral_limit
     i = integ[a] + err * dt
@@ -72,7 +72,7 @@ def _pid_axis(err, rate, integ, a, ap, Ja, dt):
     return u * Ja if ap.inertia_scaling else u
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def pid_torque(phi, theta, psi, phi_d, theta_d, psi_d, dphi, dtheta, dpsi, integ, ap, J, dt):
     """Eqs (44)-(46); updates the integrator ``integ`` (3,) in place; returns (tx, ty, tz) [N m].
 

@@ -33,7 +33,7 @@ def paper_printed_control() -> ControlParams:
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def control_step(s, lx, ly, lz, lvx, lvy, lvz, lax, lay, laz, pos, att, veh, integ, dt):
     """Sliding-mode position control (eqs 27-31) then PID attitude control (eqs 44-46), one sample.
 

@@ -46,7 +46,7 @@ def _lane_arrays(P, l):
     return (lead[l], F[l], integ[l], key_q[l], key_f[l], spd[l], work[l], hist[l], ref0[l], ref[l], key_c[l])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=True)
 def _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon,
            bound, slot, rec, out, consts):
     """Lane l takes flights nxt, nxt + step, ... until one flies past its first step; returns the next flight
@@ -63,7 +63,7 @@ def _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start,
     return nxt, False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=True)
 def _move(a, b, lanes, X2, U, P):
     """Lane a's flight moves to the empty lane b: its record, state column, plant inputs and per-lane rows."""
     lanes[b] = lanes[a]
@@ -85,7 +85,7 @@ def _move(a, b, lanes, X2, U, P):
     key_c[b] = key_c[a]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=True)
 def _compact(lanes, nl, X2, U, P):
     """Move the flying lanes of lanes 0..nl-1 into the first columns (the lane plant steps only those)."""
     lo = 0
@@ -102,13 +102,10 @@ def _compact(lanes, nl, X2, U, P):
 
 @njit(cache=True, error_model="numpy")
 def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out):
-    """Flights c, c + C, c + 2C, ... of the batch, LANES at a time. The lanes' states live in the lane plant's flat
-    arrays (entry j of lane l at j LANES + l; each step writes the other of two and the two swap), so that no step
-    copies them; the flying lanes are kept in the first columns (_compact)."""
-    veh = p.vehicle
-    n = veh.n
-    N = gains.shape[0]
-    total = np.int64(start.shape[0] * N)
+    """Flights c, c + C, c + 2C, ... of the batch, LANES at a time: the lanes' arrays, allocated here, then
+    :func:`_fly`. The lanes' states live in the lane plant's flat arrays (entry j of lane l at j LANES + l; each
+    step writes the other of two and the two swap), so that no step copies them."""
+    n = p.vehicle.n
     m = 18 + 6 * n
     L = LANES
     Kmax = obs.shape[1]
@@ -117,29 +114,32 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
         lanes[l].flight = -1
     X = np.zeros(m * L)
     Y = np.zeros(m * L)
-    U = np.zeros(7 * L)
-    X2 = X.reshape((m, L))
-    Y2 = Y.reshape((m, L))
-    lead = np.zeros((L, 6))
-    F = np.zeros((L, 3))
-    integ = np.zeros((L, 3))
-    key_q = np.zeros((L, Kmax))
-    key_f = np.zeros((L, Kmax))
-    key_c = np.zeros((L, Kmax))
-    spd = np.zeros((L, Kmax))
     cbf_rows, shaper_rows = planner_rows(Kmax, p)
-    work = np.zeros((L, cbf_rows, 4))
-    hist = np.zeros((L, shaper_rows, 9))
-    ref0 = np.zeros((L, 9))
-    ref = np.zeros((L, 9))
+    P = (np.zeros((L, 6)), np.zeros((L, 3)), np.zeros((L, 3)), np.zeros((L, Kmax)), np.zeros((L, Kmax)),
+         np.zeros((L, Kmax)), np.zeros((L, cbf_rows, 4)), np.zeros((L, shaper_rows, 9)), np.zeros((L, 9)),
+         np.zeros((L, 9)), np.zeros((L, Kmax)))  # lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, key_c
+    _fly(c, C, lanes, X, Y, X.reshape((m, L)), Y.reshape((m, L)), np.zeros(7 * L), P, gains, p, obs, n_obs, start,
+         target, init, dist, horizon, bound, slot, rec, out, flight_consts(p))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _fly(c, C, lanes, X, Y, X2, Y2, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec,
+         out, consts):
+    """:func:`_share`'s flights in its arrays; the flying lanes are kept in the first columns (_compact). Compiled
+    without reference counting (docs/architecture.md): the row views a lane step takes (about ten a lane and step)
+    then cost nothing, and every array lives in ``_share`` until this returns; a callee that allocates
+    (:func:`_start`) compiles with reference counting of its own."""
+    veh = p.vehicle
+    N = gains.shape[0]
+    total = np.int64(start.shape[0] * N)
+    L = LANES
+    lead = P[0]
     sub = p.substeps
     h = p.sim.dt / sub  # the plant's step [s]
     cos_tilt = math.cos(p.sim.tilt_limit)
-    consts = flight_consts(p)
     nxt = np.int64(c)
     step = np.int64(C)
     active = 0
-    P = (lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, key_c)
     for l in range(L):  # lanes fill in order: the flying ones are the first
         nxt, flies = _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init,
                             dist, horizon, bound, slot, rec, out, consts)

@@ -24,7 +24,7 @@ from .tuned import cbf_gamma, cbf_margin
 BARRIER_FLOOR = 1e-6  # smallest (clearance - margin) / band the barrier uses
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def payload_position(s, veh):
     """Payload (last link mass) position x + sum_i l_i q_i [m]."""
     x = s[0]
@@ -39,7 +39,7 @@ def payload_position(s, veh):
     return x, y, z
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def payload_speed(s, veh):
     """|v + sum_i l_i omega_i x q_i| [m/s] from the plant velocities."""
     n = veh.n
@@ -60,7 +60,7 @@ def payload_speed(s, veh):
 SWING_MARGIN = 1e-9  # relative margin of :func:`below_peak`'s test, far above atan2's and the products' rounding
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def swing_legs(s, px, py, pz):
     """The swing's legs: horizontal and downward distance from the quadrotor to the payload [m]; the swing
     angle from the vertical is atan2(horizontal, down) [rad]."""
@@ -92,7 +92,7 @@ def swing_step(s, px, py, pz, k, swing, peak_h, peak_v, every):
     return sw, peak_h, peak_v
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def tilt_cosine(s, iR):
     """The cosine of the tilt (body z from the vertical), clipped to [-1, 1]: the flight keeps the smallest and
     takes its acos once at the end (acos is decreasing, so that is the largest tilt, bitwise the largest acos)."""
@@ -193,7 +193,7 @@ def barrier(d, margin, band):
     return (1.0 - u) * (1.0 - u) / u
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def below_ground(s, veh, tolerance):
     """True if the quadrotor sphere or a link mass is deeper than ``tolerance`` below the ground z = 0
     (z down; the cable between two points above the ground is above it)."""
@@ -260,7 +260,7 @@ def advance_leader_paper(lead, F, gains, obs, t, target, lp, dt, s, cable_length
     return lx, ly, lz, lvx, lvy, lvz, lax, lay, laz
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def record_step(r, t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_d, clear):
     """Write one recorded row (record_dtype)."""
     r.t = t
@@ -285,7 +285,7 @@ def record_step(r, t, s, lx, ly, lz, lvx, lvy, lvz, f, tx, ty, tz, phi_d, theta_
     r.clearance = clear
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def diverged(s, sim, iR, cos_tilt):
     """Non-finite state, |x| beyond the position limit, or tilt beyond the tilt limit."""
     for j in range(s.shape[0]):
@@ -295,7 +295,7 @@ def diverged(s, sim, iR, cos_tilt):
     return abs(s[0]) > lim or abs(s[1]) > lim or abs(s[2]) > lim or s[iR + 8] < cos_tilt
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def stuck_timer(lead, target, lp, slow, dt):
     """Time [s] the leader has been slower than stuck_speed while farther than stuck_radius from the target."""
     lsp = math.sqrt(lead[3] ** 2 + lead[4] ** 2 + lead[5] ** 2)
