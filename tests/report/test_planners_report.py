@@ -24,6 +24,10 @@ def test_tiny_planners_study_end_to_end(tmp_path):
     assert text.split("\n## ")[1].startswith("Findings")
     assert "On held-out `paper` fields paper delivers" in text and "The best planner on `paper` is" in text
     assert "McNemar" in text and "## Provenance" in text and "jobs from commit(s): `" in text
+    # the evaluation re-flies every tuned flight at 1 ms and with the plant alone; the report splits the changes
+    assert "Of the 10 held-out flights flown again at dt = 1 ms" in " ".join(text.split())
+    assert "with only the plant at 1 ms (the controllers at the jobs' dt)" in " ".join(text.split())
+    assert "held-out evaluations flown by commit(s): `" in text and "`not recorded`" not in text
     for name in ("planners.md", "planners.csv", "planners.tex", "fields.png", "tradeoff.png", "not_used.csv"):
         assert (out / name).is_file(), name
     import pandas as pd

@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 
 from ...pipeline.evaluate import EVALUATION, EVALUATION_SUMMARY
+from ..core.heldout import FINE_STATUS, PLANT_STATUS, status_used
 from ..core.jobs import NotUsed, ReportInputError, newest, read_parquet, rel_path, scan
 from ..core.planner_names import job_planner
 
@@ -45,23 +46,7 @@ REFERENCE_LABEL = {"hand_set": "hand-set gains", "paper_sapso": "paper's SAPSO g
 FLIGHT_COLUMNS = ("scenario_seed", "gains", "J", "status", "min_clearance_m")
 NOISE = ("position_noise", "attitude_noise", "swing_noise")
 NOT_USED_COLUMNS = ["kind", "layout", "variant", "seed", "K", "path", "reason"]
-FINE_STATUS = "status_fine_step"  # the status at dt = 1 ms (evaluations that re-fly it); else ``status``
-PLANT_STATUS = "status_fine_plant"  # the status with only the plant at 1 ms (evaluations that re-fly it; not counted)
 DELIVERED, COLLISION = "reached", "collision"
-
-
-def recorded(col: pd.Series) -> np.ndarray:
-    """Which rows of a re-flight's status column hold a status (older evaluations leave it missing or empty)."""
-    return col.notna().to_numpy() & (col.astype(str).str.len() > 0).to_numpy()
-
-
-def status_used(flights: pd.DataFrame) -> np.ndarray:
-    """The status each flight is counted with: ``status_fine_step`` where present and set, else ``status``."""
-    status = flights["status"].astype(str).to_numpy(object)
-    if FINE_STATUS not in flights.columns:
-        return status
-    fine = flights[FINE_STATUS]
-    return np.where(recorded(fine), fine.astype(str).to_numpy(object), status)
 
 
 def mode_name(k: int) -> str:

@@ -6,7 +6,7 @@ independent draws of the tuning: a test that counts them as such (the former McN
 scenarios) is about the few gain vectors at hand, not the procedure. Here:
 
 **Per seed** (:func:`seed_table`): each job's held-out **delivery rate** (share of its M flights delivered:
-status ``reached``, counted with the 1 ms status where present, collect.status_used) and **collision rate**, and
+status ``reached``, counted with the 1 ms status where present, core.heldout.status_used) and **collision rate**, and
 the hand-set gains' rates on the same job's scenarios.
 
 **Tests** (:func:`seed_tests`), per layout family and variant, on the per-seed rates: each pair of tuning modes

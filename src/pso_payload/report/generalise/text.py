@@ -15,7 +15,8 @@ from ... import __version__
 from ..core.lines import fit_sentences
 from ..core.style import LABEL
 from ..core.tables import fmt, rate_pct
-from .collect import FINE_STATUS, PLANT_STATUS, mode_name, recorded
+from ..core.heldout import FINE_STATUS, change_line, flown_by
+from .collect import mode_name
 from .numbers import ALPHA, HAND_LABEL, ROBUST_TARGET, target_rows, training_rows, what
 
 MAX_FINDINGS = 10
@@ -228,28 +229,6 @@ def status_line(per_job: pd.DataFrame, flights: pd.DataFrame) -> list[str]:
     return out
 
 
-def change_line(flights: pd.DataFrame) -> list[str]:
-    """How many held-out flights end with another status at dt = 1 ms than at 10 ms, and how many of those also
-    with only the plant at 1 ms (the integration's share; the rest is the controllers' sampling, docs/model.md §10)."""
-    if FINE_STATUS not in flights or not recorded(flights[FINE_STATUS]).any():
-        return []
-    fine = recorded(flights[FINE_STATUS])
-    status = flights["status"].astype(str).to_numpy()
-    changed = fine & (flights[FINE_STATUS].astype(str).to_numpy() != status)
-    n, c = int(fine.sum()), int(changed.sum())
-    line = (f"Of the {n:,} held-out flights flown again at dt = 1 ms, {c:,} ({100.0 * c / n:.1f} %) end with another "
-            "status there than at the jobs' dt (the rates count the 1 ms status)")
-    plant = recorded(flights[PLANT_STATUS]) if PLANT_STATUS in flights else np.zeros(len(flights), bool)
-    if not plant.any():
-        return [line + "; with only the plant at 1 ms: not recorded by these evaluations."]
-    p_changed = plant & (flights[PLANT_STATUS].astype(str).to_numpy() != status)
-    both = int((changed & p_changed).sum())
-    known = int((changed & plant).sum())
-    return [line + f"; with only the plant at 1 ms (the controllers at the jobs' dt) {int(p_changed.sum()):,} of the "
-            f"{int(plant.sum()):,} flights that recorded it do, {both:,} of the {known:,} changed ones among them: the "
-            f"other {known - both:,} change with the controllers' sampling, not with the integration."]
-
-
 def design_lines(jobs: list) -> list[str]:
     """Whether the tuning modes differ only in K (training distribution, noise, aggregate; from evaluation.json)."""
     keys = ("distribution", "aggregate", "alpha", "position_noise", "attitude_noise", "swing_noise")
@@ -273,13 +252,10 @@ def design_lines(jobs: list) -> list[str]:
             "a difference between them is not due to K alone."]
 
 
-NOT_RECORDED = "not recorded"  # an evaluation.json written before it named the code that flew it
-
-
 def provenance(jobs: list, roots: list[str]) -> list[str]:
     """The separate provenance block: commits, versions, config hashes, budgets, scenario and held-out settings."""
     commits = Counter(str(j.summary.get("git_commit")) for j in jobs)
-    flown_by = Counter(str(j.evaluation.get("evaluation_commit") or NOT_RECORDED) for j in jobs)
+    flown = Counter(flown_by(j.evaluation) for j in jobs)
     versions = Counter(str(j.summary.get("package_version")) for j in jobs)
     budgets = Counter(f"{j.summary.get('particles')} x {j.summary.get('iterations')}" for j in jobs)
     modes = Counter()
@@ -298,7 +274,7 @@ def provenance(jobs: list, roots: list[str]) -> list[str]:
              f"* built by `python -m pso_payload.report.generalise {' '.join(roots)} --out ...`, pso-payload "
              f"{__version__}, from the jobs' summary.json, evaluation.json and evaluation.parquet only;",
              "* jobs from commit(s): " + "; ".join(f"`{c}` ({n})" for c, n in commits.items()) + mixed + ";",
-             "* held-out evaluations flown by commit(s): " + "; ".join(f"`{c}` ({n})" for c, n in flown_by.items())
+             "* held-out evaluations flown by commit(s): " + "; ".join(f"`{c}` ({n})" for c, n in flown.items())
              + ";",
              "* package version(s) of the jobs: " + "; ".join(f"{v} ({n})" for v, n in versions.items()) + ";",
              f"* {len({j.summary.get('config_hash') for j in jobs})} distinct config hashes over {len(jobs)} jobs;",

@@ -17,6 +17,7 @@ import pandas as pd
 
 from ...sim.tuned import TUNABLE
 from ..core import cli
+from ..core.heldout import change_line
 from ..core.jobs import ReportInputError, rel_path
 from ..core.lines import fit_sentences, wrap_markdown
 from ..core.output import atomic_dir
@@ -148,7 +149,7 @@ def build_planners_report(dirs, out, figures: bool = True) -> dict:
         tradeoff_figure(tmp, rows)
         text = render(__file__, "README.md.j2", findings=findings(rows), table=md, n_flights=len(flights),
                       n_jobs=flights.path.nunique(), n_not_used=len(not_used), fields=field_lines,
-                      held_out=int(flights.groupby("path").size().min()),
+                      held_out=int(flights.groupby("path").size().min()), changes=change_line(flights),
                       provenance=provenance(flights, [rel_path(Path(d)) for d in dirs]))
         (tmp / "README.md").write_text(wrap_markdown(text))
     return {"rows": len(rows), "jobs": int(flights.path.nunique()), "not_used": len(not_used)}

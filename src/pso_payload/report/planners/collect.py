@@ -5,7 +5,7 @@ A job is used when it is complete (core/jobs.py's policy) and its ``evaluation.j
 listed as not used with the reason. The planner's name comes from the job's resolved config
 (core/planner_names.py: ``paper``, ``all``, the options joined by ``+``, ``_tuned`` when the job tuned planner
 parameters beside the six gains, e.g. ``cbf_tuned``), whose tuned values (summary ``gains``) become the flights'
-columns ``tuned:<name>``. The counted status is ``status_fine_step``
+columns ``tuned:<name>``. The counted status (core/heldout.py) is ``status_fine_step``
 (the flight at dt = 1 ms) where present, else ``status``; a flight is delivered when it is ``reached``.
 """
 
@@ -15,11 +15,11 @@ import hashlib
 import json
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from ...pipeline.evaluate import EVALUATION, EVALUATION_SUMMARY
 from ..core.gain_columns import names_of, tuned_of
+from ..core.heldout import flown_by, status_used
 from ..core.jobs import NotUsed, ReportInputError, newest, read_parquet, rel_path, scan
 from ..core.planner_names import job_planner
 
@@ -40,7 +40,7 @@ def _evaluation(d: Path, s: dict):
         return None, None, "stale evaluation (SHA-256 of evaluation.parquet)"
     if ev.get("config_hash") not in (None, s.get("config_hash")):
         return None, None, "stale evaluation: another config hash than the job's"
-    return read_parquet(ep), str(ev.get("evaluation_commit") or NOT_RECORDED), ""
+    return read_parquet(ep), flown_by(ev), ""
 
 
 def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
@@ -59,8 +59,7 @@ def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
     parts = []
     for j in best.values():
         f = j.flights[j.flights.gains == "tuned"].copy()
-        fine = f["status_fine_step"].astype(str) if "status_fine_step" in f else None
-        f["status_used"] = np.where(fine.str.len() > 0, fine, f.status.astype(str)) if fine is not None else f.status
+        f["status_used"] = status_used(f)
         f.insert(0, "seed", int(j.summary["seed"]))
         f.insert(0, "planner", j.planner)
         f.insert(0, "layout", str(j.summary["layout"]))
@@ -74,7 +73,6 @@ def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
     return frame, [n.row(NOT_USED_COLUMNS) for n in not_used + dup]
 
 
-NOT_RECORDED = "not recorded"  # an evaluation.json written before it named the code that flew it
 PROVENANCE = ("git_commit", "package_version", "particles", "iterations", "train_scenarios")
 
 
