@@ -230,7 +230,7 @@ def bookkeeping_loop(S, L, T, target, p, reps):
             prev_e = e
             sh, sv = swing_legs(s, px, py, pz)
             SW[i] = math.atan2(sh, sv)
-            tl = tilt_cosine(s, iR)
+            J += 0.0 * tilt_cosine(s, iR)  # used, so LLVM cannot drop it (0 x NaN or inf is not 0: no folding)
             if diverged(s, sim, iR, cos_tilt):
                 J += 1.0
             slow = stuck_timer(L[i], target, lp, slow, sim.dt)

@@ -100,7 +100,7 @@ def test_a_stuck_flight_costs_what_flying_on_to_the_horizon_costs(dense_final):
     np.testing.assert_allclose(on.final_error, r.final_error[1:3], rtol=2e-3)  # it stayed where it got stuck
     np.testing.assert_allclose(r.J[1:3], on.J, rtol=1e-3)
     assert np.all(r.J[1:3] > r.J[0])  # 10.5 m short costs more than 4.35 m short, both safe
-    T, e0, ps = r.horizon[0], _e0(sc), DELIVERY.sim.penalty_scale
+    T, ps = r.horizon[0], DELIVERY.sim.penalty_scale
     eq25 = r.J[1:3] - ps * r.final_error[1:3] * T * T / 2  # without the held error's timeout penalty ...
     assert np.all(eq25 < r.J[0])  # ... the stuck flights were the cheaper ones: a failure beat a timeout
 
