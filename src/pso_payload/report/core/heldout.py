@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from .tables import pct
+
 FINE_STATUS = "status_fine_step"  # the status at dt = 1 ms (evaluations that re-fly it); else ``status``
 PLANT_STATUS = "status_fine_plant"  # the status with only the plant at 1 ms (evaluations that re-fly it; not counted)
 NOT_RECORDED = "not recorded"  # an evaluation.json written before it named the code that flew it
@@ -48,7 +50,7 @@ def change_line(flights: pd.DataFrame) -> list[str]:
     status = flights["status"].astype(str).to_numpy()
     changed = fine & (flights[FINE_STATUS].astype(str).to_numpy() != status)
     n, c = int(fine.sum()), int(changed.sum())
-    line = (f"Of the {n:,} held-out flights flown again at dt = 1 ms, {c:,} ({100.0 * c / n:.1f} %) end with another "
+    line = (f"Of the {n:,} held-out flights flown again at dt = 1 ms, {c:,} ({pct(c / n, 2)}) end with another "
             "status there than at the jobs' dt (the rates count the 1 ms status)")
     plant = recorded(flights[PLANT_STATUS]) if PLANT_STATUS in flights else np.zeros(len(flights), bool)
     if not plant.any():
