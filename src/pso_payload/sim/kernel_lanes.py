@@ -118,13 +118,13 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     P = (np.zeros((L, 6)), np.zeros((L, 3)), np.zeros((L, 3)), np.zeros((L, Kmax)), np.zeros((L, Kmax)),
          np.zeros((L, Kmax)), np.zeros((L, cbf_rows, 4)), np.zeros((L, shaper_rows, 9)), np.zeros((L, 9)),
          np.zeros((L, 9)), np.zeros((L, Kmax)))  # lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, key_c
-    _fly(c, C, lanes, X, Y, X.reshape((m, L)), Y.reshape((m, L)), np.zeros(7 * L), P, gains, p, obs, n_obs, start,
-         target, init, dist, horizon, bound, slot, rec, out, flight_consts(p))
+    _fly(c, C, lanes, X, Y, np.zeros(7 * L), P, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot,
+         rec, out, flight_consts(p))
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _fly(c, C, lanes, X, Y, X2, Y2, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec,
-         out, consts):
+def _fly(c, C, lanes, X, Y, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out,
+         consts):
     """:func:`_share`'s flights in its arrays; the flying lanes are kept in the first columns (_compact). Compiled
     without reference counting (docs/architecture.md): the row views a lane step takes (about ten a lane and step)
     then cost nothing, and every array lives in ``_share`` until this returns; a callee that allocates
@@ -133,6 +133,8 @@ def _fly(c, C, lanes, X, Y, X2, Y2, U, P, gains, p, obs, n_obs, start, target, i
     N = gains.shape[0]
     total = np.int64(start.shape[0] * N)
     L = LANES
+    X2 = X.reshape((18 + 6 * veh.n, L))  # (state entry, lane) views of the flat arrays (a view: no allocation)
+    Y2 = Y.reshape((18 + 6 * veh.n, L))
     lead = P[0]
     sub = p.substeps
     h = p.sim.dt / sub  # the plant's step [s]

@@ -123,8 +123,9 @@ def before_plant(ln, l, s, lead, P, U, gains, p, obs, target, dist, rec, consts)
     """kernel.fly's step k up to the plant (fitness, barrier, metrics, failure tests, leader, control, recording)
     for lane l (record ``ln``, state ``s``, leader ``lead``); False if its flight ends at t = k dt, else True with
     the plant inputs in U[r * LANES + l], r = 0..6 (the lane plant's flat input). ``P``: the per-lane arrays, one
-    row a lane (rows taken only where a step reads them: each row view costs a reference count); ``dist`` and
-    ``rec`` the flight's scenario's and the batch's, indexed here; ``consts``: :func:`steps.flight_consts`."""
+    row a lane (rows taken only where a step reads them; inlined into kernel_lanes._fly, compiled without reference
+    counts, a row view costs nothing); ``dist`` and ``rec`` the flight's scenario's and the batch's, indexed here;
+    ``consts``: :func:`steps.flight_consts`."""
     _, F2, integ2, key_q2, key_f2, spd2, work2, hist2, ref02, ref2, key_c2 = P
     spd = spd2[l]
     veh, sim, lp, cost = p.vehicle, p.sim, p.leader, p.cost

@@ -48,12 +48,12 @@ def find_flights(roots) -> tuple[pd.DataFrame, list[dict]]:
     found = scan(roots)
     not_used, jobs = list(found.not_used), []
     for d, s in found.jobs:
-        flights, flown_by, why = _evaluation(d, s)
+        flights, commit, why = _evaluation(d, s)
         if flights is None:
             not_used.append(NotUsed("not evaluated", d, s, why))
             continue
         planner = job_planner(s)
-        jobs.append(_Job(d, s, planner, flights.assign(evaluation_commit=flown_by)))
+        jobs.append(_Job(d, s, planner, flights.assign(evaluation_commit=commit)))
     best, dup = newest(jobs, lambda j: (j.summary["layout"], j.planner, int(j.summary["seed"])),
                        "layout, planner and seed")
     parts = []
