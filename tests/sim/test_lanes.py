@@ -7,12 +7,13 @@ option, disturbance, recording, pruning bound and batch shape (docs/model.md §1
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pso_payload.sim import lanes_source
+from pso_payload.sim import closed_loop, lanes_source
 from pso_payload.sim.closed_loop import BatchResult, simulate
 from pso_payload.sim.cost import CostConfig
 from pso_payload.sim.kernel_lanes import lanes_fly, shares_for
@@ -133,3 +134,22 @@ def test_scenarios_without_obstacles_and_of_different_obstacle_counts_fly_the_sa
     for scens in ([empty], [empty, make_layout("paper"), make_layout("sparse")]):
         _same(simulate(scens, GAINS[:21], record=(3,), kernel="scalar"),
               simulate(scens, GAINS[:21], record=(3,), kernel="lanes"), f"{len(scens)} scenario(s)")
+
+
+@pytest.mark.parametrize("shares", [None, 1, 3, 7])
+def test_every_thread_count_and_share_count_flies_the_same(shares, monkeypatch):
+    """The shares take their flights from one counter (kernel_lanes: whichever lane or thread is free), so the
+    results must not depend on how many threads fly them or how many shares there are (more shares than threads:
+    a thread flies several in turn); each flight must be flown exactly once."""
+    scens = [make_layout("paper"), make_layout("sparse")]
+    ref = simulate(scens, GAINS[:23], record=(4,), kernel="scalar")
+    if shares is not None:
+        monkeypatch.setattr(closed_loop, "shares_for", lambda flights: shares)
+    prev = numba.get_num_threads()
+    try:
+        for threads in range(1, numba.config.NUMBA_NUM_THREADS + 1):
+            numba.set_num_threads(threads)
+            for _ in range(2):
+                _same(ref, simulate(scens, GAINS[:23], record=(4,), kernel="lanes"), f"{threads} thread(s)")
+    finally:
+        numba.set_num_threads(prev)

@@ -7,10 +7,13 @@ the lanes is one ``plant_lanes.rk4_lanes_<n>`` call, which gives each lane bitwi
 result. So every output is bitwise the scalar kernel's (tests/sim/test_lanes.py). ``fly``'s locals live in
 a named record per lane (:data:`LANE_DTYPE`), its arrays in one row per lane, its state in a column of the lane
 plant's own flat arrays (no copy in or out of the plant step). A lane whose flight ends (failed, pruned, settled,
-horizon) takes the next flight of its thread's share at once; once the share has none left, the flying lanes
-move to the first columns and the lane step advances only those (rounded up to a multiple of VECTOR). Share c
-of C flies flights c, c + C, c + 2C, ... of the batch (flight f = (j, i) = (f // N, f % N)). The lane
-functions themselves are in lane_steps.py.
+horizon) takes the batch's next flight at once; once none is left, the flying lanes move to the first columns
+and the lane step advances only those (rounded up to a multiple of VECTOR). Each thread's share takes its flights
+one at a time, in the batch's order (flight f = (j, i) = (f // N, f % N)), from one counter the shares share
+(atomic.fetch_add), whenever one of its lanes is free: a thread whose flights end early takes more, so the
+threads finish together (a fixed split, flights c, c + C, ... to share c, left one of two threads flying 64 % of
+the steps of bench_closed_loop's batch). Which lane or thread flies a flight changes none of its arithmetic, so the
+results do not depend on it. The lane functions themselves are in lane_steps.py.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from .atomic import fetch_add
 from .lane_steps import LANE_DTYPE, after_plant, before_plant, begin, finish
 from .plant_lanes import LANES, rk4_lanes_3
 from .steps import flight_consts, planner_rows
@@ -47,20 +51,21 @@ def _lane_arrays(P, l):
 
 
 @njit(cache=True, error_model="numpy", _nrt=True)
-def _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon,
+def _start(l, taken, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon,
            bound, slot, rec, out, consts):
-    """Lane l takes flights nxt, nxt + step, ... until one flies past its first step; returns the next flight
-    (>= total: none left) and whether lane l flies."""
-    while nxt < total:
+    """Lane l takes the batch's next flights from the shared counter ``taken`` (taken[0]: the flights taken so
+    far) until one flies past its first step; whether lane l flies (False: no flight left)."""
+    while True:
+        fl = fetch_add(taken, 0, 1)
+        if fl >= total:
+            return False
         ln = lanes[l]
         s = X2[:, l]
-        begin(ln, nxt, N, s, _lane_arrays(P, l), gains, start, target, init, horizon, bound, slot, obs, n_obs, p)
-        nxt += step
+        begin(ln, fl, N, s, _lane_arrays(P, l), gains, start, target, init, horizon, bound, slot, obs, n_obs, p)
         j = ln.j
         if before_plant(ln, l, s, P[0][l], P, U, gains[ln.i], p, obs[j, :n_obs[j]], target[j], dist, rec, consts):
-            return nxt, True
+            return True
         finish(ln, p, out[j, ln.i])
-    return nxt, False
 
 
 @njit(cache=True, error_model="numpy", _nrt=True)
@@ -101,9 +106,9 @@ def _compact(lanes, nl, X2, U, P):
 
 
 @njit(cache=True, error_model="numpy")
-def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out):
-    """Flights c, c + C, c + 2C, ... of the batch, LANES at a time: the lanes' arrays, allocated here, then
-    :func:`_fly`. The lanes' states live in the lane plant's flat arrays (entry j of lane l at j LANES + l; each
+def _share(taken, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out):
+    """The flights this share takes from the counter ``taken``, LANES at a time: the lanes' arrays, allocated here,
+    then :func:`_fly`. The lanes' states live in the lane plant's flat arrays (entry j of lane l at j LANES + l; each
     step writes the other of two and the two swap), so that no step copies them."""
     n = p.vehicle.n
     m = 18 + 6 * n
@@ -118,12 +123,12 @@ def _share(c, C, gains, p, obs, n_obs, start, target, init, dist, horizon, bound
     P = (np.zeros((L, 6)), np.zeros((L, 3)), np.zeros((L, 3)), np.zeros((L, Kmax)), np.zeros((L, Kmax)),
          np.zeros((L, Kmax)), np.zeros((L, cbf_rows, 4)), np.zeros((L, shaper_rows, 9)), np.zeros((L, 9)),
          np.zeros((L, 9)), np.zeros((L, Kmax)))  # lead, F, integ, key_q, key_f, spd, work, hist, ref0, ref, key_c
-    _fly(c, C, lanes, X, Y, np.zeros(7 * L), P, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot,
+    _fly(taken, lanes, X, Y, np.zeros(7 * L), P, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot,
          rec, out, flight_consts(p))
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _fly(c, C, lanes, X, Y, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out,
+def _fly(taken, lanes, X, Y, U, P, gains, p, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out,
          consts):
     """:func:`_share`'s flights in its arrays; the flying lanes are kept in the first columns (_compact). Compiled
     without reference counting (docs/architecture.md): the row views a lane step takes (about ten a lane and step)
@@ -139,11 +144,9 @@ def _fly(c, C, lanes, X, Y, U, P, gains, p, obs, n_obs, start, target, init, dis
     sub = p.substeps
     h = p.sim.dt / sub  # the plant's step [s]
     cos_tilt = math.cos(p.sim.tilt_limit)
-    nxt = np.int64(c)
-    step = np.int64(C)
     active = 0
     for l in range(L):  # lanes fill in order: the flying ones are the first
-        nxt, flies = _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init,
+        flies = _start(l, taken, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init,
                             dist, horizon, bound, slot, rec, out, consts)
         active += flies
     while active > 0:
@@ -165,16 +168,25 @@ def _fly(c, C, lanes, X, Y, U, P, gains, p, obs, n_obs, start, target, init, dis
                 continue
             finish(ln, p, out[j, ln.i])
             active -= 1
-            nxt, flies = _start(l, nxt, step, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target,
+            flies = _start(l, taken, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target,
                                 init, dist, horizon, bound, slot, rec, out, consts)
             active += flies
         if active < nl:
             _compact(lanes, nl, X2, U, P)
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def fly_lanes(gains, params, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out, shares):
-    """kernel.fly_batch (its arguments, then ``shares``; the same results) in lanes: ``shares`` shares of the
-    flights (:func:`shares_for`) flown in parallel."""
+    """kernel.fly_batch (its arguments, then ``shares``; the same results) in lanes: ``shares`` shares
+    (:func:`shares_for`) flown in parallel, each taking flights from one counter, allocated here."""
+    _fly_shares(np.zeros(1, dtype=np.int64), gains, params, obs, n_obs, start, target, init, dist, horizon, bound,
+                slot, rec, out, shares)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _fly_shares(taken, gains, params, obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out, shares):
+    """:func:`fly_lanes`' shares, one per thread; ``taken`` (zero): the counter they take their flights from (an
+    argument, not allocated in this parallel function: numba's parfor pass reads such a local's value after the
+    loop as if the loop had not written it)."""
     for c in prange(shares):
-        _share(c, shares, gains, params[0], obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out)
+        _share(taken, gains, params[0], obs, n_obs, start, target, init, dist, horizon, bound, slot, rec, out)
