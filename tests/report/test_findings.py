@@ -67,7 +67,8 @@ def test_the_readme_opens_with_findings_and_no_line_is_over_300_characters(study
     found = _findings(readme)
     assert 1 <= len(found) <= MAX_SENTENCES and all(len(x) <= MAX_LINE for x in found)
     assert found[0] == "Delivered the payload (1 ms status reached) in every run on every layout: DE (baseline) (16/16)."
-    assert found[1] == "Delivered in some runs: PSO-TVIW paper 3/8, sparse 3/8; SAPSO paper 7/8, sparse 8/8."
+    assert found[1] == ("Delivered in some runs but not all (delivered/runs per layout): PSO-TVIW paper 3/8, sparse 3/8; "
+                        "SAPSO paper 7/8, sparse 8/8.")
     assert found[2] == "Delivered in no run: classic PSO (0/16: 16 timeout)."
     assert found[3] == ("Issue 19's target on `paper` (each PSO variant delivers in at least 90 % of its runs, 18 of "
                         "20): missed by classic PSO, PSO-TVIW and SAPSO: classic PSO 0/8 (needs 8); PSO-TVIW 3/8 "
