@@ -146,8 +146,8 @@ def _fly(taken, lanes, X, Y, U, P, gains, p, obs, n_obs, start, target, init, di
     cos_tilt = math.cos(p.sim.tilt_limit)
     active = 0
     for l in range(L):  # lanes fill in order: the flying ones are the first
-        flies = _start(l, taken, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init,
-                            dist, horizon, bound, slot, rec, out, consts)
+        flies = _start(l, taken, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init, dist,
+                       horizon, bound, slot, rec, out, consts)
         active += flies
     while active > 0:
         # the flying lanes are 0..active-1; the plant runs them rounded up to whole vectors of VECTOR lanes (the
@@ -168,8 +168,8 @@ def _fly(taken, lanes, X, Y, U, P, gains, p, obs, n_obs, start, target, init, di
                 continue
             finish(ln, p, out[j, ln.i])
             active -= 1
-            flies = _start(l, taken, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target,
-                                init, dist, horizon, bound, slot, rec, out, consts)
+            flies = _start(l, taken, total, N, lanes, X2, U, P, gains, p, obs, n_obs, start, target, init, dist,
+                           horizon, bound, slot, rec, out, consts)
             active += flies
         if active < nl:
             _compact(lanes, nl, X2, U, P)
