@@ -64,7 +64,8 @@ def delivery_sentences(res: pd.DataFrame, layouts: list[str]) -> list[str]:
         out.append(fit(f"Delivered the payload (1 ms status reached) {_layout_word(layouts)}: ",
                        [f"{label(v)} ({int(per.loc[v, 'k'])}/{int(per.loc[v, 'n'])})" for v in all_]))
     if some:
-        out.append(fit("Delivered in some runs but not all (delivered/runs per layout): ", [f"{label(v)} {where(v)}" for v in some]))
+        out.append(fit("Delivered in some runs but not all (delivered/runs per layout): ",
+                       [f"{label(v)} {where(v)}" for v in some]))
     if none:
         out.append(fit("Delivered in no run: ", [f"{label(v)} (0/{int(per.loc[v, 'n'])}: {why(v)})" for v in none]))
     return out
